@@ -1,0 +1,48 @@
+cmake_minimum_required(VERSION 3.25)
+project(OrthoGuide VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(OG_WERROR "Treat warnings as errors (on in CI)" OFF)
+option(OG_BUILD_TESTS "Build the tests" ON)
+option(OG_BUILD_BENCH "Build the benchmarks" ON)
+
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_C_COMPILER_LAUNCHER "${CCACHE_PROGRAM}")
+  set(CMAKE_CXX_COMPILER_LAUNCHER "${CCACHE_PROGRAM}")
+endif()
+
+# Warnings for our own targets only (third-party headers are included as SYSTEM).
+add_library(og_warnings INTERFACE)
+target_compile_options(og_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wconversion
+  -Wno-sign-conversion $<$<BOOL:${OG_WERROR}>:-Werror>)
+
+find_package(Threads REQUIRED)
+find_package(ZLIB REQUIRED)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(GDCM REQUIRED)
+find_package(meshoptimizer REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_path(TINYGLTF_INCLUDE_DIR tiny_gltf.h PATHS /usr/include REQUIRED)
+find_path(STB_INCLUDE_DIR stb_image.h PATH_SUFFIXES stb REQUIRED)
+
+add_subdirectory(engine)
+add_subdirectory(planning)
+add_subdirectory(nhp)
+add_subdirectory(navigation)
+add_subdirectory(app)
+
+if(OG_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(OG_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,10 @@
+find_package(benchmark REQUIRED)
+find_package(VTK 9 QUIET COMPONENTS FiltersCore CommonCore CommonDataModel)
+
+add_executable(og_bench_surface bench_surface.cpp)
+target_link_libraries(og_bench_surface PRIVATE og_engine og_warnings benchmark::benchmark)
+if(VTK_FOUND)
+  message(STATUS "VTK ${VTK_VERSION} found: the surface benchmark compares against vtkFlyingEdges3D")
+  target_link_libraries(og_bench_surface PRIVATE ${VTK_LIBRARIES})
+  target_compile_definitions(og_bench_surface PRIVATE OG_HAVE_VTK=1)
+endif()

@@ -1,0 +1,9 @@
+# engine: volumes and their readers, iso-surfaces, meshes and mesh I/O, threads, progress.
+# Knows nothing of surgery.
+file(GLOB OG_ENGINE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+add_library(og_engine STATIC ${OG_ENGINE_SOURCES})
+target_include_directories(og_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_include_directories(og_engine SYSTEM PRIVATE ${GDCM_INCLUDE_DIRS} ${TINYGLTF_INCLUDE_DIR} ${STB_INCLUDE_DIR})
+target_link_libraries(og_engine
+  PUBLIC Eigen3::Eigen Threads::Threads
+  PRIVATE og_warnings ZLIB::ZLIB gdcmMSFF meshoptimizer::meshoptimizer nlohmann_json::nlohmann_json)

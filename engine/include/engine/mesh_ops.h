@@ -1,0 +1,42 @@
+#pragma once
+// Measurements and clean-up of triangle meshes. Free functions over og::Mesh.
+#include <cstddef>
+
+#include "engine/mesh.h"
+
+namespace og {
+
+struct MeshTopology {
+  size_t boundary_edges = 0;       ///< undirected edges used by exactly one triangle
+  size_t non_manifold_edges = 0;   ///< undirected edges used by three or more triangles
+  size_t inconsistent_edges = 0;   ///< edges shared by two triangles that traverse it the same way
+  size_t components = 0;           ///< connected components (through shared vertices)
+  /// Closed, 2-manifold along every edge and consistently oriented.
+  bool watertight() const {
+    return boundary_edges == 0 && non_manifold_edges == 0 && inconsistent_edges == 0;
+  }
+};
+
+MeshTopology mesh_topology(const Mesh& mesh);
+
+/// Total triangle area in mm^2.
+double mesh_area_mm2(const Mesh& mesh);
+/// Signed enclosed volume in mm^3 (divergence theorem): positive for a closed mesh whose triangles
+/// face outward. Meaningful only when the mesh is watertight.
+double mesh_signed_volume_mm3(const Mesh& mesh);
+
+/// Keeps only the connected component with the most triangles; drops unreferenced vertices.
+Mesh largest_component(const Mesh& mesh);
+
+/// Taubin lambda/mu smoothing (no shrinkage), `iterations` passes; normals recomputed.
+Mesh smooth_taubin(const Mesh& mesh, int iterations, float lambda = 0.5f, float mu = -0.53f);
+
+/// Simplifies to about `ratio` (0 < ratio <= 1) of the triangles with meshoptimizer's
+/// simplifier, keeping the topology (no holes opened); normals recomputed. Throws ArgumentError
+/// on a ratio outside (0, 1].
+Mesh simplify(const Mesh& mesh, float ratio);
+
+/// Area-weighted vertex normals from the triangles.
+void compute_vertex_normals(Mesh& mesh);
+
+}  // namespace og

@@ -1,0 +1,12 @@
+#pragma once
+// Where OrthoGuide finds its data on this machine.
+#include <string>
+
+namespace og {
+
+/// The bundled sample case: $OG_SAMPLE_CASE if set, else
+/// ${XDG_CACHE_HOME:-$HOME/.cache}/orthoguide/samples/Cranium.inv3 (put there by
+/// tools/fetch-sample.sh). The file may not exist; callers check.
+std::string sample_case_path();
+
+}  // namespace og

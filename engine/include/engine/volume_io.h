@@ -1,0 +1,34 @@
+#pragma once
+// The readers behind read_volume(). Each throws og::IoError("<path>", "<problem>") on bad input.
+#include <string>
+#include <vector>
+
+#include "engine/volume.h"
+
+namespace og {
+
+/// InVesalius project (`.inv3`: a tar.gz holding main.plist and the raw int16 matrix.dat).
+Volume read_inv3(const std::string& path);
+
+/// NIfTI-1 (`.nii` or `.nii.gz`), geometry from sform (preferred when set) or qform, converted
+/// from NIfTI's RAS to LPS. Scaling (scl_slope/scl_inter) is applied; values must fit int16.
+Volume read_nifti(const std::string& path);
+
+/// One DICOM series found in a folder (or the series of a single file).
+struct DicomSeriesInfo {
+  std::string series_uid;
+  std::string description;
+  std::string modality;
+  int image_count = 0;
+};
+
+/// Lists the image series in a folder (recursively), without reading pixels.
+std::vector<DicomSeriesInfo> list_dicom_series(const std::string& folder);
+
+/// Reads a DICOM series from a folder (or a single multi-slice or single-slice file) through GDCM:
+/// slices sorted along the slice normal by Image Position (Patient), rescale slope/intercept
+/// applied. Rejects gantry tilt, inconsistent spacing, mixed orientation or size, and folders with
+/// several series unless `series_uid` names one.
+Volume read_dicom(const std::string& path, const std::string& series_uid = "");
+
+}  // namespace og

@@ -1,0 +1,20 @@
+#include "engine/paths.h"
+
+#include <cstdlib>
+
+namespace og {
+
+std::string sample_case_path() {
+  if (const char* p = std::getenv("OG_SAMPLE_CASE"); p && *p) return p;
+  std::string cache;
+  if (const char* x = std::getenv("XDG_CACHE_HOME"); x && *x) {
+    cache = x;
+  } else if (const char* h = std::getenv("HOME"); h && *h) {
+    cache = std::string(h) + "/.cache";
+  } else {
+    cache = "/tmp";
+  }
+  return cache + "/orthoguide/samples/Cranium.inv3";
+}
+
+}  // namespace og

@@ -1,0 +1,1 @@
+# navigation: no sources yet (see docs/architecture.md for what lands here).

@@ -1,0 +1,20 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# Test data made by independent tools (pydicom, nibabel) from the sample and from closed forms.
+set(OG_TEST_DATA_DIR ${CMAKE_BINARY_DIR}/test-data)
+find_program(OG_SYSTEM_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
+add_test(NAME make_test_data
+  COMMAND ${OG_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/tools/make_test_data.py ${OG_TEST_DATA_DIR})
+set_tests_properties(make_test_data PROPERTIES FIXTURES_SETUP og_test_data)
+
+file(GLOB OG_ENGINE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/engine/*.cpp)
+add_executable(og_engine_tests ${OG_ENGINE_TEST_SOURCES})
+target_link_libraries(og_engine_tests PRIVATE og_engine og_warnings GTest::gtest_main)
+target_compile_definitions(og_engine_tests PRIVATE
+  OG_TEST_DATA_DIR="${OG_TEST_DATA_DIR}"
+  OG_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+  OG_CLI_PATH="$<TARGET_FILE:orthoguide>")
+add_dependencies(og_engine_tests orthoguide)
+gtest_discover_tests(og_engine_tests DISCOVERY_TIMEOUT 60
+  PROPERTIES FIXTURES_REQUIRED og_test_data)

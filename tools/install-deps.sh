@@ -1,0 +1,40 @@
+#!/usr/bin/env bash
+# Installs the Debian 12 packages OrthoGuide needs to build, test and run.
+# Idempotent: packages already present are left alone. Run as root.
+#   tools/install-deps.sh          build + test dependencies
+#   tools/install-deps.sh --bench  also the reference libraries the benchmarks compare against (VTK)
+set -euo pipefail
+
+packages=(
+  # toolchain
+  build-essential cmake ninja-build ccache pkg-config git ca-certificates
+  # engine
+  zlib1g-dev libgdcm-dev libgdcm-tools libeigen3-dev libmeshoptimizer-dev libtinygltf-dev libstb-dev
+  nlohmann-json3-dev
+  # tests and benchmarks
+  libgtest-dev libgmock-dev libbenchmark-dev
+  # independent reference writers/readers used by the tests
+  python3 python3-pydicom python3-numpy python3-nibabel
+)
+if [[ "${1:-}" == "--bench" ]]; then
+  packages+=(libvtk9-dev)
+fi
+
+missing=()
+for p in "${packages[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$p")
+  fi
+done
+
+if [[ ${#missing[@]} -eq 0 ]]; then
+  echo "install-deps: all ${#packages[@]} packages already installed"
+  exit 0
+fi
+
+echo "install-deps: installing ${missing[*]}"
+export DEBIAN_FRONTEND=noninteractive
+SUDO=""
+[[ $(id -u) -eq 0 ]] || SUDO="sudo"
+$SUDO apt-get update -qq
+$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
