@@ -1,1 +1,249 @@
-int main(){}
+// orthoguide: the command-line entry point. Subcommands call into the libraries and print; no
+// algorithm lives here.
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <future>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <thread>
+
+#include "cli.h"
+#include "engine/error.h"
+#include "engine/isosurface.h"
+#include "engine/mesh_io.h"
+#include "engine/mesh_ops.h"
+#include "engine/paths.h"
+#include "engine/volume.h"
+#include "engine/volume_io.h"
+
+namespace {
+
+using og::cli::Args;
+using og::cli::UsageError;
+using Clock = std::chrono::steady_clock;
+
+const char* kUsage = R"(OrthoGuide )" OG_VERSION R"( - orthognathic surgery planning, natural head position, navigation
+
+usage:
+  orthoguide                       the sample job: bone surface of the bundled sample case
+  orthoguide sample-job            the same
+  orthoguide info <volume> [--json] [--series UID] [--show-identifiers]
+  orthoguide surface <volume> --out FILE [--iso HU|bone|skin] [--simplify RATIO] [--largest]
+                     [--smooth N] [--no-pad] [--threads N] [--series UID] [--json]
+  orthoguide help
+
+<volume> is a DICOM folder or file, an InVesalius project (.inv3) or NIfTI (.nii, .nii.gz).
+Surfaces are written as .stl (binary), .ply or .glb (glTF 2.0 binary), in the CT frame (LPS, mm).
+Patient name and ID are never printed unless --show-identifiers is given.
+)";
+
+// A one-line progress bar on stderr while `job` runs on a worker thread (only on a terminal).
+template <typename F>
+auto with_progress(const std::string& label, og::Progress& progress, F&& job) {
+  const bool tty = isatty(STDERR_FILENO);
+  auto fut = std::async(std::launch::async, std::forward<F>(job));
+  if (tty) {
+    while (fut.wait_for(std::chrono::milliseconds(100)) != std::future_status::ready) {
+      const float f = progress.get();
+      const int w = 30, n = int(f * w + 0.5f);
+      std::fprintf(stderr, "\r%s [%s%s] %3d%%", label.c_str(), std::string(size_t(n), '#').c_str(),
+                   std::string(size_t(w - n), ' ').c_str(), int(f * 100 + 0.5f));
+      std::fflush(stderr);
+    }
+    std::fprintf(stderr, "\r%s\r", std::string(label.size() + 40, ' ').c_str());
+  }
+  return fut.get();
+}
+
+std::string fmt(double v, int prec) {
+  std::ostringstream s;
+  s.setf(std::ios::fixed);
+  s.precision(prec);
+  s << v;
+  return s.str();
+}
+
+nlohmann::json vec_json(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
+
+og::Volume load_volume(const Args& a) {
+  if (a.positional.size() != 1) throw UsageError("needs exactly one <volume> path");
+  return og::read_volume(a.positional[0], a.value("series").value_or(""));
+}
+
+int cmd_info(int argc, char** argv) {
+  const Args a = og::cli::parse(argc, argv, 2, {"json", "show-identifiers"}, {"series"});
+  const og::Volume v = load_volume(a);
+  const auto range = v.value_range();
+  const bool ids = a.flag("show-identifiers");
+  if (a.flag("json")) {
+    nlohmann::json j;
+    j["path"] = a.positional[0];
+    j["format"] = v.source_format;
+    j["frame"] = "CT (patient LPS, mm)";
+    j["dimensions"] = v.dims;
+    j["spacing_mm"] = vec_json(v.spacing_mm);
+    j["origin_mm"] = vec_json(v.origin_mm);
+    j["direction"] = {vec_json(v.direction.col(0)), vec_json(v.direction.col(1)), vec_json(v.direction.col(2))};
+    j["value_range"] = {range[0], range[1]};
+    j["modality"] = v.modality;
+    j["series_description"] = v.series_description;
+    if (!v.series_uid.empty()) j["series_uid"] = v.series_uid;
+    if (ids) {
+      j["patient_name"] = v.patient_name;
+      j["patient_id"] = v.patient_id;
+    }
+    std::cout << j.dump(2) << "\n";
+    return 0;
+  }
+  auto v3 = [](const Eigen::Vector3d& x, int p) { return fmt(x.x(), p) + " " + fmt(x.y(), p) + " " + fmt(x.z(), p); };
+  std::cout << "path:        " << a.positional[0] << "\n"
+            << "format:      " << v.source_format << "\n"
+            << "dimensions:  " << v.dims[0] << " x " << v.dims[1] << " x " << v.dims[2] << " (columns x rows x slices)\n"
+            << "spacing:     " << v3(v.spacing_mm, 4) << " mm\n"
+            << "origin:      " << v3(v.origin_mm, 3) << " mm (CT frame: patient LPS)\n"
+            << "direction:   i " << v3(v.direction.col(0), 4) << " | j " << v3(v.direction.col(1), 4) << " | k "
+            << v3(v.direction.col(2), 4) << "\n"
+            << "value range: " << range[0] << " .. " << range[1] << (v.modality == "CT" ? " HU" : "") << "\n"
+            << "modality:    " << (v.modality.empty() ? "(not given)" : v.modality) << "\n"
+            << "description: " << (v.series_description.empty() ? "(none)" : v.series_description) << "\n";
+  if (!v.series_uid.empty()) std::cout << "series UID:  " << v.series_uid << "\n";
+  if (ids)
+    std::cout << "patient:     " << v.patient_name << "\n"
+              << "patient ID:  " << v.patient_id << "\n";
+  return 0;
+}
+
+float parse_iso(const Args& a) {
+  const std::string s = a.value("iso").value_or("bone");
+  if (s == "bone") return og::kIsoBoneHU;
+  if (s == "skin") return og::kIsoSkinHU;
+  return float(*a.number("iso", -32768, 32767));
+}
+
+int run_surface(const std::string& volume_path, const Args& a, const std::string& out) {
+  const auto t0 = Clock::now();
+  const float iso = parse_iso(a);
+  std::optional<double> ratio = a.number("simplify", 1e-6, 1.0);
+  std::optional<double> smooth = a.number("smooth", 0, 1000);
+  std::optional<double> threads = a.number("threads", 1, 256);
+  if (smooth && *smooth != std::floor(*smooth)) throw UsageError("--smooth needs a whole number of iterations");
+  if (threads && *threads != std::floor(*threads)) throw UsageError("--threads needs a whole number");
+  // Check the output's extension before doing the work.
+  const std::string ext = std::filesystem::path(out).extension().string();
+  if (ext != ".stl" && ext != ".ply" && ext != ".glb" && ext != ".STL" && ext != ".PLY" && ext != ".GLB")
+    throw UsageError("--out must end in .stl, .ply or .glb, got '" + out + "'");
+
+  const og::Volume vol = og::read_volume(volume_path, a.value("series").value_or(""));
+  og::Progress progress;
+  og::IsoSurfaceOptions opt;
+  opt.iso = iso;
+  opt.pad_border = !a.flag("no-pad");
+  opt.threads = threads ? int(*threads) : 0;
+  opt.progress = &progress;
+  const auto t1 = Clock::now();
+  og::Mesh mesh = with_progress("surface", progress, [&] { return og::extract_isosurface(vol, opt); });
+  const double extract_s = std::chrono::duration<double>(Clock::now() - t1).count();
+  if (a.flag("largest")) mesh = og::largest_component(mesh);
+  if (smooth && *smooth > 0) mesh = og::smooth_taubin(mesh, int(*smooth));
+  if (ratio && *ratio < 1.0) mesh = og::simplify(mesh, float(*ratio));
+  og::write_mesh(mesh, out);
+  const double total_s = std::chrono::duration<double>(Clock::now() - t0).count();
+
+  const auto topo = og::mesh_topology(mesh);
+  const double area = og::mesh_area_mm2(mesh), volume = og::mesh_signed_volume_mm3(mesh);
+  if (a.flag("json")) {
+    nlohmann::json j;
+    j["volume"] = volume_path;
+    j["out"] = out;
+    j["iso"] = iso;
+    j["triangles"] = mesh.triangle_count();
+    j["vertices"] = mesh.vertex_count();
+    j["area_mm2"] = area;
+    j["volume_mm3"] = volume;
+    j["watertight"] = topo.watertight();
+    j["components"] = topo.components;
+    j["seconds_extract"] = extract_s;
+    j["seconds_total"] = total_s;
+    std::cout << j.dump(2) << "\n";
+  } else {
+    std::cout << "surface:    " << out << " (iso " << fmt(iso, 1) << ", CT frame LPS mm)\n"
+              << "triangles:  " << mesh.triangle_count() << "\n"
+              << "vertices:   " << mesh.vertex_count() << "\n"
+              << "area:       " << fmt(area, 1) << " mm^2\n"
+              << "volume:     " << fmt(volume, 1) << " mm^3\n"
+              << "watertight: " << (topo.watertight() ? "yes" : "no") << " (" << topo.components
+              << (topo.components == 1 ? " component" : " components") << ")\n"
+              << "seconds:    " << fmt(extract_s, 3) << " extraction, " << fmt(total_s, 3) << " total\n";
+  }
+  return 0;
+}
+
+int cmd_surface(int argc, char** argv) {
+  const Args a = og::cli::parse(argc, argv, 2, {"json", "largest", "no-pad"},
+                                {"iso", "out", "simplify", "smooth", "threads", "series"});
+  if (a.positional.size() != 1) throw UsageError("needs exactly one <volume> path");
+  const auto out = a.value("out");
+  if (!out || out->empty()) throw UsageError("needs --out FILE (.stl, .ply or .glb)");
+  return run_surface(a.positional[0], a, *out);
+}
+
+// The sample job without a GUI: info and the bone surface of the sample case.
+int cmd_sample_job() {
+  const std::string sample = og::sample_case_path();
+  if (!std::filesystem::exists(sample))
+    throw og::IoError(sample, "sample case not found (run tools/fetch-sample.sh)");
+  const std::filesystem::path out_dir = std::filesystem::absolute("orthoguide-out");
+  std::filesystem::create_directories(out_dir);
+  std::cout << "OrthoGuide sample job on " << sample << "\n\n";
+  char* info_argv[] = {const_cast<char*>("orthoguide"), const_cast<char*>("info"), const_cast<char*>(sample.c_str())};
+  cmd_info(3, info_argv);
+  std::cout << "\n";
+  Args none;
+  run_surface(sample, none, (out_dir / "skull.stl").string());
+  std::cout << "\n";
+  Args largest;
+  largest.options["largest"] = "";
+  run_surface(sample, largest, (out_dir / "skull.glb").string());
+  std::cout << "\nwrote " << (out_dir / "skull.stl").string() << " and " << (out_dir / "skull.glb").string() << "\n";
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const std::string cmd = argc > 1 ? argv[1] : "";
+  try {
+    if (cmd.empty()) return cmd_sample_job();
+    if (cmd == "sample-job") return cmd_sample_job();
+    if (cmd == "help" || cmd == "--help" || cmd == "-h") {
+      std::cout << kUsage;
+      return 0;
+    }
+    if (cmd == "--version") {
+      std::cout << "orthoguide " OG_VERSION "\n";
+      return 0;
+    }
+    if (cmd == "info") return cmd_info(argc, argv);
+    if (cmd == "surface") return cmd_surface(argc, argv);
+    throw UsageError("unknown command '" + cmd + "' (try: orthoguide help)");
+  } catch (const UsageError& e) {
+    std::cerr << "orthoguide" << (cmd.empty() ? "" : " " + cmd) << ": " << e.what() << "\n";
+    return 2;
+  } catch (const og::IoError& e) {
+    std::cerr << "orthoguide: " << e.what() << "\n";
+    return 1;
+  } catch (const og::ArgumentError& e) {
+    std::cerr << "orthoguide: " << e.what() << "\n";
+    return 2;
+  } catch (const std::bad_alloc&) {
+    std::cerr << "orthoguide: out of memory\n";
+    return 1;
+  } catch (const std::exception& e) {
+    std::cerr << "orthoguide: " << e.what() << "\n";
+    return 1;
+  }
+}

@@ -7,4 +7,7 @@ if(VTK_FOUND)
   message(STATUS "VTK ${VTK_VERSION} found: the surface benchmark compares against vtkFlyingEdges3D")
   target_link_libraries(og_bench_surface PRIVATE ${VTK_LIBRARIES})
   target_compile_definitions(og_bench_surface PRIVATE OG_HAVE_VTK=1)
+  # VTK 9.1's vtkSMPTools.h does not compile as C++20 (template-id constructors).
+  set_target_properties(og_bench_surface PROPERTIES CXX_STANDARD 17)
 endif()
+

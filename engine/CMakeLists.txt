@@ -7,3 +7,4 @@ target_include_directories(og_engine SYSTEM PRIVATE ${GDCM_INCLUDE_DIRS} ${TINYG
 target_link_libraries(og_engine
   PUBLIC Eigen3::Eigen Threads::Threads
   PRIVATE og_warnings ZLIB::ZLIB gdcmMSFF meshoptimizer::meshoptimizer nlohmann_json::nlohmann_json)
+

@@ -10,11 +10,18 @@ set_tests_properties(make_test_data PROPERTIES FIXTURES_SETUP og_test_data)
 
 file(GLOB OG_ENGINE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/engine/*.cpp)
 add_executable(og_engine_tests ${OG_ENGINE_TEST_SOURCES})
-target_link_libraries(og_engine_tests PRIVATE og_engine og_warnings GTest::gtest_main)
+target_link_libraries(og_engine_tests PRIVATE og_engine og_warnings GTest::gtest_main nlohmann_json::nlohmann_json)
 target_compile_definitions(og_engine_tests PRIVATE
   OG_TEST_DATA_DIR="${OG_TEST_DATA_DIR}"
-  OG_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
-  OG_CLI_PATH="$<TARGET_FILE:orthoguide>")
-add_dependencies(og_engine_tests orthoguide)
+  OG_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 gtest_discover_tests(og_engine_tests DISCOVERY_TIMEOUT 60
   PROPERTIES FIXTURES_REQUIRED og_test_data)
+
+# The command line, run as a subprocess.
+file(GLOB OG_APP_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/app/*.cpp)
+add_executable(og_app_tests ${OG_APP_TEST_SOURCES})
+target_link_libraries(og_app_tests PRIVATE og_engine og_warnings GTest::gtest_main nlohmann_json::nlohmann_json)
+target_compile_definitions(og_app_tests PRIVATE OG_CLI_PATH="$<TARGET_FILE:orthoguide>"
+  OG_SOURCE_DIR="${CMAKE_SOURCE_DIR}" OG_BINARY_DIR="${CMAKE_BINARY_DIR}")
+add_dependencies(og_app_tests orthoguide)
+gtest_discover_tests(og_app_tests DISCOVERY_TIMEOUT 60)

@@ -10,7 +10,9 @@ packages=(
   build-essential cmake ninja-build ccache pkg-config git ca-certificates
   # engine
   zlib1g-dev libgdcm-dev libgdcm-tools libeigen3-dev libmeshoptimizer-dev libtinygltf-dev libstb-dev
-  nlohmann-json3-dev
+  nlohmann-json3-dev libembree-dev
+  # renderer and window: GL through libepoxy, EGL/Mesa (llvmpipe) for headless, GLFW, Dear ImGui, fonts
+  libepoxy-dev libglfw3-dev libimgui-dev libegl1 libegl-mesa0 libgl1 libopengl0 libgl1-mesa-dri fonts-dejavu-core
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev
   # independent reference writers/readers used by the tests

@@ -18,6 +18,12 @@ class IoError : public std::runtime_error {
   std::string path_;
 };
 
+/// A long job stopped early because its Progress::cancel flag was set.
+class Cancelled : public std::runtime_error {
+ public:
+  Cancelled() : std::runtime_error("cancelled") {}
+};
+
 /// An argument is out of its valid range or inconsistent with the data it applies to.
 class ArgumentError : public std::invalid_argument {
  public:

@@ -1,5 +1,6 @@
 #pragma once
-// Measurements and clean-up of triangle meshes. Free functions over og::Mesh.
+// Measurements and clean-up of triangle meshes. Free functions over og::Mesh. Each throws
+// og::ArgumentError when a triangle refers to a vertex that does not exist.
 #include <cstddef>
 
 #include "engine/mesh.h"
@@ -25,10 +26,13 @@ double mesh_area_mm2(const Mesh& mesh);
 /// face outward. Meaningful only when the mesh is watertight.
 double mesh_signed_volume_mm3(const Mesh& mesh);
 
-/// Keeps only the connected component with the most triangles; drops unreferenced vertices.
+/// Keeps only the connected component with the most triangles (ties: the one holding the lowest
+/// vertex index); drops unreferenced vertices, keeps the order of the others and their normals.
 Mesh largest_component(const Mesh& mesh);
 
-/// Taubin lambda/mu smoothing (no shrinkage), `iterations` passes; normals recomputed.
+/// Taubin lambda/mu smoothing (no shrinkage), `iterations` passes (each a lambda step then a mu
+/// step of the uniform Laplacian); normals recomputed. Throws ArgumentError for iterations < 0 or
+/// non-finite lambda/mu.
 Mesh smooth_taubin(const Mesh& mesh, int iterations, float lambda = 0.5f, float mu = -0.53f);
 
 /// Simplifies to about `ratio` (0 < ratio <= 1) of the triangles with meshoptimizer's
@@ -36,7 +40,8 @@ Mesh smooth_taubin(const Mesh& mesh, int iterations, float lambda = 0.5f, float 
 /// on a ratio outside (0, 1].
 Mesh simplify(const Mesh& mesh, float ratio);
 
-/// Area-weighted vertex normals from the triangles.
+/// Area-weighted vertex normals from the triangles. A vertex that no triangle with area touches gets
+/// a zero normal.
 void compute_vertex_normals(Mesh& mesh);
 
 }  // namespace og

@@ -1,0 +1,121 @@
+// The orthoguide command line, run as a user would: exit codes, one-line errors, outputs.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "engine/mesh_io.h"
+#include "engine/mesh_ops.h"
+#include "engine/paths.h"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Result {
+  int code = -1;
+  std::string out;  // stdout and stderr together
+};
+
+Result run(const std::string& args) {
+  const std::string cmd = std::string(OG_CLI_PATH) + " " + args + " 2>&1";
+  Result r;
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return r;
+  std::array<char, 4096> buf{};
+  size_t n;
+  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), n);
+  const int status = pclose(p);
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  return r;
+}
+
+std::string tmp(const std::string& name) {
+  const fs::path d = fs::path(::testing::TempDir()) / "og_cli";
+  fs::create_directories(d);
+  return (d / name).string();
+}
+
+size_t line_count(const std::string& s) {
+  size_t n = 0;
+  for (char c : s) n += c == '\n';
+  return n;
+}
+
+}  // namespace
+
+TEST(Cli, InfoOnTheSamplePrintsGeometryAndHidesIdentifiers) {
+  const std::string sample = og::sample_case_path();
+  ASSERT_TRUE(fs::exists(sample)) << "run tools/fetch-sample.sh";
+  const Result r = run("info " + sample + " --json");
+  ASSERT_EQ(r.code, 0) << r.out;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["dimensions"], nlohmann::json({256, 256, 108}));
+  EXPECT_NEAR(j["spacing_mm"][2].get<double>(), 1.5, 1e-9);
+  EXPECT_EQ(j["value_range"], nlohmann::json({-1024, 2986}));
+  EXPECT_FALSE(j.contains("patient_name"));
+  // The InVesalius project name is the patient's name by default: never shown unless asked for.
+  EXPECT_EQ(r.out.find("ProMED"), std::string::npos);
+  EXPECT_EQ(run("info " + sample).out.find("ProMED"), std::string::npos);
+  const Result shown = run("info " + sample + " --json --show-identifiers");
+  EXPECT_EQ(nlohmann::json::parse(shown.out)["patient_name"], "ProMED CT 0051");
+}
+
+TEST(Cli, SurfaceOnTheSampleWritesAWatertightMeshAndReportsIt) {
+  const std::string sample = og::sample_case_path();
+  ASSERT_TRUE(fs::exists(sample)) << "run tools/fetch-sample.sh";
+  const std::string out = tmp("skull.stl");
+  const Result r = run("surface " + sample + " --iso 226 --out " + out + " --json");
+  ASSERT_EQ(r.code, 0) << r.out;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_TRUE(j["watertight"].get<bool>());
+  // What was written is what was reported, measured again from the file.
+  const og::Mesh m = og::read_stl(out);
+  EXPECT_EQ(m.triangle_count(), j["triangles"].get<size_t>());
+  EXPECT_NEAR(og::mesh_area_mm2(m), j["area_mm2"].get<double>(), 1e-3 * j["area_mm2"].get<double>());
+  EXPECT_NEAR(og::mesh_signed_volume_mm3(m), j["volume_mm3"].get<double>(), 1e-3 * j["volume_mm3"].get<double>());
+  EXPECT_TRUE(og::mesh_topology(m).watertight());
+
+  const std::string glb = tmp("skull_small.glb");
+  const Result s = run("surface " + sample + " --out " + glb + " --simplify 0.25 --largest --json");
+  ASSERT_EQ(s.code, 0) << s.out;
+  const auto js = nlohmann::json::parse(s.out);
+  EXPECT_LT(js["triangles"].get<double>(), 0.3 * j["triangles"].get<double>());
+  EXPECT_EQ(js["components"].get<int>(), 1);
+  EXPECT_TRUE(fs::file_size(glb) > 1000);
+}
+
+TEST(Cli, BadInputGetsOneLineNamingTheProblemAndNonZeroExit) {
+  const std::string sample = og::sample_case_path();
+  struct Case {
+    std::string args, must_contain;
+  };
+  const std::string garbage = tmp("garbage.inv3");
+  std::ofstream(garbage) << "not a project";
+  const std::string garbage_stl = tmp("garbage.stl");
+  std::ofstream(garbage_stl) << "solid x\nfacet normal 0 0 1\nouter loop\nvertex 0 0 zero\n";
+  const Case cases[] = {
+      {"info /no/such/file.inv3", "/no/such/file.inv3"},
+      {"info " + garbage, garbage},
+      {"surface " + sample + " --iso banana --out " + tmp("x.stl"), "--iso"},
+      {"surface " + sample + " --iso 1e9 --out " + tmp("x.stl"), "--iso"},
+      {"surface " + sample + " --out " + tmp("x.xyz"), ".xyz"},
+      {"surface " + sample, "--out"},
+      {"surface " + sample + " --out " + tmp("x.stl") + " --simplify 0", "--simplify"},
+      {"surface " + sample + " --out /no/such/folder/x.stl", "/no/such/folder/x.stl"},
+      {"surface " + sample + " --bogus", "--bogus"},
+      {"frobnicate", "frobnicate"},
+  };
+  for (const Case& c : cases) {
+    const Result r = run(c.args);
+    EXPECT_NE(r.code, 0) << c.args;
+    EXPECT_LT(r.code, 128) << c.args << " crashed";
+    EXPECT_EQ(line_count(r.out), 1u) << c.args << "\n" << r.out;
+    EXPECT_NE(r.out.find(c.must_contain), std::string::npos) << c.args << "\n" << r.out;
+  }
+}
