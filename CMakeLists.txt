@@ -30,6 +30,7 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(GDCM REQUIRED)
 find_package(meshoptimizer REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
+find_package(embree 3 REQUIRED)
 find_path(TINYGLTF_INCLUDE_DIR tiny_gltf.h PATHS /usr/include REQUIRED)
 find_path(STB_INCLUDE_DIR stb_image.h PATH_SUFFIXES stb REQUIRED)
 

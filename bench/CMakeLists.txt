@@ -11,3 +11,7 @@ if(VTK_FOUND)
   set_target_properties(og_bench_surface PROPERTIES CXX_STANDARD 17)
 endif()
 
+# Ray picking on the sample skull: og::Picker against raw Embree on the same mesh and rays.
+add_executable(og_bench_pick bench_pick.cpp)
+target_link_libraries(og_bench_pick PRIVATE og_engine og_warnings benchmark::benchmark embree)
+

@@ -6,5 +6,5 @@ target_include_directories(og_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_include_directories(og_engine SYSTEM PRIVATE ${GDCM_INCLUDE_DIRS} ${TINYGLTF_INCLUDE_DIR} ${STB_INCLUDE_DIR})
 target_link_libraries(og_engine
   PUBLIC Eigen3::Eigen Threads::Threads
-  PRIVATE og_warnings ZLIB::ZLIB gdcmMSFF meshoptimizer::meshoptimizer nlohmann_json::nlohmann_json)
+  PRIVATE og_warnings ZLIB::ZLIB gdcmMSFF meshoptimizer::meshoptimizer nlohmann_json::nlohmann_json embree)
 
