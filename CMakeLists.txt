@@ -34,6 +34,19 @@ find_package(embree 3 REQUIRED)
 find_path(TINYGLTF_INCLUDE_DIR tiny_gltf.h PATHS /usr/include REQUIRED)
 find_path(STB_INCLUDE_DIR stb_image.h PATH_SUFFIXES stb REQUIRED)
 
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(EPOXY REQUIRED IMPORTED_TARGET epoxy)
+find_package(glfw3 3.3 REQUIRED)
+# Dear ImGui from Debian's libimgui-dev (the core as a static library); its GLFW and OpenGL3
+# backends are compiled from the sources the package ships, with GL through libepoxy.
+set(OG_IMGUI_BACKENDS /usr/share/doc/libimgui-dev/examples/backends)
+add_library(og_imgui STATIC ${OG_IMGUI_BACKENDS}/imgui_impl_opengl3.cpp ${OG_IMGUI_BACKENDS}/imgui_impl_glfw.cpp)
+target_include_directories(og_imgui SYSTEM PUBLIC /usr/include/imgui /usr/include/imgui/backends)
+target_compile_definitions(og_imgui PUBLIC IMGUI_IMPL_OPENGL_LOADER_CUSTOM)
+target_compile_options(og_imgui PRIVATE -include epoxy/gl.h -w)
+pkg_check_modules(IMGUI REQUIRED IMPORTED_TARGET imgui)
+target_link_libraries(og_imgui PUBLIC PkgConfig::IMGUI PkgConfig::EPOXY glfw)
+
 add_subdirectory(engine)
 add_subdirectory(planning)
 add_subdirectory(nhp)

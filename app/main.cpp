@@ -19,6 +19,8 @@
 #include "engine/paths.h"
 #include "engine/volume.h"
 #include "engine/volume_io.h"
+#include "engine/window.h"
+#include "gui.h"
 
 namespace {
 
@@ -29,8 +31,11 @@ using Clock = std::chrono::steady_clock;
 const char* kUsage = R"(OrthoGuide )" OG_VERSION R"( - orthognathic surgery planning, natural head position, navigation
 
 usage:
-  orthoguide                       the sample job: bone surface of the bundled sample case
-  orthoguide sample-job            the same
+  orthoguide [<volume>]            open the window on a case (default: the bundled sample case);
+                                   with no display, render the three modes to PNG and say where
+  orthoguide snapshot [--volume V] --mode plan|nhp|navigate [--view frontal|posterior|lateral-left|
+                     lateral-right|top|bottom] [--size WxH] [--scale S] [--help-overlay] --out FILE.png
+  orthoguide sample-job            bone surface of the sample case to STL and glTF (no GUI)
   orthoguide info <volume> [--json] [--series UID] [--show-identifiers]
   orthoguide surface <volume> --out FILE [--iso HU|bone|skin] [--simplify RATIO] [--largest]
                      [--smooth N] [--no-pad] [--threads N] [--series UID] [--json]
@@ -191,6 +196,68 @@ int cmd_surface(int argc, char** argv) {
   return run_surface(a.positional[0], a, *out);
 }
 
+bool parse_size(const std::string& s, int& w, int& h) {
+  const size_t x = s.find('x');
+  if (x == std::string::npos) return false;
+  try {
+    size_t a = 0, b = 0;
+    w = std::stoi(s.substr(0, x), &a);
+    h = std::stoi(s.substr(x + 1), &b);
+    return a == x && b == s.size() - x - 1 && w >= 320 && h >= 240 && w <= 8192 && h <= 8192;
+  } catch (const std::exception&) {
+    return false;
+  }
+}
+
+int cmd_snapshot(int argc, char** argv) {
+  const Args a = og::cli::parse(argc, argv, 2, {"help-overlay"}, {"volume", "mode", "view", "size", "scale", "out"});
+  if (!a.positional.empty()) throw UsageError("unexpected argument '" + a.positional[0] + "'");
+  og::app::SnapshotOptions o;
+  o.volume = a.value("volume").value_or(og::sample_case_path());
+  const std::string mode = a.value("mode").value_or("plan");
+  if (!og::app::parse_mode(mode, o.mode)) throw UsageError("--mode must be plan, nhp or navigate, got '" + mode + "'");
+  const std::string view = a.value("view").value_or("frontal");
+  if (!og::parse_standard_view(view.c_str(), o.view))
+    throw UsageError("--view must be frontal, posterior, lateral-left, lateral-right, top or bottom, got '" + view + "'");
+  if (auto sz = a.value("size"); sz && !parse_size(*sz, o.width, o.height))
+    throw UsageError("--size must be WIDTHxHEIGHT between 320x240 and 8192x8192, got '" + *sz + "'");
+  if (auto sc = a.number("scale", 0.5, 3.0)) o.scale = float(*sc);
+  o.show_help = a.flag("help-overlay");
+  const auto out = a.value("out");
+  if (!out || out->empty()) throw UsageError("needs --out FILE.png");
+  o.out = *out;
+  if (!std::filesystem::exists(o.volume)) throw og::IoError(o.volume, "no such file or folder");
+  og::app::snapshot(o);
+  std::cout << "snapshot: " << o.out << " (" << mode << ", " << view << ", " << o.width << "x" << o.height << ")\n";
+  return 0;
+}
+
+// No display: the three modes of `volume`, rendered headless to PNG.
+int render_modes_headless(const std::string& volume) {
+  const std::filesystem::path out_dir = std::filesystem::absolute("orthoguide-out");
+  std::filesystem::create_directories(out_dir);
+  std::vector<og::app::SnapshotOptions> list;
+  for (og::app::Mode m : {og::app::Mode::Plan, og::app::Mode::Nhp, og::app::Mode::Navigate}) {
+    og::app::SnapshotOptions o;
+    o.volume = volume;
+    o.mode = m;
+    o.out = (out_dir / (std::string(og::app::mode_name(m)) + ".png")).string();
+    list.push_back(o);
+  }
+  std::cout << "No display: rendering the three modes of " << volume << " headless.\n";
+  og::app::snapshots(list);
+  for (const auto& o : list) std::cout << "  " << og::app::mode_name(o.mode) << ": " << o.out << "\n";
+  return 0;
+}
+
+int cmd_open(const std::string& volume) {
+  if (!std::filesystem::exists(volume))
+    throw og::IoError(volume, volume == og::sample_case_path() ? "sample case not found (run tools/fetch-sample.sh)"
+                                                               : "no such file or folder");
+  if (!og::gfx::Window::display_available()) return render_modes_headless(volume);
+  return og::app::run_window(volume);
+}
+
 // The sample job without a GUI: info and the bone surface of the sample case.
 int cmd_sample_job() {
   const std::string sample = og::sample_case_path();
@@ -217,7 +284,8 @@ int cmd_sample_job() {
 int main(int argc, char** argv) {
   const std::string cmd = argc > 1 ? argv[1] : "";
   try {
-    if (cmd.empty()) return cmd_sample_job();
+    if (cmd.empty()) return cmd_open(og::sample_case_path());
+    if (cmd == "snapshot") return cmd_snapshot(argc, argv);
     if (cmd == "sample-job") return cmd_sample_job();
     if (cmd == "help" || cmd == "--help" || cmd == "-h") {
       std::cout << kUsage;
@@ -229,6 +297,7 @@ int main(int argc, char** argv) {
     }
     if (cmd == "info") return cmd_info(argc, argv);
     if (cmd == "surface") return cmd_surface(argc, argv);
+    if (cmd.rfind("-", 0) != 0 && argc == 2 && std::filesystem::exists(cmd)) return cmd_open(cmd);
     throw UsageError("unknown command '" + cmd + "' (try: orthoguide help)");
   } catch (const UsageError& e) {
     std::cerr << "orthoguide" << (cmd.empty() ? "" : " " + cmd) << ": " << e.what() << "\n";

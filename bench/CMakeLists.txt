@@ -15,3 +15,6 @@ endif()
 add_executable(og_bench_pick bench_pick.cpp)
 target_link_libraries(og_bench_pick PRIVATE og_engine og_warnings benchmark::benchmark embree)
 
+# Frame time of the renderer and of a whole UI frame (headless EGL; llvmpipe without a GPU).
+add_executable(og_bench_frame bench_frame.cpp)
+target_link_libraries(og_bench_frame PRIVATE og_app og_engine og_warnings benchmark::benchmark PkgConfig::EPOXY)

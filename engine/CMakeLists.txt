@@ -8,3 +8,8 @@ target_link_libraries(og_engine
   PUBLIC Eigen3::Eigen Threads::Threads
   PRIVATE og_warnings ZLIB::ZLIB gdcmMSFF meshoptimizer::meshoptimizer nlohmann_json::nlohmann_json embree)
 
+# og_render: the OpenGL renderer and the two platform backends (EGL headless, GLFW window).
+# GL entry points through libepoxy, usable under both.
+file(GLOB OG_RENDER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/render/*.cpp)
+add_library(og_render STATIC ${OG_RENDER_SOURCES})
+target_link_libraries(og_render PUBLIC og_engine PRIVATE og_warnings PkgConfig::EPOXY glfw og_imgui)

@@ -1,0 +1,143 @@
+#include "gui.h"
+
+#include <imgui.h>
+#include <imgui_impl_opengl3.h>
+
+#include <chrono>
+#include <epoxy/gl.h>
+#include <stdexcept>
+#include <thread>
+
+#include "engine/gl_context.h"
+#include "engine/image.h"
+#include "engine/renderer.h"
+#include "engine/window.h"
+#include "session.h"
+#include "ui_theme.h"
+
+namespace og::app {
+namespace {
+
+// ImGui context + OpenGL3 renderer backend, torn down in reverse.
+struct ImGuiScope {
+  explicit ImGuiScope(float scale) {
+    IMGUI_CHECKVERSION();
+    ImGui::CreateContext();
+    ImGui::GetIO().IniFilename = nullptr;  // the layout is fixed; nothing to remember
+    apply_theme(scale);
+    if (!ImGui_ImplOpenGL3_Init("#version 330 core")) throw std::runtime_error("ImGui OpenGL3 backend failed to start");
+  }
+  ~ImGuiScope() {
+    ImGui_ImplOpenGL3_Shutdown();
+    ImGui::DestroyContext();
+  }
+  // Rebuilds the fonts when the UI scale changed (outside a frame).
+  void rescale(float& applied, float wanted) {
+    if (applied == wanted) return;
+    ImGui_ImplOpenGL3_DestroyFontsTexture();
+    apply_theme(wanted);
+    ImGui_ImplOpenGL3_CreateFontsTexture();
+    applied = wanted;
+  }
+};
+
+}  // namespace
+
+int run_window(const std::string& case_path) {
+  gfx::Window window(1600, 1000, "OrthoGuide");
+  float scale = window.content_scale();
+  ImGuiScope imgui(scale);
+  window.imgui_init();
+  {
+    Session session;
+    session.state().ui.scale = scale;
+    session.open_case(case_path);
+    while (!window.should_close() && !session.state().quit_requested) {
+      window.poll_events(session.busy() ? 0.0 : 0.02);
+      imgui.rescale(scale, session.state().ui.scale);
+      ImGui_ImplOpenGL3_NewFrame();
+      window.imgui_new_frame();
+      ImGui::NewFrame();
+      session.frame();
+      ImGui::Render();
+      int fw = 0, fh = 0;
+      window.framebuffer_size(fw, fh);
+      glBindFramebuffer(GL_FRAMEBUFFER, 0);
+      glViewport(0, 0, fw, fh);
+      glClearColor(0, 0, 0, 1);
+      glClear(GL_COLOR_BUFFER_BIT);
+      ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
+      window.swap_buffers();
+    }
+  }
+  window.imgui_shutdown();
+  return 0;
+}
+
+struct HeadlessUi::Impl {
+  gfx::HeadlessContext context;  // first: everything below needs it current
+  float scale;
+  ImGuiScope imgui;
+  gfx::RenderTarget target;
+  explicit Impl(float s) : scale(s), imgui(s) {}
+};
+
+HeadlessUi::HeadlessUi(float scale) : impl_(std::make_unique<Impl>(scale)) {}
+HeadlessUi::~HeadlessUi() = default;
+
+void HeadlessUi::rescale(float scale) { impl_->imgui.rescale(impl_->scale, scale); }
+
+void HeadlessUi::frame(Session& session, int width, int height) {
+  ImGuiIO& io = ImGui::GetIO();
+  io.DisplaySize = ImVec2(float(width), float(height));
+  io.DisplayFramebufferScale = ImVec2(1, 1);
+  io.DeltaTime = 1.0f / 60.0f;  // a fixed step keeps snapshots deterministic
+  rescale(session.state().ui.scale);
+  ImGui_ImplOpenGL3_NewFrame();
+  ImGui::NewFrame();
+  session.frame();
+  ImGui::Render();
+  impl_->target.resize(width, height);
+}
+
+Image HeadlessUi::capture() {
+  impl_->target.bind();
+  glClearColor(0, 0, 0, 1);
+  glClear(GL_COLOR_BUFFER_BIT);
+  ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
+  glFinish();
+  return impl_->target.read();
+}
+
+void snapshots(const std::vector<SnapshotOptions>& list) {
+  if (list.empty()) return;
+  HeadlessUi ui(list.front().scale);
+  Session session;
+  session.state().ui.scale = list.front().scale;
+  session.open_case(list.front().volume);
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::minutes(5);
+  while (session.busy()) {
+    ui.frame(session, list.front().width, list.front().height);
+    if (std::chrono::steady_clock::now() > deadline) throw std::runtime_error("timed out loading " + list.front().volume);
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  if (!session.state().case_data.error.empty()) throw std::runtime_error(session.state().case_data.error);
+  for (const SnapshotOptions& o : list) {
+    if (o.volume != list.front().volume) throw std::invalid_argument("snapshots of one run must share the volume");
+    session.state().ui.scale = o.scale;
+    session.state().mode = o.mode;
+    session.state().ui.show_help = o.show_help;
+    // Two frames for ImGui to settle the layout, a view change once the 3D target has its size,
+    // then the frame that is captured.
+    ui.frame(session, o.width, o.height);
+    ui.frame(session, o.width, o.height);
+    session.set_standard_view(o.view);
+    ui.frame(session, o.width, o.height);
+    ui.frame(session, o.width, o.height);
+    write_png(ui.capture(), o.out);
+  }
+}
+
+void snapshot(const SnapshotOptions& options) { snapshots({options}); }
+
+}  // namespace og::app

@@ -1,0 +1,53 @@
+#pragma once
+// The two ways the UI runs: in a window (GLFW), or headless (EGL) rendering frames to PNG.
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "app_state.h"
+#include "engine/image.h"
+
+namespace og::app {
+
+class Session;
+
+/// The UI without a display: an EGL context and Dear ImGui, driven one frame at a time with a
+/// fixed time step. Create it before any Session (the session needs its OpenGL context).
+class HeadlessUi {
+ public:
+  explicit HeadlessUi(float scale = 1.0f);
+  ~HeadlessUi();
+  HeadlessUi(const HeadlessUi&) = delete;
+  HeadlessUi& operator=(const HeadlessUi&) = delete;
+  /// Builds one frame of `session` at width x height.
+  void frame(Session& session, int width, int height);
+  /// Renders the last frame (ImGui included) offscreen and reads it back.
+  Image capture();
+  /// Rebuilds fonts for a new UI scale (between frames).
+  void rescale(float scale);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// Opens the window on `case_path` and runs until closed. Returns the exit code.
+int run_window(const std::string& case_path);
+
+struct SnapshotOptions {
+  std::string volume;               ///< case to open
+  Mode mode = Mode::Plan;
+  StandardView view = StandardView::Frontal;
+  int width = 1600, height = 1000;
+  float scale = 1.0f;
+  bool show_help = false;
+  std::string out;                  ///< PNG path
+};
+
+/// Renders the full UI (ImGui included) headless through EGL, deterministically: the case is
+/// loaded and its surface extracted before the frame is captured. Throws on failure.
+void snapshot(const SnapshotOptions& options);
+/// The same for several snapshots of one case (loaded once).
+void snapshots(const std::vector<SnapshotOptions>& list);
+
+}  // namespace og::app

@@ -1,0 +1,210 @@
+#include "session.h"
+
+#include <imgui.h>
+
+#include <chrono>
+
+#include "engine/error.h"
+#include "engine/isosurface.h"
+#include "engine/mesh_ops.h"
+#include "engine/volume_io.h"
+
+namespace og::app {
+
+const char* mode_name(Mode m) {
+  switch (m) {
+    case Mode::Plan: return "plan";
+    case Mode::Nhp: return "nhp";
+    case Mode::Navigate: return "navigate";
+  }
+  return "plan";
+}
+
+bool parse_mode(const std::string& s, Mode& out) {
+  for (Mode m : {Mode::Plan, Mode::Nhp, Mode::Navigate})
+    if (s == mode_name(m)) {
+      out = m;
+      return true;
+    }
+  return false;
+}
+
+Session::Session() {
+  const SliceAxis axes[3] = {SliceAxis::Axial, SliceAxis::Coronal, SliceAxis::Sagittal};
+  for (int i = 0; i < 3; ++i) state_.view.slices[size_t(i)].axis = axes[i];
+}
+
+Session::~Session() {
+  if (state_.job.progress) state_.job.progress->cancel = true;
+  if (worker_.joinable()) worker_.join();
+}
+
+void Session::post(std::function<void()> fn) {
+  std::lock_guard<std::mutex> lock(queue_mutex_);
+  queue_.push_back(std::move(fn));
+}
+
+void Session::drain() {
+  std::vector<std::function<void()>> q;
+  {
+    std::lock_guard<std::mutex> lock(queue_mutex_);
+    q.swap(queue_);
+  }
+  for (auto& fn : q) fn();
+}
+
+bool Session::busy() const {
+  std::lock_guard<std::mutex> lock(queue_mutex_);
+  return state_.job.running() || !queue_.empty();
+}
+
+void Session::start_job(const std::string& label, std::function<void(Progress&)> work) {
+  if (state_.job.progress) state_.job.progress->cancel = true;
+  if (worker_.joinable()) worker_.join();
+  drain();  // results of the cancelled job, if any, are applied or dropped now
+  auto progress = std::make_shared<Progress>();
+  state_.job.label = label;
+  state_.job.progress = progress;
+  worker_ = std::thread([this, progress, work = std::move(work)] {
+    std::string error;
+    try {
+      work(*progress);
+    } catch (const Cancelled&) {
+    } catch (const std::exception& e) {
+      error = e.what();
+    }
+    post([this, error, progress] {
+      if (state_.job.progress == progress) state_.job = {};
+      if (!error.empty()) state_.case_data.error = error;
+    });
+  });
+}
+
+void Session::extract_on_worker(const std::shared_ptr<const Volume>& volume, float iso, Progress& progress) {
+  IsoSurfaceOptions opt;
+  opt.iso = iso;
+  opt.progress = &progress;
+  const auto t0 = std::chrono::steady_clock::now();
+  auto mesh = std::make_shared<const Mesh>(extract_isosurface(*volume, opt));
+  SurfaceStats st;
+  st.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const MeshTopology topo = mesh_topology(*mesh);
+  st.triangles = mesh->triangle_count();
+  st.vertices = mesh->vertex_count();
+  st.components = topo.components;
+  st.watertight = topo.watertight();
+  st.area_mm2 = mesh_area_mm2(*mesh);
+  st.volume_mm3 = mesh_signed_volume_mm3(*mesh);
+  post([this, mesh, iso, st] { apply_bone(mesh, iso, st); });
+  // A lighter copy for drawing while the view moves (software OpenGL draws 5x fewer triangles
+  // faster); picking always uses the full surface.
+  if (mesh->triangle_count() > 200000 && !progress.cancel) {
+    post([this] {
+      if (state_.job.running()) state_.job.label = "Preparing a light copy for moving the view";
+    });
+    auto lod = std::make_shared<const Mesh>(simplify(*mesh, 0.2f));
+    post([this, mesh, lod] { apply_bone_lod(mesh, lod); });
+  }
+}
+
+void Session::open_case(const std::string& path) {
+  state_.case_data = {};
+  state_.case_data.path = path;
+  state_.view.cursor_mm.reset();
+  state_.view.last_pick.reset();
+  state_.view.camera_initialised = false;
+  const float iso = kIsoBoneHU;
+  start_job("Loading " + path, [this, path, iso](Progress& progress) {
+    auto volume = std::make_shared<const Volume>(read_volume(path));
+    post([this, volume] { apply_volume(volume); });
+    extract_on_worker(volume, iso, progress);
+  });
+}
+
+void Session::extract_surface(float iso_hu) {
+  auto volume = state_.case_data.volume;
+  if (!volume) return;
+  start_job("Extracting surface", [this, volume, iso_hu](Progress& progress) {
+    extract_on_worker(volume, iso_hu, progress);
+  });
+}
+
+void Session::apply_volume(std::shared_ptr<const Volume> v) {
+  state_.case_data.volume = v;
+  renderer_.set_volume(*v);
+  ++volume_generation_;
+  // Slices through the volume centre, bone window.
+  const Eigen::Vector3f c = v->position_mm(0.5 * (v->dims[0] - 1), 0.5 * (v->dims[1] - 1), 0.5 * (v->dims[2] - 1)).cast<float>();
+  const WindowLevel wl = kWindowPresets[size_t(state_.view.window_preset)];
+  float extent = 0;
+  for (int a = 0; a < 3; ++a) extent = std::max(extent, float(v->dims[size_t(a)] * v->spacing_mm[a]));
+  for (auto& s : state_.view.slices) {
+    s.center_mm = c;
+    s.height_mm = extent * 1.02f;
+    s.window_hu = wl.window_hu;
+    s.level_hu = wl.level_hu;
+  }
+  state_.view.cursor_mm = c;
+}
+
+void Session::apply_bone(std::shared_ptr<const Mesh> m, float iso, SurfaceStats stats) {
+  state_.case_data.bone = m;
+  state_.case_data.bone_stats = stats;
+  state_.ui.iso_field_hu = iso;
+  state_.case_data.bone_iso_hu = iso;
+  if (bone_gpu_ >= 0) renderer_.release(bone_gpu_);
+  if (bone_lod_gpu_ >= 0) renderer_.release(bone_lod_gpu_);
+  bone_lod_gpu_ = -1;
+  bone_gpu_ = renderer_.upload(*m);
+  if (bone_pick_ >= 0) picker_.update_mesh(bone_pick_, *m);
+  else bone_pick_ = picker_.add_mesh(*m);
+  if (!state_.view.camera_initialised) init_camera();
+}
+
+void Session::apply_bone_lod(const std::shared_ptr<const Mesh>& full, const std::shared_ptr<const Mesh>& lod) {
+  if (state_.case_data.bone != full) return;  // a newer surface replaced it meanwhile
+  if (bone_lod_gpu_ >= 0) renderer_.release(bone_lod_gpu_);
+  bone_lod_gpu_ = renderer_.upload(*lod);
+}
+
+void Session::init_camera() {
+  state_.view.camera = Camera{};
+  state_.view.camera.set_view(StandardView::Frontal);
+  fit_view();
+  state_.view.camera_initialised = true;
+}
+
+void Session::fit_view() {
+  if (bone_gpu_ < 0) return;
+  const float aspect = view3d_.width() > 1 ? float(view3d_.width()) / float(view3d_.height()) : 1.4f;
+  state_.view.camera.fit(renderer_.bounds(bone_gpu_), aspect);
+}
+
+void Session::set_standard_view(StandardView v) {
+  state_.view.camera.set_view(v);
+  fit_view();
+}
+
+void Session::set_cursor(const Eigen::Vector3f& p_mm) {
+  state_.view.cursor_mm = p_mm;
+  for (auto& s : state_.view.slices) s.center_mm = p_mm;
+}
+
+void Session::frame() {
+  drain();
+  ++state_.frame;
+  const ImGuiIO& io = ImGui::GetIO();
+  const float W = io.DisplaySize.x, H = io.DisplaySize.y, s = state_.ui.scale;
+  const float top_h = 72 * s, status_h = 40 * s, side_w = std::min(380 * s, 0.32f * W);
+  const float slice_w = state_.ui.show_slices ? std::min(320 * s, 0.25f * W) : 0.0f;
+  handle_shortcuts();
+  draw_top_bar(0, 0, W, top_h);
+  draw_side_panel(0, top_h, side_w, H - top_h - status_h);
+  draw_view3d(side_w, top_h, W - side_w - slice_w, H - top_h - status_h);
+  if (slice_w > 0) draw_slices(W - slice_w, top_h, slice_w, H - top_h - status_h);
+  draw_status_bar(0, H - status_h, W, status_h);
+  if (state_.job.running()) draw_job_overlay(side_w, top_h, W - side_w - slice_w, H - top_h - status_h);
+  if (state_.ui.show_help) draw_help();
+}
+
+}  // namespace og::app

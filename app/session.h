@@ -1,0 +1,86 @@
+#pragma once
+// One open case in the window: state, GPU resources, the picker and background jobs. Lives on the
+// UI thread; jobs run on a worker and hand their results back through a run queue that the UI
+// thread drains at the start of each frame (no UI state is touched from another thread).
+#include <functional>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+#include "app_state.h"
+#include "engine/renderer.h"
+
+namespace og::app {
+
+class Session {
+ public:
+  Session();  ///< needs a current OpenGL context
+  ~Session();
+  Session(const Session&) = delete;
+  Session& operator=(const Session&) = delete;
+
+  /// Starts loading `path` and extracting its bone surface on the worker thread.
+  void open_case(const std::string& path);
+  /// Re-extracts the bone surface at a new threshold (worker thread).
+  void extract_surface(float iso_hu);
+  /// Whether a background job is still running or has results not yet applied.
+  bool busy() const;
+
+  /// Builds one frame of UI (between ImGui::NewFrame and ImGui::Render); renders the 3D and slice
+  /// views into their targets along the way.
+  void frame();
+
+  AppState& state() { return state_; }
+  gfx::Renderer& renderer() { return renderer_; }
+  /// Camera: a standard view fitted to the bone, or a fit keeping the direction.
+  void set_standard_view(StandardView v);
+  void fit_view();
+  /// Frames built so far (the UI-responsiveness test counts them while a job runs).
+  int frames() const { return state_.frame; }
+
+ private:
+  void post(std::function<void()> fn);   // from the worker: run on the UI thread
+  void drain();
+  void start_job(const std::string& label, std::function<void(Progress&)> work);
+  void extract_on_worker(const std::shared_ptr<const Volume>& volume, float iso, Progress& progress);
+  void apply_volume(std::shared_ptr<const Volume> v);
+  void apply_bone(std::shared_ptr<const Mesh> m, float iso, SurfaceStats stats);
+  void apply_bone_lod(const std::shared_ptr<const Mesh>& full, const std::shared_ptr<const Mesh>& lod);
+  void init_camera();
+
+  AppState state_;
+  gfx::Renderer renderer_;
+  Picker picker_;
+  gfx::MeshId bone_gpu_ = -1;
+  gfx::MeshId bone_lod_gpu_ = -1;  // the surface simplified to ~20 %, drawn while the camera moves
+  int bone_pick_ = -1;
+  gfx::RenderTarget view3d_;
+  std::array<gfx::RenderTarget, 3> slice_targets_;
+  // What each target last showed: it is redrawn only when this changes (an idle cart should not
+  // spend its CPU redrawing the same pictures).
+  std::string view3d_key_;
+  std::vector<gfx::ProjectedLabel> view3d_labels_;
+  std::array<std::string, 3> slice_keys_;
+  int volume_generation_ = 0;  // bumped when a new volume is uploaded
+
+  mutable std::mutex queue_mutex_;
+  std::vector<std::function<void()>> queue_;
+  std::thread worker_;
+  bool worker_running_ = false;
+
+  // One file each (ui_*.cpp): the parts of the frame.
+  void draw_top_bar(float x, float y, float w, float h);
+  void draw_side_panel(float x, float y, float w, float h);
+  void draw_plan_panel();
+  void draw_nhp_panel();
+  void draw_navigate_panel();
+  void draw_view3d(float x, float y, float w, float h);
+  void draw_slices(float x, float y, float w, float h);
+  void draw_status_bar(float x, float y, float w, float h);
+  void draw_job_overlay(float x, float y, float w, float h);
+  void draw_help();
+  void handle_shortcuts();
+  void set_cursor(const Eigen::Vector3f& p_mm);
+};
+
+}  // namespace og::app

@@ -1,0 +1,189 @@
+// The frame around the views: mode switcher, status bar, job progress, help overlay, shortcuts.
+#include <imgui.h>
+
+#include <cstdio>
+#include <filesystem>
+
+#include "keys.h"
+#include "session.h"
+#include "ui_theme.h"
+
+namespace og::app {
+namespace {
+
+constexpr ImGuiWindowFlags kPanel = ImGuiWindowFlags_NoTitleBar | ImGuiWindowFlags_NoResize | ImGuiWindowFlags_NoMove |
+                                    ImGuiWindowFlags_NoCollapse | ImGuiWindowFlags_NoSavedSettings |
+                                    ImGuiWindowFlags_NoBringToFrontOnFocus;
+
+struct Shortcut {
+  const char* keys;
+  const char* action;
+};
+constexpr Shortcut kShortcuts[] = {
+    {"1 / 2 / 3", "Plan / NHP / Navigate mode"},
+    {"F", "frontal view"},
+    {"L / R", "lateral left / right view"},
+    {"T / B", "top / bottom view"},
+    {"P", "posterior view"},
+    {"Home or 0", "fit the skull in the view"},
+    {"+ / -", "zoom in / out"},
+    {"arrows", "orbit; with Shift: pan"},
+    {"W", "next slice window (bone, soft tissue, brain, wide)"},
+    {"S", "show / hide the slice views"},
+    {"Ctrl + and Ctrl -", "UI scale"},
+    {"H or F1", "this help"},
+    {"Esc", "close help"},
+    {"Ctrl Q", "quit"},
+    {"mouse", "left drag orbit, right or middle drag pan, wheel zoom, click to pick"},
+    {"touch", "one finger orbits; on-screen buttons zoom and pan"},
+};
+
+bool pressed(int key) { return ImGui::IsKeyPressed(key, false); }
+bool pressed_repeat(int key) { return ImGui::IsKeyPressed(key, true); }
+
+}  // namespace
+
+void Session::handle_shortcuts() {
+  const ImGuiIO& io = ImGui::GetIO();
+  if (io.WantTextInput) return;  // typing into a field
+  const bool ctrl = io.KeyCtrl, shift = io.KeyShift;
+  if (ctrl && pressed('Q')) state_.quit_requested = true;
+  if (ctrl && (pressed(keys::kEqual) || pressed(keys::kKpAdd))) state_.ui.scale = std::min(2.5f, state_.ui.scale + 0.25f);
+  if (ctrl && (pressed(keys::kMinus) || pressed(keys::kKpSubtract))) state_.ui.scale = std::max(0.75f, state_.ui.scale - 0.25f);
+  if (ctrl) return;
+  if (pressed('1')) state_.mode = Mode::Plan;
+  if (pressed('2')) state_.mode = Mode::Nhp;
+  if (pressed('3')) state_.mode = Mode::Navigate;
+  if (pressed('H') || pressed(keys::kF1)) state_.ui.show_help = !state_.ui.show_help;
+  if (pressed(keys::kEscape)) state_.ui.show_help = false;
+  if (pressed('S')) state_.ui.show_slices = !state_.ui.show_slices;
+  if (pressed('W')) {
+    state_.view.window_preset = (state_.view.window_preset + 1) % int(std::size(kWindowPresets));
+    const WindowLevel& wl = kWindowPresets[size_t(state_.view.window_preset)];
+    for (auto& s : state_.view.slices) {
+      s.window_hu = wl.window_hu;
+      s.level_hu = wl.level_hu;
+    }
+  }
+  if (!state_.case_data.bone) return;
+  if (pressed('F')) set_standard_view(StandardView::Frontal);
+  if (pressed('L')) set_standard_view(StandardView::LateralLeft);
+  if (pressed('R')) set_standard_view(StandardView::LateralRight);
+  if (pressed('T')) set_standard_view(StandardView::Top);
+  if (pressed('B')) set_standard_view(StandardView::Bottom);
+  if (pressed('P')) set_standard_view(StandardView::Posterior);
+  if (pressed(keys::kHome) || pressed('0')) fit_view();
+  if (pressed_repeat(keys::kEqual) || pressed_repeat(keys::kKpAdd)) state_.view.camera.zoom(0.85f);
+  if (pressed_repeat(keys::kMinus) || pressed_repeat(keys::kKpSubtract)) state_.view.camera.zoom(1.0f / 0.85f);
+  const float step = 30.0f;
+  const float dx = pressed_repeat(keys::kRight) ? step : pressed_repeat(keys::kLeft) ? -step : 0.0f;
+  const float dy = pressed_repeat(keys::kDown) ? step : pressed_repeat(keys::kUp) ? -step : 0.0f;
+  if (dx != 0 || dy != 0) {
+    if (shift) state_.view.camera.pan(dx, dy, float(std::max(1, view3d_.height())));
+    else state_.view.camera.orbit(dx, dy, 0.3f);
+  }
+}
+
+void Session::draw_top_bar(float x, float y, float w, float h) {
+  ImGui::SetNextWindowPos(ImVec2(x, y));
+  ImGui::SetNextWindowSize(ImVec2(w, h));
+  ImGui::PushStyleColor(ImGuiCol_WindowBg, ImVec4(0.06f, 0.07f, 0.09f, 1.0f));
+  if (ImGui::Begin("##topbar", nullptr, kPanel)) {
+    const float s = state_.ui.scale, bh = h - 2 * ImGui::GetStyle().WindowPadding.y;
+    if (big_font()) ImGui::PushFont(static_cast<ImFont*>(big_font()));
+    ImGui::SetCursorPosY((h - ImGui::GetTextLineHeight()) * 0.5f);
+    ImGui::TextUnformatted("OrthoGuide");
+    if (big_font()) ImGui::PopFont();
+    ImGui::SameLine(0, 40 * s);
+    const struct {
+      Mode mode;
+      const char* label;
+    } modes[] = {{Mode::Plan, "Plan  [1]"}, {Mode::Nhp, "NHP  [2]"}, {Mode::Navigate, "Navigate  [3]"}};
+    ImGui::SetCursorPosY(ImGui::GetStyle().WindowPadding.y);
+    for (const auto& m : modes) {
+      const bool active = state_.mode == m.mode;
+      ImGui::PushStyleColor(ImGuiCol_Button, active ? ImVec4(0.18f, 0.46f, 0.72f, 1.0f) : ImVec4(0.17f, 0.20f, 0.25f, 1.0f));
+      if (ImGui::Button(m.label, ImVec2(170 * s, bh))) state_.mode = m.mode;
+      ImGui::PopStyleColor();
+      ImGui::SameLine();
+    }
+    const float right_w = 3 * (64 * s) + 2 * ImGui::GetStyle().ItemSpacing.x;
+    ImGui::SameLine(w - right_w - ImGui::GetStyle().WindowPadding.x);
+    if (ImGui::Button("A-", ImVec2(64 * s, bh))) state_.ui.scale = std::max(0.75f, state_.ui.scale - 0.25f);
+    ImGui::SameLine();
+    if (ImGui::Button("A+", ImVec2(64 * s, bh))) state_.ui.scale = std::min(2.5f, state_.ui.scale + 0.25f);
+    ImGui::SameLine();
+    if (ImGui::Button("?", ImVec2(64 * s, bh))) state_.ui.show_help = !state_.ui.show_help;
+  }
+  ImGui::End();
+  ImGui::PopStyleColor();
+}
+
+void Session::draw_status_bar(float x, float y, float w, float h) {
+  ImGui::SetNextWindowPos(ImVec2(x, y));
+  ImGui::SetNextWindowSize(ImVec2(w, h));
+  ImGui::PushStyleVar(ImGuiStyleVar_WindowPadding, ImVec2(12 * state_.ui.scale, 6 * state_.ui.scale));
+  ImGui::PushStyleColor(ImGuiCol_WindowBg, ImVec4(0.06f, 0.07f, 0.09f, 1.0f));
+  if (ImGui::Begin("##status", nullptr, kPanel)) {
+    const CaseData& c = state_.case_data;
+    const std::string name = c.path.empty() ? "no case" : std::filesystem::path(c.path).filename().string();
+    ImGui::Text("Case: %s", name.c_str());
+    ImGui::SameLine(0, 30 * state_.ui.scale);
+    ImGui::TextUnformatted("Units: mm");
+    ImGui::SameLine(0, 30 * state_.ui.scale);
+    ImGui::TextUnformatted("Frame: CT (patient LPS)");
+    ImGui::SameLine(0, 30 * state_.ui.scale);
+    ImGui::TextDisabled("Tracker: not available in this build");
+    if (!c.error.empty()) {
+      ImGui::SameLine(0, 30 * state_.ui.scale);
+      ImGui::TextColored(ImVec4(1.0f, 0.45f, 0.4f, 1.0f), "Error: %s", c.error.c_str());
+    } else if (!state_.status_message.empty()) {
+      ImGui::SameLine(0, 30 * state_.ui.scale);
+      ImGui::TextUnformatted(state_.status_message.c_str());
+    }
+  }
+  ImGui::End();
+  ImGui::PopStyleColor();
+  ImGui::PopStyleVar();
+}
+
+void Session::draw_job_overlay(float x, float y, float w, float h) {
+  const float s = state_.ui.scale, bw = std::min(520 * s, w * 0.8f), bh = 110 * s;
+  ImGui::SetNextWindowPos(ImVec2(x + (w - bw) * 0.5f, y + (h - bh) * 0.5f));
+  ImGui::SetNextWindowSize(ImVec2(bw, bh));
+  ImGui::SetNextWindowBgAlpha(0.92f);
+  if (ImGui::Begin("##job", nullptr, kPanel & ~ImGuiWindowFlags_NoBringToFrontOnFocus)) {
+    ImGui::TextUnformatted(state_.job.label.c_str());
+    const float f = state_.job.progress ? state_.job.progress->get() : 0.0f;
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%d%%", int(f * 100.0f + 0.5f));
+    ImGui::ProgressBar(f, ImVec2(-1, 36 * s), buf);
+  }
+  ImGui::End();
+}
+
+void Session::draw_help() {
+  const ImGuiIO& io = ImGui::GetIO();
+  const float s = state_.ui.scale, w = std::min(760 * s, io.DisplaySize.x * 0.9f);
+  ImGui::SetNextWindowPos(ImVec2(io.DisplaySize.x * 0.5f, io.DisplaySize.y * 0.5f), ImGuiCond_Always, ImVec2(0.5f, 0.5f));
+  ImGui::SetNextWindowSizeConstraints(ImVec2(w, 0), ImVec2(w, io.DisplaySize.y * 0.9f));
+  ImGui::SetNextWindowBgAlpha(1.0f);
+  if (ImGui::Begin("Keyboard and touch", nullptr, ImGuiWindowFlags_AlwaysAutoResize | ImGuiWindowFlags_NoMove |
+                                                      ImGuiWindowFlags_NoCollapse | ImGuiWindowFlags_NoSavedSettings)) {
+    if (ImGui::BeginTable("##keys", 2, ImGuiTableFlags_RowBg)) {
+      ImGui::TableSetupColumn("keys", ImGuiTableColumnFlags_WidthFixed, 240 * s);
+      for (const Shortcut& k : kShortcuts) {
+        ImGui::TableNextRow();
+        ImGui::TableNextColumn();
+        ImGui::TextColored(ImVec4(0.55f, 0.8f, 1.0f, 1.0f), "%s", k.keys);
+        ImGui::TableNextColumn();
+        ImGui::TextWrapped("%s", k.action);
+      }
+      ImGui::EndTable();
+    }
+    if (ImGui::Button("Close  [Esc]", ImVec2(200 * s, 52 * s))) state_.ui.show_help = false;
+  }
+  ImGui::End();
+}
+
+}  // namespace og::app

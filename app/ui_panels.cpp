@@ -1,0 +1,152 @@
+// The side panel: one section per mode, drawn from the session state.
+#include <imgui.h>
+
+#include <cstdio>
+#include <filesystem>
+
+#include "engine/isosurface.h"
+#include "session.h"
+
+namespace og::app {
+namespace {
+
+constexpr ImGuiWindowFlags kPanel = ImGuiWindowFlags_NoTitleBar | ImGuiWindowFlags_NoResize | ImGuiWindowFlags_NoMove |
+                                    ImGuiWindowFlags_NoCollapse | ImGuiWindowFlags_NoSavedSettings |
+                                    ImGuiWindowFlags_NoBringToFrontOnFocus;
+
+void section(const char* title) {
+  ImGui::Spacing();
+  ImGui::TextColored(ImVec4(0.55f, 0.80f, 1.0f, 1.0f), "%s", title);
+  ImGui::Separator();
+}
+
+// Big buttons in rows of `per_row`, full panel width.
+float button_width(int per_row) {
+  const float avail = ImGui::GetContentRegionAvail().x, sp = ImGui::GetStyle().ItemSpacing.x;
+  return (avail - sp * float(per_row - 1)) / float(per_row);
+}
+
+}  // namespace
+
+void Session::draw_side_panel(float x, float y, float w, float h) {
+  ImGui::SetNextWindowPos(ImVec2(x, y));
+  ImGui::SetNextWindowSize(ImVec2(w, h));
+  if (ImGui::Begin("##side", nullptr, kPanel)) {
+    switch (state_.mode) {
+      case Mode::Plan: draw_plan_panel(); break;
+      case Mode::Nhp: draw_nhp_panel(); break;
+      case Mode::Navigate: draw_navigate_panel(); break;
+    }
+  }
+  ImGui::End();
+}
+
+void Session::draw_plan_panel() {
+  const float s = state_.ui.scale, bh = 52 * s;
+  const CaseData& c = state_.case_data;
+  section("Case");
+  if (c.path.empty()) {
+    ImGui::TextWrapped("No case open. Start orthoguide with a CT: a DICOM folder, .inv3 or .nii.");
+  } else {
+    ImGui::TextWrapped("%s", std::filesystem::path(c.path).filename().string().c_str());
+    if (c.volume) {
+      const Volume& v = *c.volume;
+      ImGui::Text("%d x %d x %d voxels", v.dims[0], v.dims[1], v.dims[2]);
+      ImGui::Text("%.3f x %.3f x %.3f mm", v.spacing_mm.x(), v.spacing_mm.y(), v.spacing_mm.z());
+      if (!v.modality.empty()) ImGui::Text("Modality %s", v.modality.c_str());
+    }
+  }
+
+  section("Bone surface");
+  ImGui::SetNextItemWidth(button_width(2));
+  ImGui::InputFloat("threshold HU", &state_.ui.iso_field_hu, 0, 0, "%.0f");
+  const bool can_extract = c.volume && !state_.job.running();
+  if (!can_extract) ImGui::BeginDisabled();
+  const float bw = button_width(3);
+  if (ImGui::Button("Bone 226", ImVec2(bw, bh))) state_.ui.iso_field_hu = kIsoBoneHU;
+  ImGui::SameLine();
+  if (ImGui::Button("Skin -500", ImVec2(bw, bh))) state_.ui.iso_field_hu = kIsoSkinHU;
+  ImGui::SameLine();
+  if (ImGui::Button("Extract", ImVec2(bw, bh))) extract_surface(state_.ui.iso_field_hu);
+  if (!can_extract) ImGui::EndDisabled();
+  if (c.bone) {
+    const SurfaceStats& st = c.bone_stats;
+    ImGui::Text("At %.0f HU: %zu triangles", c.bone_iso_hu, st.triangles);
+    ImGui::Text("Area %.0f cm\xc2\xb2, volume %.1f cm\xc2\xb3", st.area_mm2 / 100.0, st.volume_mm3 / 1000.0);
+    ImGui::Text("Watertight: %s, %zu parts", st.watertight ? "yes" : "NO", st.components);
+    ImGui::Text("Extracted in %.2f s", st.seconds);
+    ImGui::SetNextItemWidth(button_width(1));
+    ImGui::SliderFloat("##opacity", &state_.view.bone_opacity, 0.1f, 1.0f, "opacity %.2f");
+  }
+
+  section("View");
+  const bool has_bone = c.bone != nullptr;
+  if (!has_bone) ImGui::BeginDisabled();
+  const float vw = button_width(3);
+  if (ImGui::Button("Front [F]", ImVec2(vw, bh))) set_standard_view(StandardView::Frontal);
+  ImGui::SameLine();
+  if (ImGui::Button("Left [L]", ImVec2(vw, bh))) set_standard_view(StandardView::LateralLeft);
+  ImGui::SameLine();
+  if (ImGui::Button("Right [R]", ImVec2(vw, bh))) set_standard_view(StandardView::LateralRight);
+  if (ImGui::Button("Top [T]", ImVec2(vw, bh))) set_standard_view(StandardView::Top);
+  ImGui::SameLine();
+  if (ImGui::Button("Bottom [B]", ImVec2(vw, bh))) set_standard_view(StandardView::Bottom);
+  ImGui::SameLine();
+  if (ImGui::Button("Fit [0]", ImVec2(vw, bh))) fit_view();
+  if (!has_bone) ImGui::EndDisabled();
+
+  section("Cursor");
+  if (state_.view.cursor_mm) {
+    const Eigen::Vector3f& p = *state_.view.cursor_mm;
+    ImGui::Text("x %.1f  y %.1f  z %.1f mm", p.x(), p.y(), p.z());
+    if (c.volume) {
+      const Eigen::Vector3d ijk = (c.volume->T_ct_ijk().inverse() * p.cast<double>().homogeneous()).head<3>();
+      const int i = int(std::lround(ijk.x())), j = int(std::lround(ijk.y())), k = int(std::lround(ijk.z()));
+      if (i >= 0 && j >= 0 && k >= 0 && i < c.volume->dims[0] && j < c.volume->dims[1] && k < c.volume->dims[2])
+        ImGui::Text("%d HU at voxel %d, %d, %d", int(c.volume->at(i, j, k)), i, j, k);
+    }
+  } else {
+    ImGui::TextDisabled("Click the bone or a slice to place it.");
+  }
+  section("Slice window");
+  const float ww = button_width(2);
+  for (int i = 0; i < int(std::size(kWindowPresets)); ++i) {
+    if (i % 2) ImGui::SameLine();
+    const bool active = state_.view.window_preset == i;
+    if (active) ImGui::PushStyleColor(ImGuiCol_Button, ImVec4(0.18f, 0.46f, 0.72f, 1.0f));
+    if (ImGui::Button(kWindowPresets[i].name, ImVec2(ww, bh))) {
+      state_.view.window_preset = i;
+      for (auto& sl : state_.view.slices) {
+        sl.window_hu = kWindowPresets[i].window_hu;
+        sl.level_hu = kWindowPresets[i].level_hu;
+      }
+    }
+    if (active) ImGui::PopStyleColor();
+  }
+}
+
+void Session::draw_nhp_panel() {
+  section("Natural head position");
+  ImGui::TextWrapped(
+      "Reorients the CT to the patient's natural head position from one photograph with markers (POSIT).");
+  ImGui::Spacing();
+  ImGui::TextDisabled("Photograph: none loaded");
+  ImGui::TextDisabled("NHP frame: not set (the CT frame is used)");
+  ImGui::Spacing();
+  ImGui::TextWrapped("Photograph import, marker detection and the pose solver are not part of this build yet.");
+  section("Camera");
+  ImGui::TextDisabled("Focal length, sensor width: not set");
+}
+
+void Session::draw_navigate_panel() {
+  section("Navigation");
+  ImGui::TextWrapped("Tracks the maxilla with an optical tracker and shows each landmark's distance to its plan.");
+  ImGui::Spacing();
+  ImGui::PushStyleColor(ImGuiCol_Text, ImVec4(1.0f, 0.75f, 0.35f, 1.0f));
+  ImGui::TextWrapped("No tracker source: tracker drivers are not part of this build yet. No poses are shown.");
+  ImGui::PopStyleColor();
+  section("Plan");
+  ImGui::TextDisabled("No plan loaded");
+}
+
+}  // namespace og::app

@@ -1,0 +1,159 @@
+// The 3D view: renders the scene into its target, shows it, and turns mouse/touch input into
+// camera moves and picks.
+#include <imgui.h>
+
+#include <cmath>
+#include <cstdio>
+
+#include "session.h"
+
+namespace og::app {
+namespace {
+
+constexpr ImGuiWindowFlags kView = ImGuiWindowFlags_NoTitleBar | ImGuiWindowFlags_NoResize | ImGuiWindowFlags_NoMove |
+                                   ImGuiWindowFlags_NoCollapse | ImGuiWindowFlags_NoSavedSettings |
+                                   ImGuiWindowFlags_NoScrollbar | ImGuiWindowFlags_NoScrollWithMouse |
+                                   ImGuiWindowFlags_NoBringToFrontOnFocus;
+
+// Orientation triad in the lower-left corner: where patient Left, Posterior and Superior point.
+void draw_triad(ImDrawList* dl, const Camera& cam, ImVec2 origin, float len) {
+  const struct {
+    Eigen::Vector3f axis;
+    const char* label;
+    ImU32 color;
+  } axes[] = {{{1, 0, 0}, "L", IM_COL32(235, 90, 80, 255)},
+              {{0, 1, 0}, "P", IM_COL32(110, 210, 110, 255)},
+              {{0, 0, 1}, "S", IM_COL32(100, 160, 255, 255)}};
+  for (const auto& a : axes) {
+    const float x = a.axis.dot(cam.right()), y = a.axis.dot(cam.up());
+    const ImVec2 end(origin.x + x * len, origin.y - y * len);
+    dl->AddLine(origin, end, a.color, 3.0f);
+    dl->AddText(ImVec2(end.x + 3, end.y - 10), a.color, a.label);
+  }
+}
+
+// Everything the 3D picture depends on, as bytes.
+std::string render_key(const Camera& c, int w, int h, int mesh, float opacity, const std::optional<PickHit>& pick) {
+  std::string k;
+  auto put = [&k](const void* p, size_t n) { k.append(static_cast<const char*>(p), n); };
+  put(c.target_mm.data(), sizeof(float) * 3);
+  put(&c.distance_mm, sizeof c.distance_mm);
+  put(c.rotation.coeffs().data(), sizeof(float) * 4);
+  put(&c.fov_y_deg, sizeof c.fov_y_deg);
+  put(&c.orthographic, sizeof c.orthographic);
+  put(&w, sizeof w);
+  put(&h, sizeof h);
+  put(&mesh, sizeof mesh);
+  put(&opacity, sizeof opacity);
+  if (pick) put(pick->point_mm.data(), sizeof(float) * 3);
+  return k;
+}
+
+}  // namespace
+
+void Session::draw_view3d(float x, float y, float w, float h) {
+  ImGui::SetNextWindowPos(ImVec2(x, y));
+  ImGui::SetNextWindowSize(ImVec2(w, h));
+  ImGui::PushStyleVar(ImGuiStyleVar_WindowPadding, ImVec2(0, 0));
+  if (ImGui::Begin("##view3d", nullptr, kView)) {
+    const ImVec2 p0 = ImGui::GetCursorScreenPos();
+    const ImVec2 size = ImGui::GetContentRegionAvail();
+    const ImGuiIO& io = ImGui::GetIO();
+    const int tw = std::max(1, int(size.x * io.DisplayFramebufferScale.x)), th = std::max(1, int(size.y * io.DisplayFramebufferScale.y));
+    view3d_.resize(tw, th);
+    Camera& cam = state_.view.camera;
+
+    // While the camera is being moved, draw the lighter copy of the surface (when there is one).
+    const bool moving = ImGui::IsMouseDown(ImGuiMouseButton_Left) || ImGui::IsMouseDown(ImGuiMouseButton_Right) ||
+                        ImGui::IsMouseDown(ImGuiMouseButton_Middle) || io.MouseWheel != 0.0f;
+    const gfx::MeshId bone_mesh = (moving && bone_lod_gpu_ >= 0) ? bone_lod_gpu_ : bone_gpu_;
+
+    // Scene: the bone, the cursor and its label.
+    gfx::Scene3D scene;
+    if (bone_mesh >= 0) {
+      gfx::DrawMesh m;
+      m.mesh = bone_mesh;
+      m.color.w() = state_.view.bone_opacity;
+      scene.meshes.push_back(m);
+    }
+    if (state_.view.last_pick) {
+      const PickHit& hit = *state_.view.last_pick;
+      scene.spheres.push_back({hit.point_mm, 1.6f, Eigen::Vector4f(1.0f, 0.25f, 0.2f, 1.0f)});
+      char buf[96];
+      std::snprintf(buf, sizeof buf, "%.1f, %.1f, %.1f mm", hit.point_mm.x(), hit.point_mm.y(), hit.point_mm.z());
+      scene.labels.push_back({hit.point_mm, buf});
+    }
+    const std::string key = render_key(cam, tw, th, bone_mesh, state_.view.bone_opacity, state_.view.last_pick);
+    if (key != view3d_key_) {
+      view3d_labels_ = renderer_.render_3d(view3d_, scene, cam);
+      view3d_key_ = key;
+    }
+    const auto& labels = view3d_labels_;
+
+    // The image: OpenGL's rows run bottom-up.
+    ImGui::InvisibleButton("##canvas", size, ImGuiButtonFlags_MouseButtonLeft | ImGuiButtonFlags_MouseButtonRight |
+                                                 ImGuiButtonFlags_MouseButtonMiddle);
+    const bool hovered = ImGui::IsItemHovered(), active = ImGui::IsItemActive();
+    ImDrawList* dl = ImGui::GetWindowDrawList();
+    dl->AddImage(reinterpret_cast<ImTextureID>(static_cast<intptr_t>(view3d_.texture())), p0,
+                 ImVec2(p0.x + size.x, p0.y + size.y), ImVec2(0, 1), ImVec2(1, 0));
+
+    // Input: left drag orbits (one finger on a touchscreen), right/middle drag pans, wheel zooms,
+    // a left click without a drag picks.
+    if (active && ImGui::IsMouseDragging(ImGuiMouseButton_Left, 2.0f)) cam.orbit(io.MouseDelta.x, io.MouseDelta.y);
+    if (active && (ImGui::IsMouseDragging(ImGuiMouseButton_Right, 2.0f) || ImGui::IsMouseDragging(ImGuiMouseButton_Middle, 2.0f)))
+      cam.pan(io.MouseDelta.x, io.MouseDelta.y, size.y);
+    if (hovered && io.MouseWheel != 0.0f) cam.zoom(std::pow(0.88f, io.MouseWheel));
+    if (hovered && ImGui::IsMouseReleased(ImGuiMouseButton_Left) && io.MouseDragMaxDistanceSqr[0] < 16.0f && bone_pick_ >= 0) {
+      const Ray ray = cam.screen_ray(io.MousePos.x - p0.x, io.MousePos.y - p0.y, size.x, size.y);
+      if (auto hit = picker_.pick(ray)) {
+        state_.view.last_pick = hit;
+        set_cursor(hit->point_mm);
+      }
+    }
+
+    // Labels, orientation triad, on-screen zoom and pan buttons (touch).
+    for (const auto& l : labels) {
+      if (!l.in_front) continue;
+      const ImVec2 at(p0.x + l.position_px.x() / io.DisplayFramebufferScale.x + 10, p0.y + l.position_px.y() / io.DisplayFramebufferScale.y - 12);
+      const ImVec2 ts = ImGui::CalcTextSize(l.text.c_str());
+      dl->AddRectFilled(ImVec2(at.x - 4, at.y - 2), ImVec2(at.x + ts.x + 4, at.y + ts.y + 2), IM_COL32(0, 0, 0, 170), 4.0f);
+      dl->AddText(at, IM_COL32(255, 255, 255, 255), l.text.c_str());
+    }
+    const float s = state_.ui.scale;
+    draw_triad(dl, cam, ImVec2(p0.x + 50 * s, p0.y + size.y - 50 * s), 34 * s);
+    const float b = 56 * s, pad = 10 * s;
+    struct Btn {
+      const char* label;
+      float col, row;
+      int action;
+    } buttons[] = {{"+", 1, 0, 0}, {"-", 1, 1, 1}, {"^", 1, 2.5f, 2}, {"<", 0, 3.5f, 3}, {">", 2, 3.5f, 4}, {"v", 1, 4.5f, 5}};
+    for (const Btn& bt : buttons) {
+      ImGui::SetCursorScreenPos(ImVec2(p0.x + size.x - pad - (3 - bt.col) * b, p0.y + pad + bt.row * b));
+      ImGui::PushID(bt.action);
+      ImGui::PushStyleColor(ImGuiCol_Button, ImVec4(0.20f, 0.25f, 0.32f, 0.75f));
+      if (ImGui::Button(bt.label, ImVec2(b - 4 * s, b - 4 * s))) {
+        const float step = 0.08f * size.y;
+        switch (bt.action) {
+          case 0: cam.zoom(0.8f); break;
+          case 1: cam.zoom(1.25f); break;
+          case 2: cam.pan(0, -step, size.y); break;
+          case 3: cam.pan(-step, 0, size.y); break;
+          case 4: cam.pan(step, 0, size.y); break;
+          case 5: cam.pan(0, step, size.y); break;
+        }
+      }
+      ImGui::PopStyleColor();
+      ImGui::PopID();
+    }
+    if (!state_.case_data.bone && !state_.job.running()) {
+      const char* msg = state_.case_data.error.empty() ? "No surface" : "Could not open the case (see the status bar)";
+      const ImVec2 ts = ImGui::CalcTextSize(msg);
+      dl->AddText(ImVec2(p0.x + (size.x - ts.x) * 0.5f, p0.y + (size.y - ts.y) * 0.5f), IM_COL32(220, 220, 220, 255), msg);
+    }
+  }
+  ImGui::End();
+  ImGui::PopStyleVar();
+}
+
+}  // namespace og::app
