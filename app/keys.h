@@ -4,5 +4,5 @@
 namespace og::app::keys {
 constexpr int kEscape = 256, kEnter = 257, kRight = 262, kLeft = 263, kDown = 264, kUp = 265;
 constexpr int kHome = 268, kF1 = 290, kMinus = 45, kEqual = 61, kKpSubtract = 333, kKpAdd = 334;
-constexpr int kLeftShift = 340, kLeftControl = 341;
+constexpr int kLeftShift = 340, kLeftControl = 341, kLeftBracket = 91, kRightBracket = 93;
 }  // namespace og::app::keys

@@ -11,10 +11,6 @@
 namespace og::app {
 namespace {
 
-constexpr ImGuiWindowFlags kPanel = ImGuiWindowFlags_NoTitleBar | ImGuiWindowFlags_NoResize | ImGuiWindowFlags_NoMove |
-                                    ImGuiWindowFlags_NoCollapse | ImGuiWindowFlags_NoSavedSettings |
-                                    ImGuiWindowFlags_NoBringToFrontOnFocus;
-
 struct Shortcut {
   const char* keys;
   const char* action;
@@ -29,6 +25,8 @@ constexpr Shortcut kShortcuts[] = {
     {"+ / -", "zoom in / out"},
     {"arrows", "orbit; with Shift: pan"},
     {"W", "next slice window (bone, soft tissue, brain, wide)"},
+    {"E", "extract the surface at the threshold in the Plan panel"},
+    {"[ / ]", "bone less / more opaque"},
     {"S", "show / hide the slice views"},
     {"Ctrl + and Ctrl -", "UI scale"},
     {"H or F1", "this help"},
@@ -65,6 +63,9 @@ void Session::handle_shortcuts() {
       s.level_hu = wl.level_hu;
     }
   }
+  if (pressed('E') && state_.case_data.volume && !state_.job.running()) extract_surface(state_.ui.iso_field_hu);
+  if (pressed_repeat(keys::kLeftBracket)) state_.view.bone_opacity = std::max(0.1f, state_.view.bone_opacity - 0.1f);
+  if (pressed_repeat(keys::kRightBracket)) state_.view.bone_opacity = std::min(1.0f, state_.view.bone_opacity + 0.1f);
   if (!state_.case_data.bone) return;
   if (pressed('F')) set_standard_view(StandardView::Frontal);
   if (pressed('L')) set_standard_view(StandardView::LateralLeft);
@@ -88,7 +89,7 @@ void Session::draw_top_bar(float x, float y, float w, float h) {
   ImGui::SetNextWindowPos(ImVec2(x, y));
   ImGui::SetNextWindowSize(ImVec2(w, h));
   ImGui::PushStyleColor(ImGuiCol_WindowBg, ImVec4(0.06f, 0.07f, 0.09f, 1.0f));
-  if (ImGui::Begin("##topbar", nullptr, kPanel)) {
+  if (ImGui::Begin("##topbar", nullptr, kFixedPanel)) {
     const float s = state_.ui.scale, bh = h - 2 * ImGui::GetStyle().WindowPadding.y;
     if (big_font()) ImGui::PushFont(static_cast<ImFont*>(big_font()));
     ImGui::SetCursorPosY((h - ImGui::GetTextLineHeight()) * 0.5f);
@@ -124,7 +125,7 @@ void Session::draw_status_bar(float x, float y, float w, float h) {
   ImGui::SetNextWindowSize(ImVec2(w, h));
   ImGui::PushStyleVar(ImGuiStyleVar_WindowPadding, ImVec2(12 * state_.ui.scale, 6 * state_.ui.scale));
   ImGui::PushStyleColor(ImGuiCol_WindowBg, ImVec4(0.06f, 0.07f, 0.09f, 1.0f));
-  if (ImGui::Begin("##status", nullptr, kPanel)) {
+  if (ImGui::Begin("##status", nullptr, kFixedPanel)) {
     const CaseData& c = state_.case_data;
     const std::string name = c.path.empty() ? "no case" : std::filesystem::path(c.path).filename().string();
     ImGui::Text("Case: %s", name.c_str());
@@ -152,7 +153,7 @@ void Session::draw_job_overlay(float x, float y, float w, float h) {
   ImGui::SetNextWindowPos(ImVec2(x + (w - bw) * 0.5f, y + (h - bh) * 0.5f));
   ImGui::SetNextWindowSize(ImVec2(bw, bh));
   ImGui::SetNextWindowBgAlpha(0.92f);
-  if (ImGui::Begin("##job", nullptr, kPanel & ~ImGuiWindowFlags_NoBringToFrontOnFocus)) {
+  if (ImGui::Begin("##job", nullptr, kFixedPanel & ~ImGuiWindowFlags_NoBringToFrontOnFocus)) {
     ImGui::TextUnformatted(state_.job.label.c_str());
     const float f = state_.job.progress ? state_.job.progress->get() : 0.0f;
     char buf[32];

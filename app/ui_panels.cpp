@@ -6,13 +6,10 @@
 
 #include "engine/isosurface.h"
 #include "session.h"
+#include "ui_theme.h"
 
 namespace og::app {
 namespace {
-
-constexpr ImGuiWindowFlags kPanel = ImGuiWindowFlags_NoTitleBar | ImGuiWindowFlags_NoResize | ImGuiWindowFlags_NoMove |
-                                    ImGuiWindowFlags_NoCollapse | ImGuiWindowFlags_NoSavedSettings |
-                                    ImGuiWindowFlags_NoBringToFrontOnFocus;
 
 void section(const char* title) {
   ImGui::Spacing();
@@ -31,7 +28,7 @@ float button_width(int per_row) {
 void Session::draw_side_panel(float x, float y, float w, float h) {
   ImGui::SetNextWindowPos(ImVec2(x, y));
   ImGui::SetNextWindowSize(ImVec2(w, h));
-  if (ImGui::Begin("##side", nullptr, kPanel)) {
+  if (ImGui::Begin("##side", nullptr, kFixedPanel)) {
     switch (state_.mode) {
       case Mode::Plan: draw_plan_panel(); break;
       case Mode::Nhp: draw_nhp_panel(); break;
@@ -67,7 +64,7 @@ void Session::draw_plan_panel() {
   ImGui::SameLine();
   if (ImGui::Button("Skin -500", ImVec2(bw, bh))) state_.ui.iso_field_hu = kIsoSkinHU;
   ImGui::SameLine();
-  if (ImGui::Button("Extract", ImVec2(bw, bh))) extract_surface(state_.ui.iso_field_hu);
+  if (ImGui::Button("Extract [E]", ImVec2(bw, bh))) extract_surface(state_.ui.iso_field_hu);
   if (!can_extract) ImGui::EndDisabled();
   if (c.bone) {
     const SurfaceStats& st = c.bone_stats;
@@ -76,7 +73,7 @@ void Session::draw_plan_panel() {
     ImGui::Text("Watertight: %s, %zu parts", st.watertight ? "yes" : "NO", st.components);
     ImGui::Text("Extracted in %.2f s", st.seconds);
     ImGui::SetNextItemWidth(button_width(1));
-    ImGui::SliderFloat("##opacity", &state_.view.bone_opacity, 0.1f, 1.0f, "opacity %.2f");
+    ImGui::SliderFloat("##opacity", &state_.view.bone_opacity, 0.1f, 1.0f, "opacity %.1f  [ ]");
   }
 
   section("View");

@@ -4,14 +4,10 @@
 #include <cstdio>
 
 #include "session.h"
+#include "ui_theme.h"
 
 namespace og::app {
 namespace {
-
-constexpr ImGuiWindowFlags kView = ImGuiWindowFlags_NoTitleBar | ImGuiWindowFlags_NoResize | ImGuiWindowFlags_NoMove |
-                                   ImGuiWindowFlags_NoCollapse | ImGuiWindowFlags_NoSavedSettings |
-                                   ImGuiWindowFlags_NoScrollbar | ImGuiWindowFlags_NoScrollWithMouse |
-                                   ImGuiWindowFlags_NoBringToFrontOnFocus;
 
 struct Edge {
   const char* left;
@@ -30,7 +26,7 @@ void Session::draw_slices(float x, float y, float w, float h) {
   ImGui::SetNextWindowSize(ImVec2(w, h));
   ImGui::PushStyleVar(ImGuiStyleVar_WindowPadding, ImVec2(4, 4));
   ImGui::PushStyleVar(ImGuiStyleVar_ItemSpacing, ImVec2(4, 4));
-  if (ImGui::Begin("##slices", nullptr, kView)) {
+  if (ImGui::Begin("##slices", nullptr, kFixedView)) {
     const ImGuiIO& io = ImGui::GetIO();
     const float header = ImGui::GetTextLineHeightWithSpacing();
     const float cell_h = (ImGui::GetContentRegionAvail().y - 2 * 4) / 3.0f;

@@ -6,14 +6,10 @@
 #include <cstdio>
 
 #include "session.h"
+#include "ui_theme.h"
 
 namespace og::app {
 namespace {
-
-constexpr ImGuiWindowFlags kView = ImGuiWindowFlags_NoTitleBar | ImGuiWindowFlags_NoResize | ImGuiWindowFlags_NoMove |
-                                   ImGuiWindowFlags_NoCollapse | ImGuiWindowFlags_NoSavedSettings |
-                                   ImGuiWindowFlags_NoScrollbar | ImGuiWindowFlags_NoScrollWithMouse |
-                                   ImGuiWindowFlags_NoBringToFrontOnFocus;
 
 // Orientation triad in the lower-left corner: where patient Left, Posterior and Superior point.
 void draw_triad(ImDrawList* dl, const Camera& cam, ImVec2 origin, float len) {
@@ -55,7 +51,7 @@ void Session::draw_view3d(float x, float y, float w, float h) {
   ImGui::SetNextWindowPos(ImVec2(x, y));
   ImGui::SetNextWindowSize(ImVec2(w, h));
   ImGui::PushStyleVar(ImGuiStyleVar_WindowPadding, ImVec2(0, 0));
-  if (ImGui::Begin("##view3d", nullptr, kView)) {
+  if (ImGui::Begin("##view3d", nullptr, kFixedView)) {
     const ImVec2 p0 = ImGui::GetCursorScreenPos();
     const ImVec2 size = ImGui::GetContentRegionAvail();
     const ImGuiIO& io = ImGui::GetIO();

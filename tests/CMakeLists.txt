@@ -25,3 +25,9 @@ target_compile_definitions(og_app_tests PRIVATE OG_CLI_PATH="$<TARGET_FILE:ortho
   OG_SOURCE_DIR="${CMAKE_SOURCE_DIR}" OG_BINARY_DIR="${CMAKE_BINARY_DIR}")
 add_dependencies(og_app_tests orthoguide)
 gtest_discover_tests(og_app_tests DISCOVERY_TIMEOUT 60)
+
+# The renderer, headless through EGL.
+file(GLOB OG_RENDER_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/render/*.cpp)
+add_executable(og_render_tests ${OG_RENDER_TEST_SOURCES})
+target_link_libraries(og_render_tests PRIVATE og_render og_engine og_warnings GTest::gtest_main)
+gtest_discover_tests(og_render_tests DISCOVERY_TIMEOUT 60)

@@ -20,7 +20,7 @@
 #include <string>
 #include <system_error>
 
-#include "engine/atomic_file.h"
+#include "engine/file_io.h"
 #include "engine/error.h"
 
 namespace {
@@ -73,20 +73,6 @@ namespace og {
 namespace {
 
 constexpr uint8_t kPngSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
-
-std::string read_whole_file(const std::string& path) {
-  std::error_code ec;
-  if (std::filesystem::is_directory(path, ec)) throw IoError(path, "is a folder, not a file");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw IoError(path, std::string("cannot open (") + std::strerror(errno) + ")");
-  in.seekg(0, std::ios::end);
-  const std::streamoff size = in.tellg();
-  if (size < 0) throw IoError(path, "cannot determine the file size");
-  in.seekg(0, std::ios::beg);
-  std::string bytes(size_t(size), '\0');
-  if (size > 0 && !in.read(bytes.data(), size)) throw IoError(path, "read failed");
-  return bytes;
-}
 
 uint32_t load_be32(const std::string& b, size_t at) {
   return uint32_t(uint8_t(b[at])) << 24 | uint32_t(uint8_t(b[at + 1])) << 16 | uint32_t(uint8_t(b[at + 2])) << 8 |

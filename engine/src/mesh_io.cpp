@@ -3,7 +3,7 @@
 // Every reader loads the whole file into memory first, then parses from a byte range, so every
 // count a file states can be checked against the bytes that are really there before anything is
 // allocated for it. Every writer builds the whole file in memory and hands it to write_file_atomic()
-// (engine/atomic_file.h), which writes a temporary file in the target's folder, fsyncs it and
+// (engine/file_io.h), which writes a temporary file in the target's folder, fsyncs it and
 // renames it over the target.
 #include "engine/mesh_io.h"
 
@@ -27,7 +27,7 @@
 
 #include <Eigen/Geometry>
 
-#include "engine/atomic_file.h"
+#include "engine/file_io.h"
 #include "engine/error.h"
 
 // tinygltf (and the nlohmann/json it includes) is third-party code: keep its warnings out of ours.
@@ -51,20 +51,6 @@ namespace {
 
 // ------------------------------------------------------------------------------------------------
 // Files in and out
-
-std::string read_whole_file(const std::string& path) {
-  std::error_code ec;
-  if (std::filesystem::is_directory(path, ec)) throw IoError(path, "is a folder, not a file");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw IoError(path, std::string("cannot open: ") + std::strerror(errno));
-  in.seekg(0, std::ios::end);
-  const std::streamoff size = in.tellg();
-  if (size < 0) throw IoError(path, "cannot determine the file size");
-  in.seekg(0, std::ios::beg);
-  std::string bytes(size_t(size), '\0');
-  if (size > 0 && !in.read(bytes.data(), size)) throw IoError(path, "read failed");
-  return bytes;
-}
 
 // ------------------------------------------------------------------------------------------------
 // Byte helpers

@@ -17,7 +17,7 @@
 #include <string>
 #include <vector>
 
-#include "engine/atomic_file.h"
+#include "engine/file_io.h"
 #include "engine/error.h"
 #include "engine/image.h"
 

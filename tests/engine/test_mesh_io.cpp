@@ -689,17 +689,8 @@ TEST(MeshWrite, OverwritingReplacesTheFileWholeAndLeavesNoTemporaryFiles) {
   EXPECT_EQ(dir.entries(), std::vector<std::string>{"model.stl"});
 }
 
-TEST(MeshWrite, ReadOnlyFolderThrowsNamingThePath) {
-  if (::geteuid() == 0) GTEST_SKIP() << "root ignores folder permissions";
-  TempFolder dir;
-  const fs::path ro = dir.path() / "read_only";
-  fs::create_directory(ro);
-  fs::permissions(ro, fs::perms::owner_read | fs::perms::owner_exec);
-  const std::string path = (ro / "cube.ply").string();
-  EXPECT_IO_ERROR_NAMING(og::write_ply(unit_cube(), path), path);
-  fs::permissions(ro, fs::perms::owner_all);
-  EXPECT_TRUE(fs::is_empty(ro));
-}
+// A read-only folder is tested once, for write_file_atomic itself (test_image.cpp), in a child
+// process that drops root: every mesh writer goes through it.
 
 TEST(MeshWrite, MeshWithAnOutOfRangeIndexIsRejectedBeforeWriting) {
   TempFolder dir;

@@ -1,5 +1,6 @@
-// Atomic file replacement: temporary file + write + fsync + rename + fsync of the folder.
-#include "engine/atomic_file.h"
+// Whole-file reads, and atomic file replacement: temporary file + write + fsync + rename + fsync
+// of the folder.
+#include "engine/file_io.h"
 
 #include <fcntl.h>
 #include <sys/stat.h>
@@ -9,6 +10,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <string>
 #include <vector>
 
@@ -27,6 +29,20 @@ std::string write_problem(const char* action, int err) {
 }
 
 }  // namespace
+
+std::string read_whole_file(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) throw IoError(path, "is a folder, not a file");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw IoError(path, "cannot open" + reason(errno));
+  in.seekg(0, std::ios::end);
+  const std::streamoff size = in.tellg();
+  if (size < 0) throw IoError(path, "cannot determine the file size");
+  in.seekg(0, std::ios::beg);
+  std::string bytes(size_t(size), '\0');
+  if (size > 0 && !in.read(bytes.data(), size)) throw IoError(path, "read failed");
+  return bytes;
+}
 
 void write_file_atomic(const std::string& path, const void* data, size_t size) {
   namespace fs = std::filesystem;

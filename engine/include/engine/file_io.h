@@ -1,5 +1,5 @@
 #pragma once
-// Writing a file so that it is either replaced whole or left as it was, even if the program or the
+// Whole-file reading, and writing a file so that it is either replaced whole or left as it was, even if the program or the
 // machine stops half-way: the bytes go to a temporary file in the target's folder (so the rename
 // stays on one file system), which is fsynced and renamed over the target; the folder is then
 // fsynced so the rename itself is durable.
@@ -8,6 +8,10 @@
 #include <string_view>
 
 namespace og {
+
+/// The whole contents of a regular file. Throws og::IoError(path, problem): "is a folder, not a
+/// file", "cannot open (<reason>)", "read failed".
+std::string read_whole_file(const std::string& path);
 
 /// Writes `size` bytes from `data` to `path`, atomically as above.
 ///
