@@ -31,7 +31,7 @@ struct JobStatus {
 /// Measurements of the bone surface, made on the worker when it is extracted.
 struct SurfaceStats {
   size_t triangles = 0, vertices = 0, components = 0;
-  double area_mm2 = 0, volume_mm3 = 0, seconds = 0;
+  double area_mm2 = 0, volume_mm3 = 0;
   bool watertight = false;
 };
 

@@ -84,10 +84,8 @@ void Session::extract_on_worker(const std::shared_ptr<const Volume>& volume, flo
   IsoSurfaceOptions opt;
   opt.iso = iso;
   opt.progress = &progress;
-  const auto t0 = std::chrono::steady_clock::now();
   auto mesh = std::make_shared<const Mesh>(extract_isosurface(*volume, opt));
   SurfaceStats st;
-  st.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const MeshTopology topo = mesh_topology(*mesh);
   st.triangles = mesh->triangle_count();
   st.vertices = mesh->vertex_count();

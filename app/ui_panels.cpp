@@ -71,7 +71,6 @@ void Session::draw_plan_panel() {
     ImGui::Text("At %.0f HU: %zu triangles", c.bone_iso_hu, st.triangles);
     ImGui::Text("Area %.0f cm\xc2\xb2, volume %.1f cm\xc2\xb3", st.area_mm2 / 100.0, st.volume_mm3 / 1000.0);
     ImGui::Text("Watertight: %s, %zu parts", st.watertight ? "yes" : "NO", st.components);
-    ImGui::Text("Extracted in %.2f s", st.seconds);
     ImGui::SetNextItemWidth(button_width(1));
     ImGui::SliderFloat("##opacity", &state_.view.bone_opacity, 0.1f, 1.0f, "opacity %.1f  [ ]");
   }

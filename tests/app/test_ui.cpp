@@ -16,10 +16,12 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// Snapshot tolerance: llvmpipe is deterministic on one machine; this absorbs small differences
-// between Mesa builds (anti-aliased edges, rounding) but not a moved panel or a missing skull.
-constexpr int kPixelTolerance = 24;
-constexpr double kMaxFractionOver = 0.004;
+// Snapshot tolerance: llvmpipe renders the same bytes run after run on one machine; this absorbs
+// rounding differences between Mesa builds, but not a changed label (a short word is a few hundred
+// pixels, 0.03 % of 1280x800), a moved panel or a missing skull. Nothing time-dependent may be
+// drawn (no timings, no clocks).
+constexpr int kPixelTolerance = 16;
+constexpr double kMaxFractionOver = 0.0002;
 
 struct Golden {
   og::app::Mode mode;
