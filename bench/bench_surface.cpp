@@ -101,9 +101,10 @@ class SummaryReporter : public benchmark::ConsoleReporter {
     ConsoleReporter::ReportRuns(runs);
     for (const Run& r : runs) {
       if (r.run_type != Run::RT_Iteration && r.aggregate_name != "mean") continue;
+      // "BM_X/threads:1/normals:1/min_time:1.000/real_time[_mean]" -> "BM_X/threads:1/normals:1"
       std::string name = r.benchmark_name();
-      if (auto p = name.find("/real_time"); p != std::string::npos) name = name.substr(0, p);
-      if (auto p = name.find("_mean"); p != std::string::npos) name = name.substr(0, p);
+      for (const char* cut : {"/min_time", "/real_time", "_mean"})
+        if (auto p = name.find(cut); p != std::string::npos) name = name.substr(0, p);
       mean_ms()[name] = r.GetAdjustedRealTime();
       tris_[name] = r.counters.count("triangles") ? double(r.counters.at("triangles")) : 0;
     }
