@@ -185,7 +185,11 @@ void Session::set_standard_view(StandardView v) {
 
 void Session::set_cursor(const Eigen::Vector3f& p_mm) {
   state_.view.cursor_mm = p_mm;
-  for (auto& s : state_.view.slices) s.center_mm = p_mm;
+  // Each slice plane moves to pass through the cursor; the views do not pan (the crosshair moves).
+  for (auto& s : state_.view.slices) {
+    const Eigen::Vector3f n = s.normal();
+    s.center_mm += n * n.dot(p_mm - s.center_mm);
+  }
 }
 
 void Session::frame() {

@@ -31,3 +31,8 @@ file(GLOB OG_RENDER_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/r
 add_executable(og_render_tests ${OG_RENDER_TEST_SOURCES})
 target_link_libraries(og_render_tests PRIVATE og_render og_engine og_warnings GTest::gtest_main)
 gtest_discover_tests(og_render_tests DISCOVERY_TIMEOUT 60)
+
+# The GLFW window backend on a virtual X display (Xvfb), driven by xdotool.
+add_test(NAME window_smoke COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/app/window_smoke.sh $<TARGET_FILE:orthoguide>
+  ${CMAKE_BINARY_DIR}/window-smoke)
+set_tests_properties(window_smoke PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)

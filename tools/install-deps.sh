@@ -17,6 +17,8 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   # independent reference writers/readers used by the tests
   python3 python3-pydicom python3-numpy python3-nibabel
+  # the window backend's smoke test: a virtual X display, input and screenshots
+  xvfb x11-utils xdotool imagemagick
 )
 if [[ "${1:-}" == "--bench" ]]; then
   packages+=(libvtk9-dev)
