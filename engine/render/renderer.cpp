@@ -197,41 +197,6 @@ void set_vec3(GLuint prog, const char* name, const Eigen::Vector3f& v) {
   glUniform3fv(glGetUniformLocation(prog, name), 1, v.data());
 }
 
-Mesh unit_sphere(int subdivisions) {
-  // Icosphere.
-  const float t = (1.0f + std::sqrt(5.0f)) / 2.0f;
-  Mesh m;
-  for (auto p : {Eigen::Vector3f(-1, t, 0), Eigen::Vector3f(1, t, 0), Eigen::Vector3f(-1, -t, 0), Eigen::Vector3f(1, -t, 0),
-                 Eigen::Vector3f(0, -1, t), Eigen::Vector3f(0, 1, t), Eigen::Vector3f(0, -1, -t), Eigen::Vector3f(0, 1, -t),
-                 Eigen::Vector3f(t, 0, -1), Eigen::Vector3f(t, 0, 1), Eigen::Vector3f(-t, 0, -1), Eigen::Vector3f(-t, 0, 1)})
-    m.positions_mm.push_back(p.normalized());
-  m.triangles = {{0, 11, 5}, {0, 5, 1}, {0, 1, 7}, {0, 7, 10}, {0, 10, 11}, {1, 5, 9}, {5, 11, 4}, {11, 10, 2}, {10, 7, 6}, {7, 1, 8},
-                 {3, 9, 4}, {3, 4, 2}, {3, 2, 6}, {3, 6, 8}, {3, 8, 9}, {4, 9, 5}, {2, 4, 11}, {6, 2, 10}, {8, 6, 7}, {9, 8, 1}};
-  for (int s = 0; s < subdivisions; ++s) {
-    std::map<std::pair<uint32_t, uint32_t>, uint32_t> mid;
-    auto midpoint = [&](uint32_t a, uint32_t b) {
-      auto key = std::minmax(a, b);
-      auto it = mid.find(key);
-      if (it != mid.end()) return it->second;
-      m.positions_mm.push_back((m.positions_mm[a] + m.positions_mm[b]).normalized());
-      const uint32_t id = uint32_t(m.positions_mm.size() - 1);
-      mid[key] = id;
-      return id;
-    };
-    std::vector<std::array<uint32_t, 3>> next;
-    for (const auto& tr : m.triangles) {
-      const uint32_t a = midpoint(tr[0], tr[1]), b = midpoint(tr[1], tr[2]), c = midpoint(tr[2], tr[0]);
-      next.push_back({tr[0], a, c});
-      next.push_back({tr[1], b, a});
-      next.push_back({tr[2], c, b});
-      next.push_back({a, b, c});
-    }
-    m.triangles = std::move(next);
-  }
-  m.normals = m.positions_mm;
-  return m;
-}
-
 }  // namespace
 
 // ---------------------------------------------------------------------------------------------
@@ -359,7 +324,10 @@ Renderer::Renderer() : impl_(std::make_unique<Impl>()) {
   d.line_prog = link(kLineVS, kFlatFS, kLineGS);
   d.flat_prog = link(kLineVS, kFlatFS);
   d.slice_prog = link(kQuadVS, kSliceFS);
-  d.sphere = d.make_gpu(unit_sphere(2));
+  // Drawn per instance as centre + radius * position and lit by its normals, which for a unit
+  // sphere about the origin are the positions themselves. Two subdivisions (320 triangles) are
+  // what the golden pictures were made with.
+  d.sphere = d.make_gpu(make_icosphere(2, 1.0f));
   glBindVertexArray(d.sphere.vao);
   glGenBuffers(1, &d.sphere_instances);
   glBindBuffer(GL_ARRAY_BUFFER, d.sphere_instances);

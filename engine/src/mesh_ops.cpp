@@ -13,6 +13,7 @@
 #include <limits>
 #include <numeric>
 #include <string>
+#include <unordered_map>
 #include <vector>
 
 #include <Eigen/Geometry>
@@ -321,6 +322,69 @@ void compute_vertex_normals(Mesh& mesh) {
     const double len = acc[v].norm();
     mesh.normals[v] = len > 0.0 ? Eigen::Vector3f((acc[v] / len).cast<float>()) : Eigen::Vector3f::Zero();
   }
+}
+
+Mesh make_icosphere(int subdivisions, float radius_mm, const Eigen::Vector3f& center_mm) {
+  if (subdivisions < 0 || subdivisions > 10)
+    throw ArgumentError("make_icosphere: subdivisions must be in [0, 10], got " + std::to_string(subdivisions));
+  if (!std::isfinite(radius_mm) || !(radius_mm > 0.0f))
+    throw ArgumentError("make_icosphere: radius must be finite and > 0, got " + std::to_string(radius_mm));
+  if (!center_mm.allFinite()) throw ArgumentError("make_icosphere: centre must be finite");
+
+  // Float throughout, in this order: the renderer's unit sphere is this mesh, so its pictures
+  // depend on these exact values.
+  const float t = (1.0f + std::sqrt(5.0f)) / 2.0f;
+  std::vector<Eigen::Vector3f> unit = {{-1, t, 0}, {1, t, 0}, {-1, -t, 0}, {1, -t, 0}, {0, -1, t}, {0, 1, t},
+                                       {0, -1, -t}, {0, 1, -t}, {t, 0, -1}, {t, 0, 1}, {-t, 0, -1}, {-t, 0, 1}};
+  for (auto& p : unit) p.normalize();
+  std::vector<std::array<uint32_t, 3>> tris = {
+      {0, 11, 5}, {0, 5, 1},  {0, 1, 7},   {0, 7, 10}, {0, 10, 11}, {1, 5, 9}, {5, 11, 4}, {11, 10, 2}, {10, 7, 6}, {7, 1, 8},
+      {3, 9, 4},  {3, 4, 2},  {3, 2, 6},   {3, 6, 8},  {3, 8, 9},   {4, 9, 5}, {2, 4, 11}, {6, 2, 10},  {8, 6, 7},  {9, 8, 1}};
+
+  const size_t final_vertices = 10 * (size_t(1) << (2 * subdivisions)) + 2;
+  unit.reserve(final_vertices);
+  for (int level = 0; level < subdivisions; ++level) {
+    // Each edge is split once; a new vertex's index is the order in which its edge is first met.
+    std::unordered_map<uint64_t, uint32_t> mid;
+    mid.reserve(tris.size() * 3 / 2);
+    auto midpoint = [&](uint32_t a, uint32_t b) {
+      const uint64_t key = (uint64_t(std::min(a, b)) << 32) | std::max(a, b);
+      const auto [it, inserted] = mid.try_emplace(key, uint32_t(unit.size()));
+      if (inserted) unit.push_back((unit[a] + unit[b]).normalized());
+      return it->second;
+    };
+    std::vector<std::array<uint32_t, 3>> next;
+    next.reserve(tris.size() * 4);
+    for (const auto& f : tris) {
+      const uint32_t ab = midpoint(f[0], f[1]), bc = midpoint(f[1], f[2]), ca = midpoint(f[2], f[0]);
+      next.push_back({f[0], ab, ca});
+      next.push_back({f[1], bc, ab});
+      next.push_back({f[2], ca, bc});
+      next.push_back({ab, bc, ca});
+    }
+    tris = std::move(next);
+  }
+
+  Mesh m;
+  m.triangles = std::move(tris);
+  m.positions_mm.reserve(unit.size());
+  for (const auto& p : unit) m.positions_mm.push_back(p * radius_mm + center_mm);
+  m.normals = std::move(unit);
+  return m;
+}
+
+Mesh make_box(const Eigen::Vector3f& min_mm, const Eigen::Vector3f& max_mm) {
+  if (!min_mm.allFinite() || !max_mm.allFinite() || !(min_mm.array() < max_mm.array()).all())
+    throw ArgumentError("make_box: corners must be finite with min < max on every axis");
+  Mesh m;
+  m.positions_mm.reserve(8);
+  for (int i = 0; i < 8; ++i)
+    m.positions_mm.emplace_back((i & 1) ? max_mm.x() : min_mm.x(), (i & 2) ? max_mm.y() : min_mm.y(),
+                                (i & 4) ? max_mm.z() : min_mm.z());
+  // Faces z = min, z = max, y = min, y = max, x = min, x = max.
+  m.triangles = {{0, 2, 1}, {1, 2, 3}, {4, 5, 6}, {5, 7, 6}, {0, 1, 4}, {1, 5, 4},
+                 {2, 6, 3}, {3, 6, 7}, {0, 4, 2}, {2, 4, 6}, {1, 3, 5}, {3, 7, 5}};
+  return m;
 }
 
 }  // namespace og

@@ -14,6 +14,7 @@
 #include "engine/error.h"
 #include "engine/volume.h"
 #include "engine/volume_io.h"
+#include "test_support.h"
 
 namespace {
 
@@ -22,26 +23,15 @@ namespace fs = std::filesystem;
 
 const std::string kData = OG_TEST_DATA_DIR;
 
-json load_json(const std::string& rel) {
-  std::ifstream f(kData + "/" + rel);
-  if (!f) {
-    ADD_FAILURE() << "missing " << kData << "/" << rel << " (the make_test_data test writes it)";
-    return json::object();
-  }
-  return json::parse(f);
-}
+using og::test::io_error_of;
+using og::test::load_json;
+using og::test::values_of;
 
 std::vector<int16_t> read_raw(const std::string& path, size_t n) {
   std::vector<int16_t> v(n);
   std::ifstream f(path, std::ios::binary);
   f.read(reinterpret_cast<char*>(v.data()), std::streamsize(n * sizeof(int16_t)));
   EXPECT_TRUE(f.good()) << "cannot read " << n << " values from " << path;
-  return v;
-}
-
-std::vector<int16_t> values_of(const json& list) {
-  std::vector<int16_t> v;
-  for (const auto& x : list) v.push_back(int16_t(x.get<int>()));
   return v;
 }
 
@@ -70,20 +60,6 @@ std::string first_difference(const std::vector<int16_t>& got, const std::vector<
   return std::to_string(bad) + " voxels differ, first at (" + std::to_string(first % nx) + ", " +
          std::to_string(first / nx % ny) + ", " + std::to_string(first / (nx * ny)) + "): " +
          std::to_string(got[first]) + " vs " + std::to_string(want[first]);
-}
-
-/// The IoError message `f` throws ("" and a test failure if it throws nothing or something else).
-std::string io_error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const og::IoError& e) {
-    return e.what();
-  } catch (const std::exception& e) {
-    ADD_FAILURE() << "threw something other than og::IoError: " << e.what();
-    return "";
-  }
-  ADD_FAILURE() << "did not throw";
-  return "";
 }
 
 void expect_contains(const std::string& message, const std::string& word) {

@@ -2,18 +2,13 @@
 // every kind of malformed input (which must throw og::IoError naming the file, never crash).
 #include <gtest/gtest.h>
 #include <sys/stat.h>
-#include <unistd.h>
 
 #include <array>
 #include <bit>
-#include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <filesystem>
-#include <fstream>
 #include <limits>
-#include <map>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -23,6 +18,7 @@
 #include "engine/mesh.h"
 #include "engine/mesh_io.h"
 #include "engine/mesh_ops.h"
+#include "test_support.h"
 
 // tinygltf's own loader reads our GLB back. Its implementation is compiled into og_engine (with
 // the same two macros), so only the declarations are included here.
@@ -41,46 +37,10 @@ namespace fs = std::filesystem;
 
 namespace {
 
-/// A fresh, empty folder for one test, removed afterwards.
-class TempFolder {
- public:
-  TempFolder() {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    path_ = fs::path(::testing::TempDir()) /
-            ("og_mesh_io_" + std::string(info->test_suite_name()) + "_" + info->name() + "_" +
-             std::to_string(::getpid()));
-    fs::remove_all(path_);
-    fs::create_directories(path_);
-  }
-  ~TempFolder() {
-    std::error_code ec;
-    fs::permissions(path_, fs::perms::owner_all, fs::perm_options::add, ec);
-    fs::remove_all(path_, ec);
-  }
-  std::string file(const std::string& name) const { return (path_ / name).string(); }
-  const fs::path& path() const { return path_; }
-  std::vector<std::string> entries() const {
-    std::vector<std::string> names;
-    for (const auto& e : fs::directory_iterator(path_)) names.push_back(e.path().filename().string());
-    return names;
-  }
-
- private:
-  fs::path path_;
-};
-
-void write_bytes(const std::string& path, const std::string& bytes) {
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  out.write(bytes.data(), std::streamsize(bytes.size()));
-  ASSERT_TRUE(out.good()) << path;
-}
-
-std::string read_bytes(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+using og::test::read_bytes;
+using og::test::TempFolder;
+using og::test::unit_cube;
+using og::test::write_bytes;
 
 template <typename T>
 void put_le(std::string& out, T v) {
@@ -96,50 +56,6 @@ void put_be(std::string& out, T v) {
   std::memcpy(b, &v, sizeof(T));
   if constexpr (std::endian::native == std::endian::little) std::reverse(b, b + sizeof(T));
   out.append(b, sizeof(T));
-}
-
-/// Unit cube [0,1]^3, 8 vertices, 12 outward (CCW) triangles.
-og::Mesh unit_cube() {
-  og::Mesh m;
-  for (int i = 0; i < 8; ++i) m.positions_mm.emplace_back(float(i & 1), float((i >> 1) & 1), float((i >> 2) & 1));
-  m.triangles = {{0, 2, 1}, {1, 2, 3}, {4, 5, 6}, {5, 7, 6}, {0, 1, 4}, {1, 5, 4},
-                 {2, 6, 3}, {3, 6, 7}, {0, 4, 2}, {2, 4, 6}, {1, 3, 5}, {3, 7, 5}};
-  return m;
-}
-
-/// Icosphere of the given radius with `levels` subdivisions; vertices shared (welded).
-og::Mesh icosphere(int levels, float radius) {
-  const float t = (1.0f + std::sqrt(5.0f)) / 2.0f;
-  og::Mesh m;
-  m.positions_mm = {{-1, t, 0}, {1, t, 0}, {-1, -t, 0}, {1, -t, 0}, {0, -1, t}, {0, 1, t},
-                    {0, -1, -t}, {0, 1, -t}, {t, 0, -1}, {t, 0, 1}, {-t, 0, -1}, {-t, 0, 1}};
-  m.triangles = {{0, 11, 5}, {0, 5, 1},  {0, 1, 7},   {0, 7, 10}, {0, 10, 11}, {1, 5, 9}, {5, 11, 4},
-                 {11, 10, 2}, {10, 7, 6}, {7, 1, 8},  {3, 9, 4},  {3, 4, 2},   {3, 2, 6}, {3, 6, 8},
-                 {3, 8, 9},  {4, 9, 5},  {2, 4, 11},  {6, 2, 10}, {8, 6, 7},   {9, 8, 1}};
-  for (auto& p : m.positions_mm) p.normalize();
-  for (int l = 0; l < levels; ++l) {
-    std::map<std::pair<uint32_t, uint32_t>, uint32_t> mid;
-    auto midpoint = [&](uint32_t a, uint32_t b) {
-      const auto key = std::minmax(a, b);
-      auto it = mid.find(key);
-      if (it != mid.end()) return it->second;
-      const auto idx = uint32_t(m.positions_mm.size());
-      m.positions_mm.push_back((m.positions_mm[a] + m.positions_mm[b]).normalized());
-      mid.emplace(key, idx);
-      return idx;
-    };
-    std::vector<std::array<uint32_t, 3>> next;
-    for (const auto& tri : m.triangles) {
-      const uint32_t a = midpoint(tri[0], tri[1]), b = midpoint(tri[1], tri[2]), c = midpoint(tri[2], tri[0]);
-      next.push_back({tri[0], a, c});
-      next.push_back({tri[1], b, a});
-      next.push_back({tri[2], c, b});
-      next.push_back({a, b, c});
-    }
-    m.triangles = std::move(next);
-  }
-  for (auto& p : m.positions_mm) p *= radius;
-  return m;
 }
 
 /// Expects `statement` to throw og::IoError whose what() begins with "<expected_path>: ".
@@ -177,7 +93,7 @@ std::string binary_stl(const std::string& header_text, const std::vector<std::ar
 
 TEST(StlIo, BinaryRoundTripKeepsPositionsExactlyAndWeldsToTheOriginalVertexCount) {
   TempFolder dir;
-  og::Mesh sphere = icosphere(3, 37.123f);
+  og::Mesh sphere = og::make_icosphere(3, 37.123f);
   for (auto& p : sphere.positions_mm) p += Eigen::Vector3f(-101.7f, 12.3f, 1e3f);
   const std::string path = dir.file("sphere.stl");
   og::write_stl(sphere, path);
@@ -427,7 +343,7 @@ TEST(PlyIo, BinaryBigEndianWithUnknownPropertiesOfEveryKindIsRead) {
 
 TEST(PlyIo, WriterRoundTripKeepsPositionsNormalsAndTriangles) {
   TempFolder dir;
-  og::Mesh sphere = icosphere(2, 12.5f);
+  og::Mesh sphere = og::make_icosphere(2, 12.5f);
   og::compute_vertex_normals(sphere);
   const std::string path = dir.file("sphere.ply");
   og::write_ply(sphere, path);
@@ -577,7 +493,7 @@ TEST(ObjIo, MalformedFilesThrowNamingTheFile) {
 
 TEST(GlbIo, WrittenFileParsesWithTinygltfWithBoundsScaleAndData) {
   TempFolder dir;
-  og::Mesh sphere = icosphere(2, 20.0f);
+  og::Mesh sphere = og::make_icosphere(2, 20.0f);
   for (auto& p : sphere.positions_mm) p += Eigen::Vector3f(100, -50, 7);
   og::compute_vertex_normals(sphere);
   const std::string path = dir.file("sphere.glb");
@@ -677,7 +593,7 @@ TEST(MeshWrite, WritingIntoAMissingFolderThrowsAndLeavesNothingBehind) {
 TEST(MeshWrite, OverwritingReplacesTheFileWholeAndLeavesNoTemporaryFiles) {
   TempFolder dir;
   const std::string path = dir.file("model.stl");
-  og::write_stl(icosphere(3, 10.0f), path);  // 1280 facets
+  og::write_stl(og::make_icosphere(3, 10.0f), path);  // 1280 facets
   const auto big = fs::file_size(path);
   fs::permissions(path, fs::perms::owner_read | fs::perms::owner_write | fs::perms::group_read);
   og::write_stl(unit_cube(), path);

@@ -1,5 +1,7 @@
-// Mesh measurements and clean-up against closed forms: cubes, octahedra, icosahedra and spheres
-// built here, so every expected number comes from geometry, not from the code under test.
+// Mesh measurements and clean-up against closed forms, so every expected number comes from
+// geometry, not from the code under test: octahedra and UV spheres built here, boxes and
+// icospheres from og::make_box and og::make_icosphere, which are first checked themselves against
+// closed forms (counts, radii, edge lengths, exact box area and volume).
 #include <gtest/gtest.h>
 
 #include <array>
@@ -7,9 +9,10 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
-#include <map>
 #include <numbers>
 #include <random>
+#include <set>
+#include <tuple>
 #include <vector>
 
 #include <Eigen/Geometry>
@@ -17,64 +20,17 @@
 #include "engine/error.h"
 #include "engine/mesh.h"
 #include "engine/mesh_ops.h"
+#include "test_support.h"
 
 namespace {
 
-/// Axis-aligned box [origin, origin + size], 8 vertices, 12 outward (CCW) triangles.
-og::Mesh box(const Eigen::Vector3f& origin, const Eigen::Vector3f& size) {
-  og::Mesh m;
-  for (int i = 0; i < 8; ++i)
-    m.positions_mm.push_back(origin + Eigen::Vector3f(float(i & 1), float((i >> 1) & 1), float((i >> 2) & 1))
-                                          .cwiseProduct(size));
-  m.triangles = {{0, 2, 1}, {1, 2, 3}, {4, 5, 6}, {5, 7, 6}, {0, 1, 4}, {1, 5, 4},
-                 {2, 6, 3}, {3, 6, 7}, {0, 4, 2}, {2, 4, 6}, {1, 3, 5}, {3, 7, 5}};
-  return m;
-}
-
-og::Mesh unit_cube() { return box(Eigen::Vector3f::Zero(), Eigen::Vector3f::Ones()); }
+using og::test::unit_cube;
 
 /// Regular octahedron with vertices at distance r on the axes.
 og::Mesh octahedron(float r) {
   og::Mesh m;
   m.positions_mm = {{r, 0, 0}, {-r, 0, 0}, {0, r, 0}, {0, -r, 0}, {0, 0, r}, {0, 0, -r}};
   m.triangles = {{0, 2, 4}, {2, 1, 4}, {1, 3, 4}, {3, 0, 4}, {2, 0, 5}, {1, 2, 5}, {3, 1, 5}, {0, 3, 5}};
-  return m;
-}
-
-/// Icosphere: a regular icosahedron (levels = 0) subdivided `levels` times and projected onto the
-/// sphere of the given radius; vertices shared.
-og::Mesh icosphere(int levels, float radius) {
-  const float t = (1.0f + std::sqrt(5.0f)) / 2.0f;
-  og::Mesh m;
-  m.positions_mm = {{-1, t, 0}, {1, t, 0}, {-1, -t, 0}, {1, -t, 0}, {0, -1, t}, {0, 1, t},
-                    {0, -1, -t}, {0, 1, -t}, {t, 0, -1}, {t, 0, 1}, {-t, 0, -1}, {-t, 0, 1}};
-  m.triangles = {{0, 11, 5}, {0, 5, 1},  {0, 1, 7},   {0, 7, 10}, {0, 10, 11}, {1, 5, 9}, {5, 11, 4},
-                 {11, 10, 2}, {10, 7, 6}, {7, 1, 8},  {3, 9, 4},  {3, 4, 2},   {3, 2, 6}, {3, 6, 8},
-                 {3, 8, 9},  {4, 9, 5},  {2, 4, 11},  {6, 2, 10}, {8, 6, 7},   {9, 8, 1}};
-  for (auto& p : m.positions_mm) p.normalize();
-  for (int l = 0; l < levels; ++l) {
-    std::map<std::pair<uint32_t, uint32_t>, uint32_t> mid;
-    auto midpoint = [&](uint32_t a, uint32_t b) {
-      const auto key = std::minmax(a, b);
-      auto it = mid.find(key);
-      if (it != mid.end()) return it->second;
-      const auto idx = uint32_t(m.positions_mm.size());
-      m.positions_mm.push_back((m.positions_mm[a] + m.positions_mm[b]).normalized());
-      mid.emplace(key, idx);
-      return idx;
-    };
-    std::vector<std::array<uint32_t, 3>> next;
-    next.reserve(m.triangles.size() * 4);
-    for (const auto& tri : m.triangles) {
-      const uint32_t a = midpoint(tri[0], tri[1]), b = midpoint(tri[1], tri[2]), c = midpoint(tri[2], tri[0]);
-      next.push_back({tri[0], a, c});
-      next.push_back({tri[1], b, a});
-      next.push_back({tri[2], c, b});
-      next.push_back({a, b, c});
-    }
-    m.triangles = std::move(next);
-  }
-  for (auto& p : m.positions_mm) p *= radius;
   return m;
 }
 
@@ -124,6 +80,91 @@ double radial_spread(const og::Mesh& m) {
 }
 
 // --------------------------------------------------------------------------------------------
+// Generators
+
+TEST(MeshGenerate, IcosphereHasTheClosedFormCountsAndEveryVertexOnTheSphere) {
+  const Eigen::Vector3f c(12.0f, -7.0f, 30.0f);
+  const float r = 50.0f;
+  for (int n = 0; n <= 4; ++n) {
+    SCOPED_TRACE(n);
+    const og::Mesh m = og::make_icosphere(n, r, c);
+    const size_t four_n = size_t(1) << (2 * n);
+    EXPECT_EQ(m.vertex_count(), 10 * four_n + 2);
+    EXPECT_EQ(m.triangle_count(), 20 * four_n);
+    ASSERT_EQ(m.normals.size(), m.vertex_count());
+    std::set<std::tuple<float, float, float>> distinct;
+    for (size_t v = 0; v < m.vertex_count(); ++v) {
+      const Eigen::Vector3d p = m.positions_mm[v].cast<double>();
+      EXPECT_NEAR((p - c.cast<double>()).norm(), double(r), 1e-5) << v;  // a few float ulps at 80 mm
+      EXPECT_NEAR(m.normals[v].norm(), 1.0f, 1e-6f) << v;
+      EXPECT_NEAR((m.normals[v] - (m.positions_mm[v] - c) / r).norm(), 0.0f, 1e-6f) << v;
+      distinct.emplace(m.positions_mm[v].x(), m.positions_mm[v].y(), m.positions_mm[v].z());
+    }
+    EXPECT_EQ(distinct.size(), m.vertex_count()) << "vertices are welded";
+    const og::MeshTopology t = og::mesh_topology(m);
+    EXPECT_TRUE(t.watertight());
+    EXPECT_EQ(t.components, 1u);
+    for (const auto& f : m.triangles) {  // counter-clockwise seen from outside
+      const Eigen::Vector3f a = m.positions_mm[f[0]], b = m.positions_mm[f[1]], d = m.positions_mm[f[2]];
+      EXPECT_GT((b - a).cross(d - a).dot((a + b + d) / 3.0f - c), 0.0f);
+    }
+  }
+}
+
+TEST(MeshGenerate, IcosphereWithoutSubdivisionIsTheRegularIcosahedron) {
+  const float r = 10.0f;
+  const og::Mesh m = og::make_icosphere(0, r);
+  // Circumradius R of the regular icosahedron of edge a: R = a / 4 * sqrt(10 + 2 sqrt(5)).
+  const double a = 4.0 * r / std::sqrt(10.0 + 2.0 * std::sqrt(5.0));
+  for (const auto& f : m.triangles)
+    for (int e = 0; e < 3; ++e)
+      EXPECT_NEAR((m.positions_mm[f[size_t(e)]] - m.positions_mm[f[size_t((e + 1) % 3)]]).cast<double>().norm(), a, 1e-5);
+  // Unit sphere about the origin: the normals are the positions.
+  const og::Mesh unit = og::make_icosphere(2, 1.0f);
+  EXPECT_EQ(unit.normals, unit.positions_mm);
+}
+
+TEST(MeshGenerate, IcosphereRejectsBadArguments) {
+  EXPECT_THROW(og::make_icosphere(-1, 1.0f), og::ArgumentError);
+  EXPECT_THROW(og::make_icosphere(11, 1.0f), og::ArgumentError);
+  EXPECT_THROW(og::make_icosphere(1, 0.0f), og::ArgumentError);
+  EXPECT_THROW(og::make_icosphere(1, -2.0f), og::ArgumentError);
+  EXPECT_THROW(og::make_icosphere(1, std::numeric_limits<float>::quiet_NaN()), og::ArgumentError);
+  EXPECT_THROW(og::make_icosphere(1, 1.0f, Eigen::Vector3f(0, std::numeric_limits<float>::infinity(), 0)),
+               og::ArgumentError);
+}
+
+TEST(MeshGenerate, BoxHasItsCornersAndExactAreaAndVolume) {
+  const Eigen::Vector3f lo(-1.0f, 2.0f, 3.0f), hi(3.0f, 5.0f, 8.0f);  // 4 x 3 x 5
+  const og::Mesh b = og::make_box(lo, hi);
+  ASSERT_EQ(b.vertex_count(), 8u);
+  ASSERT_EQ(b.triangle_count(), 12u);
+  EXPECT_TRUE(b.normals.empty());
+  for (int i = 0; i < 8; ++i)
+    EXPECT_EQ(b.positions_mm[size_t(i)],
+              Eigen::Vector3f((i & 1) ? hi.x() : lo.x(), (i & 2) ? hi.y() : lo.y(), (i & 4) ? hi.z() : lo.z()))
+        << i;
+  EXPECT_EQ(og::mesh_area_mm2(b), 2.0 * (4 * 3 + 4 * 5 + 3 * 5));
+  EXPECT_EQ(og::mesh_signed_volume_mm3(b), 4.0 * 3.0 * 5.0);
+  EXPECT_TRUE(og::mesh_topology(b).watertight());
+  const Eigen::Vector3f mid = (lo + hi) / 2.0f;
+  for (const auto& f : b.triangles) {  // on a face, counter-clockwise seen from outside
+    const Eigen::Vector3f p = b.positions_mm[f[0]], q = b.positions_mm[f[1]], s = b.positions_mm[f[2]];
+    EXPECT_EQ(((p.array() == q.array()) && (q.array() == s.array())).count(), 1);
+    EXPECT_GT((q - p).cross(s - p).dot((p + q + s) / 3.0f - mid), 0.0f);
+  }
+}
+
+TEST(MeshGenerate, BoxRejectsEmptyInvertedAndNonFiniteCorners) {
+  const Eigen::Vector3f lo = Eigen::Vector3f::Zero();
+  EXPECT_THROW(og::make_box(lo, Eigen::Vector3f(1, 0, 1)), og::ArgumentError);
+  EXPECT_THROW(og::make_box(lo, Eigen::Vector3f(1, 1, -1)), og::ArgumentError);
+  EXPECT_THROW(og::make_box(lo, Eigen::Vector3f(std::numeric_limits<float>::quiet_NaN(), 1, 1)), og::ArgumentError);
+  EXPECT_THROW(og::make_box(Eigen::Vector3f::Constant(-std::numeric_limits<float>::infinity()), Eigen::Vector3f::Ones()),
+               og::ArgumentError);
+}
+
+// --------------------------------------------------------------------------------------------
 // Area and volume
 
 TEST(MeshMeasure, UnitCubeHasArea6AndVolume1) {
@@ -133,7 +174,7 @@ TEST(MeshMeasure, UnitCubeHasArea6AndVolume1) {
 }
 
 TEST(MeshMeasure, BoxFarFromTheOriginKeepsItsExactVolume) {
-  const og::Mesh b = box(Eigen::Vector3f(-3000.0f, 2000.0f, 1500.0f), Eigen::Vector3f(2.0f, 3.0f, 5.0f));
+  const og::Mesh b = og::make_box(Eigen::Vector3f(-3000.0f, 2000.0f, 1500.0f), Eigen::Vector3f(-2998.0f, 2003.0f, 1505.0f));
   EXPECT_NEAR(og::mesh_area_mm2(b), 2.0 * (6 + 10 + 15), 1e-6);
   EXPECT_NEAR(og::mesh_signed_volume_mm3(b), 30.0, 1e-6);
 }
@@ -153,7 +194,7 @@ TEST(MeshMeasure, OctahedronMatchesClosedForm) {
 }
 
 TEST(MeshMeasure, IcosahedronMatchesClosedForm) {
-  const og::Mesh m = icosphere(0, 10.0f);
+  const og::Mesh m = og::make_icosphere(0, 10.0f);
   const double a = (m.positions_mm[0] - m.positions_mm[11]).cast<double>().norm();  // edge length
   EXPECT_NEAR(og::mesh_area_mm2(m), 5.0 * std::sqrt(3.0) * a * a, 1e-4);
   EXPECT_NEAR(og::mesh_signed_volume_mm3(m), 5.0 * (3.0 + std::sqrt(5.0)) / 12.0 * a * a * a, 1e-3);
@@ -161,7 +202,7 @@ TEST(MeshMeasure, IcosahedronMatchesClosedForm) {
 
 TEST(MeshMeasure, FineSpheresApproachTheSphereFormulas) {
   const double r = 30.0;
-  for (const og::Mesh& m : {icosphere(5, float(r)), uv_sphere(200, 400, float(r))}) {
+  for (const og::Mesh& m : {og::make_icosphere(5, float(r)), uv_sphere(200, 400, float(r))}) {
     EXPECT_NEAR(og::mesh_area_mm2(m) / (4.0 * std::numbers::pi * r * r), 1.0, 2e-3);
     EXPECT_NEAR(og::mesh_signed_volume_mm3(m) / (4.0 / 3.0 * std::numbers::pi * r * r * r), 1.0, 3e-3);
   }
@@ -215,7 +256,7 @@ TEST(MeshTopology, ThreeTrianglesOnOneEdgeAreNonManifold) {
 }
 
 TEST(MeshTopology, TwoDisjointCubesAreTwoComponentsAndUnusedVerticesCountForNothing) {
-  og::Mesh two = merged(unit_cube(), box(Eigen::Vector3f(5, 0, 0), Eigen::Vector3f::Ones()));
+  og::Mesh two = merged(unit_cube(), og::make_box(Eigen::Vector3f(5, 0, 0), Eigen::Vector3f(6, 1, 1)));
   two.positions_mm.emplace_back(100.0f, 100.0f, 100.0f);  // referenced by no triangle
   const og::MeshTopology t = og::mesh_topology(two);
   EXPECT_EQ(t.components, 2u);
@@ -257,8 +298,8 @@ TEST(MeshOps, OutOfRangeTriangleIndexThrowsArgumentError) {
 // Largest component
 
 TEST(MeshLargestComponent, KeepsTheComponentWithMostTrianglesAndDropsItsUnusedVertices) {
-  const og::Mesh sphere = icosphere(2, 3.0f);  // 320 triangles
-  og::Mesh both = merged(box(Eigen::Vector3f(10, 0, 0), Eigen::Vector3f::Ones()), sphere);
+  const og::Mesh sphere = og::make_icosphere(2, 3.0f);  // 320 triangles
+  og::Mesh both = merged(og::make_box(Eigen::Vector3f(10, 0, 0), Eigen::Vector3f(11, 1, 1)), sphere);
   og::compute_vertex_normals(both);
   const og::Mesh kept = og::largest_component(both);
   EXPECT_EQ(kept.triangle_count(), sphere.triangle_count());
@@ -285,7 +326,7 @@ TEST(MeshLargestComponent, OfASingleComponentIsTheMeshItselfAndOfNothingIsNothin
 
 TEST(MeshTaubinSmoothing, ReducesNoiseOfASphereWhileKeepingItsVolume) {
   const float r = 50.0f;
-  og::Mesh noisy = icosphere(5, r);  // 10,242 vertices
+  og::Mesh noisy = og::make_icosphere(5, r);  // 10,242 vertices
   std::mt19937 rng(12345);
   std::uniform_real_distribution<float> noise(-1.0f, 1.0f);
   for (auto& p : noisy.positions_mm) p *= 1.0f + noise(rng) / r;  // radial noise of +-1 mm
@@ -305,7 +346,7 @@ TEST(MeshTaubinSmoothing, ReducesNoiseOfASphereWhileKeepingItsVolume) {
 }
 
 TEST(MeshTaubinSmoothing, PlainLaplacianShrinksWhereTaubinDoesNot) {
-  const og::Mesh sphere = icosphere(4, 20.0f);
+  const og::Mesh sphere = og::make_icosphere(4, 20.0f);
   const double v0 = og::mesh_signed_volume_mm3(sphere);
   const double laplace = og::mesh_signed_volume_mm3(og::smooth_taubin(sphere, 20, 0.5f, 0.5f));
   const double taubin = og::mesh_signed_volume_mm3(og::smooth_taubin(sphere, 20));
@@ -326,7 +367,7 @@ TEST(MeshTaubinSmoothing, ZeroIterationsOnlyRecomputesNormalsAndNegativeIteratio
 // Simplification
 
 TEST(MeshSimplify, HalvesAFineSphereWithinTenPercentAndKeepsItWatertight) {
-  const og::Mesh sphere = icosphere(5, 40.0f);  // 20,480 triangles
+  const og::Mesh sphere = og::make_icosphere(5, 40.0f);  // 20,480 triangles
   const og::Mesh half = og::simplify(sphere, 0.5f);
   const double expected = 0.5 * double(sphere.triangle_count());
   EXPECT_NEAR(double(half.triangle_count()), expected, 0.1 * expected);
@@ -345,7 +386,7 @@ TEST(MeshSimplify, HalvesAFineSphereWithinTenPercentAndKeepsItWatertight) {
 }
 
 TEST(MeshSimplify, RatioOneKeepsEveryTriangle) {
-  const og::Mesh sphere = icosphere(3, 10.0f);
+  const og::Mesh sphere = og::make_icosphere(3, 10.0f);
   const og::Mesh same = og::simplify(sphere, 1.0f);
   EXPECT_EQ(same.triangles, sphere.triangles);
   EXPECT_EQ(same.normals.size(), sphere.vertex_count());

@@ -16,6 +16,7 @@
 #include "engine/error.h"
 #include "engine/volume.h"
 #include "engine/volume_io.h"
+#include "test_support.h"
 
 namespace {
 
@@ -24,14 +25,9 @@ namespace fs = std::filesystem;
 
 const std::string kData = OG_TEST_DATA_DIR;
 
-json load_json(const std::string& rel) {
-  std::ifstream f(kData + "/" + rel);
-  if (!f) {
-    ADD_FAILURE() << "missing " << kData << "/" << rel << " (the make_test_data test writes it)";
-    return json::object();
-  }
-  return json::parse(f);
-}
+using og::test::io_error_of;
+using og::test::load_json;
+using og::test::values_of;
 
 /// The expected entry for `file` (a name in nifti/), or a test failure.
 json entry(const std::string& file) {
@@ -40,12 +36,6 @@ json entry(const std::string& file) {
     if (fs::path(f["file"].get<std::string>()).filename() == file) return f;
   ADD_FAILURE() << file << " not in nifti/expected.json";
   return json::object();
-}
-
-std::vector<int16_t> values_of(const json& list) {
-  std::vector<int16_t> v;
-  for (const auto& x : list) v.push_back(int16_t(x.get<int>()));
-  return v;
 }
 
 void expect_geometry(const og::Volume& v, const json& e, double tol = 1e-5) {
@@ -73,19 +63,6 @@ void expect_reads_as_expected(const std::string& file) {
   if (e.contains("values")) {
     EXPECT_EQ(v.voxels, values_of(e["values"]));
   }
-}
-
-std::string io_error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const og::IoError& e) {
-    return e.what();
-  } catch (const std::exception& e) {
-    ADD_FAILURE() << "threw something other than og::IoError: " << e.what();
-    return "";
-  }
-  ADD_FAILURE() << "did not throw";
-  return "";
 }
 
 void expect_rejected(const std::string& name, const std::vector<std::string>& words) {

@@ -9,7 +9,6 @@
 #include <array>
 #include <cmath>
 #include <limits>
-#include <map>
 #include <optional>
 #include <random>
 #include <string>
@@ -18,44 +17,15 @@
 
 #include "engine/error.h"
 #include "engine/mesh.h"
+#include "engine/mesh_ops.h"
 #include "engine/picking.h"
 
 namespace {
 
-/// Ico-sphere of radius r about c, `levels` times subdivided; every vertex lies on the sphere and
-/// every triangle is counter-clockwise seen from outside.
+/// og::make_icosphere(levels, r, c): every vertex on the sphere (to float rounding), every triangle
+/// counter-clockwise seen from outside, which is checked here as well.
 og::Mesh ico_sphere(float r, const Eigen::Vector3f& c, int levels) {
-  const double t = (1.0 + std::sqrt(5.0)) / 2.0;
-  std::vector<Eigen::Vector3d> p = {{-1, t, 0}, {1, t, 0}, {-1, -t, 0}, {1, -t, 0}, {0, -1, t}, {0, 1, t},
-                                    {0, -1, -t}, {0, 1, -t}, {t, 0, -1}, {t, 0, 1}, {-t, 0, -1}, {-t, 0, 1}};
-  for (auto& v : p) v.normalize();
-  std::vector<std::array<uint32_t, 3>> tris = {
-      {0, 11, 5}, {0, 5, 1},  {0, 1, 7},   {0, 7, 10}, {0, 10, 11}, {1, 5, 9}, {5, 11, 4}, {11, 10, 2}, {10, 7, 6}, {7, 1, 8},
-      {3, 9, 4},  {3, 4, 2},  {3, 2, 6},   {3, 6, 8},  {3, 8, 9},   {4, 9, 5}, {2, 4, 11}, {6, 2, 10},  {8, 6, 7},  {9, 8, 1}};
-  for (int l = 0; l < levels; ++l) {
-    std::map<std::pair<uint32_t, uint32_t>, uint32_t> mid;
-    auto midpoint = [&](uint32_t a, uint32_t b) {
-      const auto key = std::minmax(a, b);
-      auto it = mid.find(key);
-      if (it != mid.end()) return it->second;
-      p.push_back((p[a] + p[b]).normalized());
-      const auto id = uint32_t(p.size() - 1);
-      mid.emplace(key, id);
-      return id;
-    };
-    std::vector<std::array<uint32_t, 3>> next;
-    for (const auto& f : tris) {
-      const uint32_t a = midpoint(f[0], f[1]), b = midpoint(f[1], f[2]), d = midpoint(f[2], f[0]);
-      next.push_back({f[0], a, d});
-      next.push_back({f[1], b, a});
-      next.push_back({f[2], d, b});
-      next.push_back({a, b, d});
-    }
-    tris = std::move(next);
-  }
-  og::Mesh m;
-  for (const auto& v : p) m.positions_mm.push_back(c + r * v.cast<float>());
-  m.triangles = tris;
+  og::Mesh m = og::make_icosphere(levels, r, c);
   for (const auto& f : m.triangles) {  // outward orientation, checked once here
     const Eigen::Vector3f a = m.positions_mm[f[0]], b = m.positions_mm[f[1]], d = m.positions_mm[f[2]];
     EXPECT_GT((b - a).cross(d - a).dot((a + b + d) / 3.0f - c), 0.0f);

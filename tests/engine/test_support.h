@@ -1,12 +1,26 @@
 #pragma once
-// Small helpers shared by the engine tests: synthetic volumes and the sample case.
+// Small helpers shared by the engine tests: synthetic volumes and meshes, the sample case, scratch
+// folders and whole-file reads and writes, the expected values that make_test_data writes, and
+// the message of an og::IoError.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <exception>
 #include <filesystem>
+#include <fstream>
 #include <functional>
+#include <nlohmann/json.hpp>
+#include <sstream>
 #include <string>
+#include <system_error>
+#include <vector>
 
+#include "engine/error.h"
+#include "engine/mesh.h"
+#include "engine/mesh_ops.h"
 #include "engine/paths.h"
 #include "engine/volume.h"
 
@@ -37,5 +51,98 @@ inline Volume make_volume(std::array<int, 3> n, Eigen::Vector3d spacing, const s
   const std::string var = og::sample_case_path();                                                  \
   if (!std::filesystem::exists(var)) GTEST_FAIL() << "sample case missing at " << var              \
                                                   << ": run tools/fetch-sample.sh"
+
+/// The unit cube [0,1]^3: og::make_box's 8 vertices and 12 outward triangles. Tests address its
+/// vertices and triangles by index (vertex i at (i & 1, (i >> 1) & 1, (i >> 2) & 1)).
+inline Mesh unit_cube() { return make_box(Eigen::Vector3f::Zero(), Eigen::Vector3f::Ones()); }
+
+/// A fresh, empty folder for one test (named after it), removed afterwards with everything in it,
+/// read-only folders included. Readable and searchable by everyone, so that a child process that
+/// dropped root to nobody can reach it.
+class TempFolder {
+ public:
+  TempFolder() {
+    namespace fs = std::filesystem;
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    path_ = fs::path(::testing::TempDir()) /
+            ("og_" + std::string(info->test_suite_name()) + "_" + info->name() + "_" + std::to_string(::getpid()));
+    fs::remove_all(path_);
+    fs::create_directories(path_);
+    fs::permissions(path_, fs::perms::owner_all | fs::perms::group_read | fs::perms::group_exec |
+                               fs::perms::others_read | fs::perms::others_exec);
+  }
+  ~TempFolder() {
+    namespace fs = std::filesystem;
+    std::error_code ec;
+    fs::permissions(path_, fs::perms::owner_all, fs::perm_options::add, ec);
+    for (const auto& e : fs::recursive_directory_iterator(path_, ec))
+      if (e.is_directory(ec)) fs::permissions(e.path(), fs::perms::owner_all, fs::perm_options::add, ec);
+    fs::remove_all(path_, ec);
+  }
+  TempFolder(const TempFolder&) = delete;
+  TempFolder& operator=(const TempFolder&) = delete;
+
+  std::string file(const std::string& name) const { return (path_ / name).string(); }
+  const std::filesystem::path& path() const { return path_; }
+  /// Names in the folder (or in `sub`), sorted.
+  std::vector<std::string> entries(const std::filesystem::path& sub = {}) const {
+    std::vector<std::string> names;
+    for (const auto& e : std::filesystem::directory_iterator(sub.empty() ? path_ : sub))
+      names.push_back(e.path().filename().string());
+    std::sort(names.begin(), names.end());
+    return names;
+  }
+
+ private:
+  std::filesystem::path path_;
+};
+
+/// Replaces the file at `path` with `bytes`; fails the calling test if it cannot.
+inline void write_bytes(const std::string& path, const std::string& bytes) {
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  out.write(bytes.data(), std::streamsize(bytes.size()));
+  ASSERT_TRUE(out.good()) << path;
+}
+
+/// The whole file at `path` ("" when it cannot be read).
+inline std::string read_bytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+/// The JSON file at `rel` under OG_TEST_DATA_DIR (written by the make_test_data test); an empty
+/// object and a test failure when it is missing.
+inline nlohmann::json load_json(const std::string& rel) {
+  const std::string dir = OG_TEST_DATA_DIR;
+  std::ifstream f(dir + "/" + rel);
+  if (!f) {
+    ADD_FAILURE() << "missing " << dir << "/" << rel << " (the make_test_data test writes it)";
+    return nlohmann::json::object();
+  }
+  return nlohmann::json::parse(f);
+}
+
+/// A JSON list of integers as voxel values.
+inline std::vector<int16_t> values_of(const nlohmann::json& list) {
+  std::vector<int16_t> v;
+  for (const auto& x : list) v.push_back(int16_t(x.get<int>()));
+  return v;
+}
+
+/// The IoError message `f` throws ("" and a test failure if it throws nothing or something else).
+inline std::string io_error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const og::IoError& e) {
+    return e.what();
+  } catch (const std::exception& e) {
+    ADD_FAILURE() << "threw something other than og::IoError: " << e.what();
+    return "";
+  }
+  ADD_FAILURE() << "did not throw";
+  return "";
+}
 
 }  // namespace og::test

@@ -1,6 +1,8 @@
 #pragma once
-// Measurements and clean-up of triangle meshes. Free functions over og::Mesh. Each throws
-// og::ArgumentError when a triangle refers to a vertex that does not exist.
+// Measurements and clean-up of triangle meshes, and generators of two simple closed ones. Free
+// functions over og::Mesh. Each function that takes a mesh throws og::ArgumentError when a triangle
+// refers to a vertex that does not exist.
+#include <Eigen/Core>
 #include <cstddef>
 
 #include "engine/mesh.h"
@@ -43,5 +45,21 @@ Mesh simplify(const Mesh& mesh, float ratio);
 /// Area-weighted vertex normals from the triangles. A vertex that no triangle with area touches gets
 /// a zero normal.
 void compute_vertex_normals(Mesh& mesh);
+
+/// A sphere of `radius_mm` about `center_mm`: the regular icosahedron (vertices (0, +-1, +-phi) and
+/// their cyclic permutations, phi the golden ratio) subdivided `subdivisions` times, each edge split
+/// at its midpoint and every new vertex projected onto the sphere. Vertices are shared between
+/// triangles (welded): 10 * 4^n + 2 vertices and 20 * 4^n triangles, counter-clockwise seen from
+/// outside, the first 12 vertices the icosahedron's. Normals are set: the unit directions from the
+/// centre, computed before scaling (so for radius 1 about the origin they equal the positions).
+/// Throws ArgumentError unless 0 <= subdivisions <= 10, radius_mm is finite and > 0 and center_mm
+/// is finite.
+Mesh make_icosphere(int subdivisions, float radius_mm, const Eigen::Vector3f& center_mm = Eigen::Vector3f::Zero());
+
+/// The axis-aligned box [min_mm, max_mm]: 8 vertices, vertex i taking max_mm's x where bit 0 of i is
+/// set (min_mm's otherwise), y likewise from bit 1 and z from bit 2, and 12 triangles, two per face,
+/// counter-clockwise seen from outside; no normals (a corner has no single one). Throws
+/// ArgumentError unless both corners are finite and min_mm < max_mm on every axis.
+Mesh make_box(const Eigen::Vector3f& min_mm, const Eigen::Vector3f& max_mm);
 
 }  // namespace og
