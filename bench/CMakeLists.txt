@@ -18,3 +18,8 @@ target_link_libraries(og_bench_pick PRIVATE og_engine og_warnings benchmark::ben
 # Frame time of the renderer and of a whole UI frame (headless EGL; llvmpipe without a GPU).
 add_executable(og_bench_frame bench_frame.cpp)
 target_link_libraries(og_bench_frame PRIVATE og_app og_engine og_warnings benchmark::benchmark PkgConfig::EPOXY)
+
+# Virtual osteotomy on the sample: bone mask + bounded plane cut + split + two segment surfaces, at
+# CT resolution and at 0.5 mm isotropic.
+add_executable(og_bench_osteotomy bench_osteotomy.cpp)
+target_link_libraries(og_bench_osteotomy PRIVATE og_planning og_engine benchmark::benchmark og_warnings)

@@ -36,3 +36,10 @@ gtest_discover_tests(og_render_tests DISCOVERY_TIMEOUT 60)
 add_test(NAME window_smoke COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/app/window_smoke.sh $<TARGET_FILE:orthoguide>
   ${CMAKE_BINARY_DIR}/window-smoke)
 set_tests_properties(window_smoke PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)
+
+# The planning library: landmarks, osteotomy, segments.
+file(GLOB OG_PLANNING_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/planning/*.cpp)
+add_executable(og_planning_tests ${OG_PLANNING_TEST_SOURCES})
+target_link_libraries(og_planning_tests PRIVATE og_planning og_engine og_warnings GTest::gtest_main
+  nlohmann_json::nlohmann_json)
+gtest_discover_tests(og_planning_tests DISCOVERY_TIMEOUT 60)

@@ -1,0 +1,80 @@
+#pragma once
+// The plan script: every planning action as one line of text. A plan is an ordered list of these
+// operations; replaying it (plan_replay.h) gives the same case every time, and the GUI records the
+// user's actions in the same form, so undo/redo walk this list. The language is in
+// docs/plan-script.md.
+//
+// Coordinates are in the CT frame (patient LPS, mm). Lines are "<command> <arguments>", '#' starts
+// a comment, blank lines are ignored.
+#include <Eigen/Core>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <variant>
+#include <vector>
+
+namespace og::plan {
+
+/// A script that does not parse: what() reads "line N: <problem>".
+class ScriptError : public std::runtime_error {
+ public:
+  ScriptError(int line, const std::string& problem)
+      : std::runtime_error("line " + std::to_string(line) + ": " + problem), line_(line) {}
+  int line() const { return line_; }
+
+ private:
+  int line_;
+};
+
+struct OpLoad { std::string path; };                           ///< load <path>
+struct OpThreshold { float lo_hu = 226, hi_hu = 3071; double resample_mm = 0; };  ///< threshold <lo> [<hi>] [resample <mm>]
+struct OpLandmark { std::string name; Eigen::Vector3d p_mm; };  ///< landmark <name> <x> <y> <z>
+struct OpCutPlane {                                             ///< cut plane <name> point x y z normal x y z radius r | polygon x y z ... [kerf k]
+  std::string name;
+  Eigen::Vector3d point_mm, normal;
+  double radius_mm = 0;
+  std::vector<Eigen::Vector3d> polygon_mm;
+  double kerf_mm = 1.0;
+};
+struct OpCutCurve {                                             ///< cut curve <name> points x y z ... direction x y z depth d [closed] [kerf k]
+  std::string name;
+  std::vector<Eigen::Vector3d> points_mm;
+  Eigen::Vector3d direction;
+  double depth_mm = 0;
+  bool closed = false;
+  double kerf_mm = 1.0;
+};
+struct OpSplit { double min_fragment_mm3 = 50; bool merge = true; };  ///< split [min-fragment <mm3>] [merge|drop]
+struct OpName {                                                 ///< name <segment> at x y z | at-landmark <name> | largest
+  std::string segment;
+  enum class By { Point, Landmark, Largest } by = By::Point;
+  Eigen::Vector3d p_mm{0, 0, 0};
+  std::string landmark;
+};
+struct OpImport { std::string segment, path; };                  ///< import <segment> <mesh file>
+/// join <segment> at x y z | at-landmark <name>: the segment found there becomes part of <segment>
+/// (a piece that the threshold left apart from the bone it belongs to, e.g. a tuberosity).
+struct OpJoin {
+  std::string segment;
+  OpName::By by = OpName::By::Point;  ///< Point or Landmark
+  Eigen::Vector3d p_mm{0, 0, 0};
+  std::string landmark;
+};
+
+using Op = std::variant<OpLoad, OpThreshold, OpLandmark, OpCutPlane, OpCutCurve, OpSplit, OpName, OpImport, OpJoin>;
+
+struct Operation {
+  Op op;
+  int line = 0;  ///< where it came from in its script (0 when made by the GUI)
+};
+
+/// Parses a whole script. Throws ScriptError naming the first bad line.
+std::vector<Operation> parse_script(const std::string& text);
+/// One line (no comments handling beyond '#'); nullopt for a blank or comment line.
+std::optional<Operation> parse_line(const std::string& line, int line_number);
+/// The canonical text of an operation: parse_line(to_text(op)) gives op back.
+std::string to_text(const Op& op);
+/// The canonical text of a whole plan, one operation per line, with a header comment.
+std::string to_script(const std::vector<Operation>& ops);
+
+}  // namespace og::plan

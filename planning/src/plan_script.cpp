@@ -1,0 +1,299 @@
+#include "planning/plan_script.h"
+
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <sstream>
+
+namespace og::plan {
+namespace {
+
+// Splits a line into tokens: whitespace-separated, "double quotes" keep spaces, '#' outside quotes
+// ends the line.
+std::vector<std::string> tokenize(const std::string& line, int n) {
+  std::vector<std::string> out;
+  size_t i = 0;
+  while (i < line.size()) {
+    const char c = line[i];
+    if (c == ' ' || c == '\t' || c == '\r') {
+      ++i;
+      continue;
+    }
+    if (c == '#') break;
+    std::string tok;
+    if (c == '"') {
+      size_t e = line.find('"', i + 1);
+      if (e == std::string::npos) throw ScriptError(n, "unterminated quote");
+      tok = line.substr(i + 1, e - i - 1);
+      i = e + 1;
+    } else {
+      while (i < line.size() && line[i] != ' ' && line[i] != '\t' && line[i] != '\r' && line[i] != '#') tok += line[i++];
+    }
+    out.push_back(tok);
+  }
+  return out;
+}
+
+class Cursor {
+ public:
+  Cursor(std::vector<std::string> t, int line) : t_(std::move(t)), line_(line) {}
+  bool done() const { return i_ >= t_.size(); }
+  const std::string& peek() const { return t_[i_]; }
+  [[noreturn]] void fail(const std::string& what) const { throw ScriptError(line_, what); }
+  std::string word(const char* what) {
+    if (done()) fail(std::string("missing ") + what);
+    return t_[i_++];
+  }
+  bool accept(const char* kw) {
+    if (!done() && t_[i_] == kw) {
+      ++i_;
+      return true;
+    }
+    return false;
+  }
+  void expect(const char* kw) {
+    if (!accept(kw)) fail(std::string("expected '") + kw + "'" + (done() ? "" : ", got '" + t_[i_] + "'"));
+  }
+  double number(const char* what) {
+    const std::string s = word(what);
+    char* end = nullptr;
+    errno = 0;
+    const double v = std::strtod(s.c_str(), &end);
+    if (end == s.c_str() || *end != '\0' || errno == ERANGE || !std::isfinite(v))
+      fail(std::string(what) + " must be a number, got '" + s + "'");
+    return v;
+  }
+  double positive(const char* what) {
+    const double v = number(what);
+    if (!(v > 0)) fail(std::string(what) + " must be positive, got " + fmt(v));
+    return v;
+  }
+  Eigen::Vector3d point(const char* what) {
+    Eigen::Vector3d p;
+    for (int a = 0; a < 3; ++a) p[a] = number(what);
+    return p;
+  }
+  bool is_number_next() const {
+    if (done()) return false;
+    char* end = nullptr;
+    std::strtod(t_[i_].c_str(), &end);
+    return end != t_[i_].c_str() && *end == '\0';
+  }
+  void end() {
+    if (!done()) fail("unexpected '" + t_[i_] + "'");
+  }
+  static std::string fmt(double v) {
+    std::ostringstream s;
+    s << v;
+    return s.str();
+  }
+
+ private:
+  std::vector<std::string> t_;
+  size_t i_ = 0;
+  int line_;
+};
+
+std::string quote(const std::string& s) {
+  if (!s.empty() && s.find_first_of(" \t#\"") == std::string::npos) return s;
+  return "\"" + s + "\"";
+}
+
+std::string num(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  // Shortest form that round-trips.
+  for (int prec = 1; prec <= 17; ++prec) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%.*g", prec, v);
+    if (std::strtod(b, nullptr) == v) return b;
+  }
+  return buf;
+}
+
+std::string pt(const Eigen::Vector3d& p) { return num(p.x()) + " " + num(p.y()) + " " + num(p.z()); }
+
+}  // namespace
+
+std::optional<Operation> parse_line(const std::string& line, int n) {
+  std::vector<std::string> tok = tokenize(line, n);
+  if (tok.empty()) return std::nullopt;
+  Cursor c(tok, n);
+  const std::string cmd = c.word("command");
+  Operation out;
+  out.line = n;
+  if (cmd == "load") {
+    out.op = OpLoad{c.word("path")};
+  } else if (cmd == "threshold") {
+    OpThreshold t;
+    t.lo_hu = float(c.number("lower threshold (HU)"));
+    if (c.is_number_next()) t.hi_hu = float(c.number("upper threshold (HU)"));
+    if (t.hi_hu < t.lo_hu) c.fail("upper threshold " + Cursor::fmt(t.hi_hu) + " is below the lower " + Cursor::fmt(t.lo_hu));
+    if (c.accept("resample")) t.resample_mm = c.positive("resample spacing (mm)");
+    out.op = t;
+  } else if (cmd == "landmark") {
+    OpLandmark l;
+    l.name = c.word("landmark name");
+    l.p_mm = c.point("landmark coordinate (mm)");
+    out.op = l;
+  } else if (cmd == "cut") {
+    const std::string kind = c.word("cut kind (plane or curve)");
+    if (kind == "plane") {
+      OpCutPlane p;
+      p.name = c.word("cut name");
+      c.expect("point");
+      p.point_mm = c.point("plane point (mm)");
+      c.expect("normal");
+      p.normal = c.point("plane normal");
+      if (p.normal.norm() < 1e-9) c.fail("plane normal is zero");
+      if (c.accept("radius")) {
+        p.radius_mm = c.positive("radius (mm)");
+      } else if (c.accept("polygon")) {
+        while (c.is_number_next()) p.polygon_mm.push_back(c.point("polygon vertex (mm)"));
+        if (p.polygon_mm.size() < 3) c.fail("a polygon needs at least 3 points");
+      } else {
+        c.fail("a cutting plane needs a bound: 'radius <mm>' or 'polygon <x y z> ...' (an unbounded plane would cut the whole skull)");
+      }
+      if (c.accept("kerf")) p.kerf_mm = c.positive("kerf (mm)");
+      out.op = p;
+    } else if (kind == "curve") {
+      OpCutCurve k;
+      k.name = c.word("cut name");
+      c.expect("points");
+      while (c.is_number_next()) k.points_mm.push_back(c.point("curve point (mm)"));
+      if (k.points_mm.size() < 2) c.fail("a cutting curve needs at least 2 points");
+      c.expect("direction");
+      k.direction = c.point("sweep direction");
+      if (k.direction.norm() < 1e-9) c.fail("sweep direction is zero");
+      c.expect("depth");
+      k.depth_mm = c.positive("depth (mm)");
+      for (;;) {
+        if (c.accept("closed")) k.closed = true;
+        else if (c.accept("kerf")) k.kerf_mm = c.positive("kerf (mm)");
+        else break;
+      }
+      out.op = k;
+    } else {
+      c.fail("unknown cut '" + kind + "' (plane or curve)");
+    }
+  } else if (cmd == "split") {
+    OpSplit s;
+    for (;;) {
+      if (c.accept("min-fragment")) {
+        s.min_fragment_mm3 = c.number("minimum fragment volume (mm3)");
+        if (s.min_fragment_mm3 < 0) c.fail("minimum fragment volume must not be negative");
+      } else if (c.accept("merge")) {
+        s.merge = true;
+      } else if (c.accept("drop")) {
+        s.merge = false;
+      } else {
+        break;
+      }
+    }
+    out.op = s;
+  } else if (cmd == "name") {
+    OpName nm;
+    nm.segment = c.word("segment name");
+    if (c.accept("at")) {
+      nm.by = OpName::By::Point;
+      nm.p_mm = c.point("point (mm)");
+    } else if (c.accept("at-landmark")) {
+      nm.by = OpName::By::Landmark;
+      nm.landmark = c.word("landmark name");
+    } else if (c.accept("largest")) {
+      nm.by = OpName::By::Largest;
+    } else {
+      c.fail("name needs 'at x y z', 'at-landmark <name>' or 'largest'");
+    }
+    out.op = nm;
+  } else if (cmd == "join") {
+    OpJoin jn;
+    jn.segment = c.word("segment name");
+    if (c.accept("at")) {
+      jn.by = OpName::By::Point;
+      jn.p_mm = c.point("point (mm)");
+    } else if (c.accept("at-landmark")) {
+      jn.by = OpName::By::Landmark;
+      jn.landmark = c.word("landmark name");
+    } else {
+      c.fail("join needs 'at x y z' or 'at-landmark <name>'");
+    }
+    out.op = jn;
+  } else if (cmd == "import") {
+    OpImport im;
+    im.segment = c.word("segment name");
+    im.path = c.word("mesh path");
+    out.op = im;
+  } else {
+    c.fail("unknown command '" + cmd + "'");
+  }
+  c.end();
+  return out;
+}
+
+std::vector<Operation> parse_script(const std::string& text) {
+  std::vector<Operation> ops;
+  std::istringstream in(text);
+  std::string line;
+  int n = 0;
+  while (std::getline(in, line)) {
+    ++n;
+    if (auto op = parse_line(line, n)) ops.push_back(std::move(*op));
+  }
+  return ops;
+}
+
+std::string to_text(const Op& op) {
+  struct V {
+    std::string operator()(const OpLoad& o) const { return "load " + quote(o.path); }
+    std::string operator()(const OpThreshold& o) const {
+      std::string s = "threshold " + num(o.lo_hu) + " " + num(o.hi_hu);
+      if (o.resample_mm > 0) s += " resample " + num(o.resample_mm);
+      return s;
+    }
+    std::string operator()(const OpLandmark& o) const { return "landmark " + quote(o.name) + " " + pt(o.p_mm); }
+    std::string operator()(const OpCutPlane& o) const {
+      std::string s = "cut plane " + quote(o.name) + " point " + pt(o.point_mm) + " normal " + pt(o.normal);
+      if (o.radius_mm > 0) {
+        s += " radius " + num(o.radius_mm);
+      } else {
+        s += " polygon";
+        for (const auto& p : o.polygon_mm) s.append(" ").append(pt(p));
+      }
+      return s + " kerf " + num(o.kerf_mm);
+    }
+    std::string operator()(const OpCutCurve& o) const {
+      std::string s = "cut curve " + quote(o.name) + " points";
+      for (const auto& p : o.points_mm) s.append(" ").append(pt(p));
+      s += " direction " + pt(o.direction) + " depth " + num(o.depth_mm);
+      if (o.closed) s += " closed";
+      return s + " kerf " + num(o.kerf_mm);
+    }
+    std::string operator()(const OpSplit& o) const {
+      return "split min-fragment " + num(o.min_fragment_mm3) + (o.merge ? " merge" : " drop");
+    }
+    std::string operator()(const OpName& o) const {
+      switch (o.by) {
+        case OpName::By::Point: return "name " + quote(o.segment) + " at " + pt(o.p_mm);
+        case OpName::By::Landmark: return "name " + quote(o.segment) + " at-landmark " + quote(o.landmark);
+        case OpName::By::Largest: return "name " + quote(o.segment) + " largest";
+      }
+      return "";
+    }
+    std::string operator()(const OpImport& o) const { return "import " + quote(o.segment) + " " + quote(o.path); }
+    std::string operator()(const OpJoin& o) const {
+      if (o.by == OpName::By::Landmark) return "join " + quote(o.segment) + " at-landmark " + quote(o.landmark);
+      return "join " + quote(o.segment) + " at " + pt(o.p_mm);
+    }
+  };
+  return std::visit(V{}, op);
+}
+
+std::string to_script(const std::vector<Operation>& ops) {
+  std::string s = "# OrthoGuide plan script 1 (CT frame: patient LPS, mm)\n";
+  for (const auto& o : ops) s += to_text(o.op) + "\n";
+  return s;
+}
+
+}  // namespace og::plan
