@@ -14,6 +14,8 @@
 #include "engine/renderer.h"
 #include "engine/slice_view.h"
 #include "engine/volume.h"
+#include "planning/plan_replay.h"
+#include "planning/plan_script.h"
 
 namespace og::app {
 
@@ -61,12 +63,36 @@ struct UiSettings {
   float iso_field_hu = 226.0f;  ///< the threshold typed in the Plan panel
 };
 
+/// The plan being edited: an ordered list of operations (the plan script), of which the first
+/// `applied` are in effect (the rest can be redone), the case they replay to, and the Plan panel's
+/// editing fields.
+struct PlanState {
+  std::vector<plan::Operation> ops;
+  size_t applied = 0;
+  std::shared_ptr<const plan::CaseResult> result;  ///< replay of ops[0, applied); null before any
+  std::vector<bool> segment_visible;               ///< per result segment
+  std::vector<float> segment_opacity;
+  // Editing fields (typed values are what counts; the cursor only fills them in).
+  int landmark_choice = 0;            ///< index into standard_landmarks()
+  bool placing_landmark = false;      ///< the next click on the bone places it
+  std::array<float, 3> cut_point_mm{0, 0, 0};
+  std::array<float, 3> cut_normal{0, 0, 1};
+  float cut_radius_mm = 40.0f;
+  float cut_kerf_mm = 1.0f;
+  bool preview_cut = false;
+  float min_fragment_mm3 = 50.0f;
+  bool merge_fragments = true;
+  std::string script_path = "plan.ogplan";
+  std::string message;                ///< the last plan action's outcome or error
+};
+
 struct AppState {
   Mode mode = Mode::Plan;
   CaseData case_data;
   ViewState view;
   UiSettings ui;
   JobStatus job;
+  PlanState plan;
   std::string status_message;
   int frame = 0;
   bool quit_requested = false;

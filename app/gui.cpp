@@ -122,8 +122,31 @@ void snapshots(const std::vector<SnapshotOptions>& list) {
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
   if (!session.state().case_data.error.empty()) throw std::runtime_error(session.state().case_data.error);
+  std::string plan_loaded;
   for (const SnapshotOptions& o : list) {
     if (o.volume != list.front().volume) throw std::invalid_argument("snapshots of one run must share the volume");
+    if (o.plan != plan_loaded) {
+      if (o.plan.empty()) {
+        session.state().plan = {};
+      } else {
+        session.plan_load(o.plan);
+        while (session.busy()) {
+          ui.frame(session, o.width, o.height);
+          if (std::chrono::steady_clock::now() > deadline) throw std::runtime_error("timed out replaying " + o.plan);
+          std::this_thread::sleep_for(std::chrono::milliseconds(5));
+        }
+        const std::string& msg = session.state().plan.message;
+        if (!session.state().plan.result) throw std::runtime_error("the plan did not replay: " + msg);
+      }
+      plan_loaded = o.plan;
+    }
+    PlanState& ps = session.state().plan;
+    ps.preview_cut = o.preview_cut;
+    for (int a = 0; a < 3; ++a) {
+      ps.cut_point_mm[size_t(a)] = o.cut[size_t(a)];
+      ps.cut_normal[size_t(a)] = o.cut[size_t(3 + a)];
+    }
+    ps.cut_radius_mm = o.cut[6];
     session.state().ui.scale = o.scale;
     session.state().mode = o.mode;
     session.state().ui.show_help = o.show_help;

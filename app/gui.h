@@ -1,5 +1,6 @@
 #pragma once
 // The two ways the UI runs: in a window (GLFW), or headless (EGL) rendering frames to PNG.
+#include <array>
 #include <memory>
 #include <string>
 #include <vector>
@@ -41,6 +42,9 @@ struct SnapshotOptions {
   int width = 1600, height = 1000;
   float scale = 1.0f;
   bool show_help = false;
+  std::string plan;                 ///< plan script replayed before the capture ("" = none)
+  bool preview_cut = false;         ///< show the cutting plane typed in the Plan panel
+  std::array<float, 7> cut{0, 0, 0, 0, 0, 1, 40};  ///< that plane: point xyz (mm), normal xyz, radius (mm)
   std::string out;                  ///< PNG path
 };
 

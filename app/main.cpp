@@ -13,6 +13,7 @@
 
 #include "cli.h"
 #include "engine/error.h"
+#include "engine/file_io.h"
 #include "engine/isosurface.h"
 #include "engine/mesh_io.h"
 #include "engine/mesh_ops.h"
@@ -21,6 +22,8 @@
 #include "engine/volume_io.h"
 #include "engine/window.h"
 #include "gui.h"
+#include "planning/plan_replay.h"
+#include "planning/plan_script.h"
 
 namespace {
 
@@ -34,11 +37,12 @@ usage:
   orthoguide [<volume>]            open the window on a case (default: the bundled sample case);
                                    with no display, render the three modes to PNG and say where
   orthoguide snapshot [--volume V] --mode plan|nhp|navigate [--view frontal|posterior|lateral-left|
-                     lateral-right|top|bottom] [--size WxH] [--scale S] [--help-overlay] --out FILE.png
+                     lateral-right|top|bottom] [--size WxH] [--scale S] [--help-overlay] [--plan P.ogplan] --out FILE.png
   orthoguide sample-job            bone surface of the sample case to STL and glTF (no GUI)
   orthoguide info <volume> [--json] [--series UID] [--show-identifiers]
   orthoguide surface <volume> --out FILE [--iso HU|bone|skin] [--simplify RATIO] [--largest]
                      [--smooth N] [--no-pad] [--threads N] [--series UID] [--json]
+  orthoguide plan run <script.ogplan> --out DIR [--volume V] [--no-surfaces] [--json]
   orthoguide help
 
 <volume> is a DICOM folder or file, an InVesalius project (.inv3) or NIfTI (.nii, .nii.gz).
@@ -210,7 +214,7 @@ bool parse_size(const std::string& s, int& w, int& h) {
 }
 
 int cmd_snapshot(int argc, char** argv) {
-  const Args a = og::cli::parse(argc, argv, 2, {"help-overlay"}, {"volume", "mode", "view", "size", "scale", "out"});
+  const Args a = og::cli::parse(argc, argv, 2, {"help-overlay"}, {"volume", "mode", "view", "size", "scale", "out", "plan"});
   if (!a.positional.empty()) throw UsageError("unexpected argument '" + a.positional[0] + "'");
   og::app::SnapshotOptions o;
   o.volume = a.value("volume").value_or(og::sample_case_path());
@@ -223,6 +227,8 @@ int cmd_snapshot(int argc, char** argv) {
     throw UsageError("--size must be WIDTHxHEIGHT between 320x240 and 8192x8192, got '" + *sz + "'");
   if (auto sc = a.number("scale", 0.5, 3.0)) o.scale = float(*sc);
   o.show_help = a.flag("help-overlay");
+  o.plan = a.value("plan").value_or("");
+  if (!o.plan.empty() && !std::filesystem::exists(o.plan)) throw og::IoError(o.plan, "no such plan script");
   const auto out = a.value("out");
   if (!out || out->empty()) throw UsageError("needs --out FILE.png");
   o.out = *out;
@@ -256,6 +262,52 @@ int cmd_open(const std::string& volume) {
                                                                : "no such file or folder");
   if (!og::gfx::Window::display_available()) return render_modes_headless(volume);
   return og::app::run_window(volume);
+}
+
+// Replays a plan script headless and writes the case.
+int cmd_plan(int argc, char** argv) {
+  if (argc < 3 || std::string(argv[2]) != "run") throw UsageError("usage: orthoguide plan run <script> --out DIR [--volume V]");
+  const Args a = og::cli::parse(argc, argv, 3, {"no-surfaces", "json"}, {"out", "volume", "threads"});
+  if (a.positional.size() != 1) throw UsageError("needs exactly one <script> path");
+  const auto out = a.value("out");
+  if (!out || out->empty()) throw UsageError("needs --out DIR");
+  const std::string script_path = a.positional[0];
+  const std::string text = og::read_whole_file(script_path);
+  std::vector<og::plan::Operation> ops;
+  try {
+    ops = og::plan::parse_script(text);
+  } catch (const og::plan::ScriptError& e) {
+    throw og::IoError(script_path, e.what());
+  }
+  og::plan::ReplayOptions opt;
+  opt.volume_path = a.value("volume").value_or("");
+  opt.base_dir = std::filesystem::path(script_path).parent_path().string();
+  opt.surfaces = !a.flag("no-surfaces");
+  if (auto t = a.number("threads", 1, 256)) opt.threads = int(*t);
+  og::Progress progress;
+  opt.progress = &progress;
+  const auto t0 = Clock::now();
+  og::plan::CaseResult result;
+  try {
+    result = with_progress("plan", progress, [&] { return og::plan::replay(ops, opt); });
+  } catch (const og::plan::ScriptError& e) {
+    throw og::IoError(script_path, e.what());
+  }
+  og::plan::write_case(result, *out);
+  const double seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+  if (a.flag("json")) {
+    nlohmann::json j;
+    j["out"] = *out;
+    j["seconds"] = seconds;
+    j["segments"] = nlohmann::json::array();
+    for (const auto& s : result.segments) j["segments"].push_back({{"name", s.name}, {"volume_mm3", s.volume_mm3}});
+    std::cout << j.dump(2) << "\n";
+    return 0;
+  }
+  for (const auto& line : result.report) std::cout << line << "\n";
+  std::cout << "\ncase written to " << *out << " (case.json, segments/*.stl, landmarks.mrk.json/.csv, plan.ogplan, report.txt) in "
+            << fmt(seconds, 2) << " s\n";
+  return 0;
 }
 
 // The sample job without a GUI: info and the bone surface of the sample case.
@@ -297,6 +349,7 @@ int main(int argc, char** argv) {
     }
     if (cmd == "info") return cmd_info(argc, argv);
     if (cmd == "surface") return cmd_surface(argc, argv);
+    if (cmd == "plan") return cmd_plan(argc, argv);
     if (cmd.rfind("-", 0) != 0 && argc == 2 && std::filesystem::exists(cmd)) return cmd_open(cmd);
     throw UsageError("unknown command '" + cmd + "' (try: orthoguide help)");
   } catch (const UsageError& e) {

@@ -107,6 +107,9 @@ void Session::extract_on_worker(const std::shared_ptr<const Volume>& volume, flo
 
 void Session::open_case(const std::string& path) {
   state_.case_data = {};
+  state_.plan = {};
+  for (gfx::MeshId id : segment_gpu_) renderer_.release(id);
+  segment_gpu_.clear();
   state_.case_data.path = path;
   state_.view.cursor_mm.reset();
   state_.view.last_pick.reset();

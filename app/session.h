@@ -32,6 +32,14 @@ class Session {
 
   AppState& state() { return state_; }
   gfx::Renderer& renderer() { return renderer_; }
+  /// Plan editing: adds an operation after the applied ones (dropping undone ones) and replays;
+  /// undo/redo move the applied count and replay; load/save read and write the plan script.
+  void plan_push(plan::Op op);
+  void plan_undo();
+  void plan_redo();
+  void plan_load(const std::string& path);
+  void plan_save(const std::string& path);
+
   /// Camera: a standard view fitted to the bone, or a fit keeping the direction.
   void set_standard_view(StandardView v);
   void fit_view();
@@ -45,6 +53,8 @@ class Session {
   void extract_on_worker(const std::shared_ptr<const Volume>& volume, float iso, Progress& progress);
   void apply_volume(std::shared_ptr<const Volume> v);
   void apply_bone(std::shared_ptr<const Mesh> m, float iso, SurfaceStats stats);
+  void replay_plan();
+  void apply_plan_result(std::shared_ptr<const plan::CaseResult> r, size_t applied);
   void apply_bone_lod(const std::shared_ptr<const Mesh>& full, const std::shared_ptr<const Mesh>& lod);
   void init_camera();
 
@@ -54,6 +64,7 @@ class Session {
   gfx::MeshId bone_gpu_ = -1;
   gfx::MeshId bone_lod_gpu_ = -1;  // the surface simplified to ~20 %, drawn while the camera moves
   int bone_pick_ = -1;
+  std::vector<gfx::MeshId> segment_gpu_;  // per plan result segment
   gfx::RenderTarget view3d_;
   std::array<gfx::RenderTarget, 3> slice_targets_;
   // What each target last showed: it is redrawn only when this changes (an idle cart should not
@@ -72,6 +83,7 @@ class Session {
   void draw_top_bar(float x, float y, float w, float h);
   void draw_side_panel(float x, float y, float w, float h);
   void draw_plan_panel();
+  void draw_plan_editing();
   void draw_nhp_panel();
   void draw_navigate_panel();
   void draw_view3d(float x, float y, float w, float h);

@@ -26,6 +26,9 @@ constexpr Shortcut kShortcuts[] = {
     {"arrows", "orbit; with Shift: pan"},
     {"W", "next slice window (bone, soft tissue, brain, wide)"},
     {"E", "extract the surface at the threshold in the Plan panel"},
+    {"N", "place the chosen landmark: the next click on the bone"},
+    {"C", "preview the cutting plane typed in the Plan panel"},
+    {"Ctrl Z / Ctrl Y", "undo / redo the last plan operation"},
     {"[ / ]", "bone less / more opaque"},
     {"S", "show / hide the slice views"},
     {"Ctrl + and Ctrl -", "UI scale"},
@@ -46,6 +49,8 @@ void Session::handle_shortcuts() {
   if (io.WantTextInput) return;  // typing into a field
   const bool ctrl = io.KeyCtrl, shift = io.KeyShift;
   if (ctrl && pressed('Q')) state_.quit_requested = true;
+  if (ctrl && !state_.job.running() && pressed('Z')) shift ? plan_redo() : plan_undo();
+  if (ctrl && !state_.job.running() && pressed('Y')) plan_redo();
   if (ctrl && (pressed(keys::kEqual) || pressed(keys::kKpAdd))) state_.ui.scale = std::min(2.5f, state_.ui.scale + 0.25f);
   if (ctrl && (pressed(keys::kMinus) || pressed(keys::kKpSubtract))) state_.ui.scale = std::max(0.75f, state_.ui.scale - 0.25f);
   if (ctrl) return;
@@ -63,6 +68,8 @@ void Session::handle_shortcuts() {
       s.level_hu = wl.level_hu;
     }
   }
+  if (pressed('N') && state_.case_data.bone) state_.plan.placing_landmark = !state_.plan.placing_landmark;
+  if (pressed('C')) state_.plan.preview_cut = !state_.plan.preview_cut;
   if (pressed('E') && state_.case_data.volume && !state_.job.running()) extract_surface(state_.ui.iso_field_hu);
   if (pressed_repeat(keys::kLeftBracket)) state_.view.bone_opacity = std::max(0.1f, state_.view.bone_opacity - 0.1f);
   if (pressed_repeat(keys::kRightBracket)) state_.view.bone_opacity = std::min(1.0f, state_.view.bone_opacity + 0.1f);

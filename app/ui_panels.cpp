@@ -75,6 +75,8 @@ void Session::draw_plan_panel() {
     ImGui::SliderFloat("##opacity", &state_.view.bone_opacity, 0.1f, 1.0f, "opacity %.1f  [ ]");
   }
 
+  draw_plan_editing();
+
   section("View");
   const bool has_bone = c.bone != nullptr;
   if (!has_bone) ImGui::BeginDisabled();
@@ -119,6 +121,117 @@ void Session::draw_plan_panel() {
     }
     if (active) ImGui::PopStyleColor();
   }
+}
+
+void Session::draw_plan_editing() {
+  const float s = state_.ui.scale, bh = 52 * s;
+  PlanState& p = state_.plan;
+  const bool can_edit = state_.case_data.volume && !state_.job.running();
+  const auto& standard = plan::standard_landmarks();
+
+  section("Landmarks");
+  {
+    std::vector<const char*> names;
+    for (const auto& l : standard) names.push_back(l.name.data());
+    ImGui::SetNextItemWidth(button_width(2));
+    ImGui::Combo("##lmname", &p.landmark_choice, names.data(), int(names.size()));
+    ImGui::SameLine();
+    if (!can_edit) ImGui::BeginDisabled();
+    if (ImGui::Button(p.placing_landmark ? "Click the bone..." : "Place [N]", ImVec2(button_width(1), bh))) p.placing_landmark = !p.placing_landmark;
+    if (!can_edit) ImGui::EndDisabled();
+    ImGui::TextDisabled("%s", standard[size_t(p.landmark_choice)].description.data());
+    if (p.result) {
+      for (const auto& l : p.result->landmarks.list())
+        ImGui::Text("%-5s %6.1f %6.1f %6.1f  %s", l.name.c_str(), l.p_ct_mm.x(), l.p_ct_mm.y(), l.p_ct_mm.z(),
+                    l.segment.empty() ? "" : l.segment.c_str());
+    }
+  }
+
+  section("Cutting plane");
+  ImGui::SetNextItemWidth(button_width(1));
+  ImGui::InputFloat3("point mm", p.cut_point_mm.data(), "%.1f");
+  ImGui::SetNextItemWidth(button_width(1));
+  ImGui::InputFloat3("normal", p.cut_normal.data(), "%.2f");
+  ImGui::SetNextItemWidth(button_width(2));
+  ImGui::InputFloat("radius mm", &p.cut_radius_mm, 0, 0, "%.1f");
+  ImGui::SetNextItemWidth(button_width(2));
+  ImGui::InputFloat("kerf mm", &p.cut_kerf_mm, 0, 0, "%.2f");
+  const float w3 = button_width(3);
+  if (ImGui::Button("At cursor", ImVec2(w3, bh)) && state_.view.cursor_mm)
+    for (int a = 0; a < 3; ++a) p.cut_point_mm[size_t(a)] = (*state_.view.cursor_mm)[a];
+  ImGui::SameLine();
+  if (ImGui::Button(p.preview_cut ? "Hide [C]" : "Preview [C]", ImVec2(w3, bh))) p.preview_cut = !p.preview_cut;
+  ImGui::SameLine();
+  if (!can_edit) ImGui::BeginDisabled();
+  if (ImGui::Button("Cut", ImVec2(w3, bh))) {
+    plan::OpCutPlane c;
+    c.name = "plane-" + std::to_string(p.applied + 1);
+    c.point_mm = Eigen::Vector3f(p.cut_point_mm.data()).cast<double>();
+    c.normal = Eigen::Vector3f(p.cut_normal.data()).cast<double>();
+    c.radius_mm = p.cut_radius_mm;
+    c.kerf_mm = p.cut_kerf_mm;
+    if (c.normal.norm() < 1e-6 || !(c.radius_mm > 0) || !(c.kerf_mm > 0)) {
+      p.message = "The cut needs a non-zero normal, a positive radius and kerf.";
+    } else {
+      p.preview_cut = false;
+      plan_push(c);
+    }
+  }
+  if (!can_edit) ImGui::EndDisabled();
+
+  section("Segments");
+  ImGui::SetNextItemWidth(button_width(2));
+  ImGui::InputFloat("min fragment mm\xc2\xb3", &p.min_fragment_mm3, 0, 0, "%.0f");
+  ImGui::Checkbox("merge small fragments", &p.merge_fragments);
+  if (!can_edit) ImGui::BeginDisabled();
+  if (ImGui::Button("Split into segments", ImVec2(button_width(1), bh))) {
+    plan::OpSplit sp;
+    sp.min_fragment_mm3 = std::max(0.0f, p.min_fragment_mm3);
+    sp.merge = p.merge_fragments;
+    plan_push(sp);
+  }
+  if (!can_edit) ImGui::EndDisabled();
+  if (p.result) {
+    for (size_t i = 0; i < p.result->segments.size() && i < 12; ++i) {
+      const auto& seg = p.result->segments[i];
+      ImGui::PushID(int(i));
+      bool vis = p.segment_visible[i];
+      const ImVec4 col(seg.color.x(), seg.color.y(), seg.color.z(), 1.0f);
+      ImGui::ColorButton("##c", col, ImGuiColorEditFlags_NoTooltip, ImVec2(28 * s, 28 * s));
+      ImGui::SameLine();
+      if (ImGui::Checkbox("##v", &vis)) p.segment_visible[i] = vis;
+      ImGui::SameLine();
+      ImGui::Text("%s  %.1f cm\xc2\xb3", seg.name.c_str(), seg.volume_mm3 / 1000.0);
+      ImGui::PopID();
+    }
+    if (p.result->segments.size() > 12) ImGui::TextDisabled("+ %zu smaller segments", p.result->segments.size() - 12);
+  }
+
+  section("History");
+  const float w2 = button_width(2);
+  if (p.applied == 0 || state_.job.running()) ImGui::BeginDisabled();
+  if (ImGui::Button("Undo [Ctrl Z]", ImVec2(w2, bh))) plan_undo();
+  if (p.applied == 0 || state_.job.running()) ImGui::EndDisabled();
+  ImGui::SameLine();
+  const bool can_redo = p.applied < p.ops.size() && !state_.job.running();
+  if (!can_redo) ImGui::BeginDisabled();
+  if (ImGui::Button("Redo [Ctrl Y]", ImVec2(w2, bh))) plan_redo();
+  if (!can_redo) ImGui::EndDisabled();
+  for (size_t i = 0; i < p.ops.size(); ++i) {
+    const std::string t = plan::to_text(p.ops[i].op);
+    if (i < p.applied) ImGui::TextWrapped("%zu  %s", i + 1, t.c_str());
+    else ImGui::TextDisabled("%zu  %s (undone)", i + 1, t.c_str());
+  }
+  ImGui::SetNextItemWidth(button_width(1));
+  char path[512];
+  std::snprintf(path, sizeof path, "%s", p.script_path.c_str());
+  if (ImGui::InputText("##script", path, sizeof path)) p.script_path = path;
+  if (ImGui::Button("Save plan", ImVec2(w2, bh))) plan_save(p.script_path);
+  ImGui::SameLine();
+  if (!can_edit) ImGui::BeginDisabled();
+  if (ImGui::Button("Load plan", ImVec2(w2, bh))) plan_load(p.script_path);
+  if (!can_edit) ImGui::EndDisabled();
+  if (!p.message.empty()) ImGui::TextWrapped("%s", p.message.c_str());
 }
 
 void Session::draw_nhp_panel() {

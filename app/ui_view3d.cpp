@@ -2,7 +2,9 @@
 // camera moves and picks.
 #include <imgui.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 
 #include "session.h"
@@ -64,13 +66,37 @@ void Session::draw_view3d(float x, float y, float w, float h) {
                         ImGui::IsMouseDown(ImGuiMouseButton_Middle) || io.MouseWheel != 0.0f;
     const gfx::MeshId bone_mesh = (moving && bone_lod_gpu_ >= 0) ? bone_lod_gpu_ : bone_gpu_;
 
-    // Scene: the bone, the cursor and its label.
+    // Scene: the bone (or, once the plan has split it, its segments), landmarks, the cut being
+    // previewed, the cursor and its label.
     gfx::Scene3D scene;
-    if (bone_mesh >= 0) {
+    const PlanState& plan = state_.plan;
+    const bool show_segments = plan.result && !segment_gpu_.empty() &&
+                               std::any_of(segment_gpu_.begin(), segment_gpu_.end(), [](gfx::MeshId id) { return id >= 0; });
+    if (show_segments) {
+      for (size_t i = 0; i < segment_gpu_.size(); ++i) {
+        if (segment_gpu_[i] < 0 || !plan.segment_visible[i]) continue;
+        const Eigen::Vector3f& c = plan.result->segments[i].color;
+        scene.meshes.push_back({segment_gpu_[i], Eigen::Matrix4f::Identity(),
+                                Eigen::Vector4f(c.x(), c.y(), c.z(), plan.segment_opacity[i] * state_.view.bone_opacity)});
+      }
+    } else if (bone_mesh >= 0) {
       gfx::DrawMesh m;
       m.mesh = bone_mesh;
       m.color.w() = state_.view.bone_opacity;
       scene.meshes.push_back(m);
+    }
+    if (plan.result) {
+      for (const auto& l : plan.result->landmarks.list()) {
+        const Eigen::Vector3f p = l.p_ct_mm.cast<float>();
+        scene.spheres.push_back({p, 1.8f, Eigen::Vector4f(0.25f, 0.85f, 1.0f, 1.0f)});
+        scene.labels.push_back({p, l.name});
+      }
+    }
+    if (plan.preview_cut) {
+      const Eigen::Vector3f n = Eigen::Vector3f(plan.cut_normal.data());
+      if (n.norm() > 1e-6f)
+        scene.planes.push_back({Eigen::Vector3f(plan.cut_point_mm.data()), n.normalized(), plan.cut_radius_mm,
+                                Eigen::Vector4f(1.0f, 0.35f, 0.25f, 0.30f)});
     }
     if (state_.view.last_pick) {
       const PickHit& hit = *state_.view.last_pick;
@@ -79,7 +105,14 @@ void Session::draw_view3d(float x, float y, float w, float h) {
       std::snprintf(buf, sizeof buf, "%.1f, %.1f, %.1f mm", hit.point_mm.x(), hit.point_mm.y(), hit.point_mm.z());
       scene.labels.push_back({hit.point_mm, buf});
     }
-    const std::string key = render_key(cam, tw, th, bone_mesh, state_.view.bone_opacity, state_.view.last_pick);
+    std::string key = render_key(cam, tw, th, bone_mesh, state_.view.bone_opacity, state_.view.last_pick);
+    // The plan's part of the picture: its replay generation, visibility and the previewed cut.
+    key += std::to_string(reinterpret_cast<uintptr_t>(plan.result.get()));
+    for (size_t i = 0; i < plan.segment_visible.size(); ++i) key += plan.segment_visible[i] ? '1' : '0';
+    if (plan.preview_cut)
+      key.append(reinterpret_cast<const char*>(plan.cut_point_mm.data()), 3 * sizeof(float))
+          .append(reinterpret_cast<const char*>(plan.cut_normal.data()), 3 * sizeof(float))
+          .append(reinterpret_cast<const char*>(&plan.cut_radius_mm), sizeof(float));
     if (key != view3d_key_) {
       view3d_labels_ = renderer_.render_3d(view3d_, scene, cam);
       view3d_key_ = key;
@@ -105,6 +138,13 @@ void Session::draw_view3d(float x, float y, float w, float h) {
       if (auto hit = picker_.pick(ray)) {
         state_.view.last_pick = hit;
         set_cursor(hit->point_mm);
+        if (state_.plan.placing_landmark) {
+          plan::OpLandmark l;
+          l.name = std::string(plan::standard_landmarks()[size_t(state_.plan.landmark_choice)].name);
+          l.p_mm = hit->point_mm.cast<double>();
+          state_.plan.placing_landmark = false;
+          plan_push(l);
+        }
       }
     }
 

@@ -27,11 +27,13 @@ struct Golden {
   og::app::Mode mode;
   og::StandardView view;
   const char* name;
+  bool lefort = false;  ///< with the Le Fort I example plan replayed and a cut previewed
 };
 const Golden kGoldens[] = {
     {og::app::Mode::Plan, og::StandardView::Frontal, "plan_frontal"},
     {og::app::Mode::Nhp, og::StandardView::LateralLeft, "nhp_lateral-left"},
     {og::app::Mode::Navigate, og::StandardView::Top, "navigate_top"},
+    {og::app::Mode::Plan, og::StandardView::LateralRight, "plan_lefort1_lateral-right", true},
 };
 
 }  // namespace
@@ -50,6 +52,11 @@ TEST(UiSnapshots, EveryModeMatchesItsGoldenImage) {
     o.width = 1280;
     o.height = 800;
     o.out = (out_dir / (std::string(g.name) + ".png")).string();
+    if (g.lefort) {
+      o.plan = std::string(OG_SOURCE_DIR) + "/assets/plans/lefort1_sample.ogplan";
+      o.preview_cut = true;
+      o.cut = {125, -175, 40, 0, 0.15f, 1, 45};  // a second, higher cut being considered
+    }
     list.push_back(o);
   }
   og::app::snapshots(list);
