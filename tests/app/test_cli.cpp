@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <string>
 
@@ -118,4 +119,51 @@ TEST(Cli, BadInputGetsOneLineNamingTheProblemAndNonZeroExit) {
     EXPECT_EQ(line_count(r.out), 1u) << c.args << "\n" << r.out;
     EXPECT_NE(r.out.find(c.must_contain), std::string::npos) << c.args << "\n" << r.out;
   }
+}
+
+TEST(CliPlan, TheLeFortIExamplePlanSeparatesTheMaxillaAndReplaysIdentically) {
+  ASSERT_TRUE(fs::exists(og::sample_case_path())) << "run tools/fetch-sample.sh";
+  const std::string script = std::string(OG_SOURCE_DIR) + "/assets/plans/lefort1_sample.ogplan";
+  const std::string a = tmp("lefort_a"), b = tmp("lefort_b");
+  for (const std::string& out : {a, b}) {
+    fs::remove_all(out);
+    const Result r = run("plan run " + script + " --out " + out);
+    ASSERT_EQ(r.code, 0) << r.out;
+  }
+  std::ifstream fa(a + "/case.json"), fb(b + "/case.json");
+  const std::string ja((std::istreambuf_iterator<char>(fa)), {}), jb((std::istreambuf_iterator<char>(fb)), {});
+  EXPECT_EQ(ja, jb) << "the same plan must give the same case";
+  const auto j = nlohmann::json::parse(ja);
+  EXPECT_EQ(j["format"], "orthoguide-case");
+  std::map<std::string, std::string> on;
+  for (const auto& l : j["landmarks"]) on[l["name"]] = l["segment"];
+  EXPECT_EQ(on["U1"], "maxilla");
+  EXPECT_EQ(on["U6-L"], "maxilla");
+  EXPECT_EQ(on["U6-R"], "maxilla");
+  EXPECT_EQ(on["N"], "skull");
+  bool maxilla = false, skull = false;
+  for (const auto& s : j["segments"]) {
+    EXPECT_TRUE(s["watertight"].get<bool>()) << s["name"];
+    const std::string name = s["name"];
+    maxilla |= name == "maxilla";
+    skull |= name == "skull";
+    if (name == "maxilla") {
+      // The maxilla with its teeth: tens of cm^3, far less than the skull.
+      EXPECT_GT(s["volume_mm3"].get<double>(), 15000.0);
+      EXPECT_LT(s["volume_mm3"].get<double>(), 60000.0);
+      // Its STL is the same mesh the case reports.
+      EXPECT_EQ(og::read_stl(a + "/" + s["mesh"].get<std::string>()).triangle_count(), s["triangles"].get<size_t>());
+    }
+  }
+  EXPECT_TRUE(maxilla && skull);
+  EXPECT_TRUE(fs::exists(a + "/landmarks.mrk.json") && fs::exists(a + "/landmarks.csv") && fs::exists(a + "/report.txt"));
+}
+
+TEST(CliPlan, AScriptErrorNamesTheFileAndLine) {
+  const std::string bad = tmp("bad.ogplan");
+  std::ofstream(bad) << "load sample\nthreshold 226\ncut plane x point 0 0 0 normal 0 0 1\n";
+  const Result r = run("plan run " + bad + " --out " + tmp("bad_case"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find(bad + ": line 3: a cutting plane needs a bound"), std::string::npos) << r.out;
+  EXPECT_EQ(line_count(r.out), 1u) << r.out;
 }
