@@ -74,7 +74,19 @@ struct PlanState {
   std::vector<float> segment_opacity;
   // Editing fields (typed values are what counts; the cursor only fills them in).
   int landmark_choice = 0;            ///< index into standard_landmarks()
-  bool placing_landmark = false;      ///< the next click on the bone places it
+  /// What the next click on the bone (or, for landmarks, on a slice) does.
+  enum class Tool { None, PlaceLandmark, MoveLandmark, PlanePoints, Curve } tool = Tool::None;
+  std::string moving_landmark;        ///< the landmark the Move tool places
+  std::vector<Eigen::Vector3f> plane_points;  ///< clicked so far for the 3-point plane (up to 3)
+  std::vector<Eigen::Vector3f> curve_points;  ///< the cutting curve's polyline, in click order
+  float curve_depth_mm = 10.0f;
+  float curve_kerf_mm = 1.0f;
+  bool curve_closed = false;
+  int selected_segment = -1;          ///< row in result->segments, -1 = none
+  std::string segment_name_field;     ///< typed new name for the selected segment
+  std::string join_into_field;        ///< typed name of the segment to join the selected one into
+  std::string import_path;            ///< mesh file (STL/PLY/OBJ, CT frame) to import
+  std::string import_segment = "imported";
   std::array<float, 3> cut_point_mm{0, 0, 0};
   std::array<float, 3> cut_normal{0, 0, 1};
   float cut_radius_mm = 40.0f;

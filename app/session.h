@@ -12,6 +12,15 @@
 
 namespace og::app {
 
+/// Fills p's cutting plane from p.plane_points (three): the point is their centroid, the normal
+/// their plane's (pointing superior, +z; for a vertical plane posterior, then left), the radius 1.5
+/// times the largest distance from the centroid; turns the preview on. False (with p.message) when
+/// the points are fewer than three or (nearly) on one line.
+bool plane_from_points(PlanState& p);
+/// A point on segment i of r that `name ... at` / `join ... at` find it by: its centroid when
+/// label_at finds the segment there, else a vertex of its surface. nullopt for imported segments.
+std::optional<Eigen::Vector3d> point_on_segment(const plan::CaseResult& r, size_t i);
+
 class Session {
  public:
   Session();  ///< needs a current OpenGL context
@@ -39,6 +48,18 @@ class Session {
   void plan_redo();
   void plan_load(const std::string& path);
   void plan_save(const std::string& path);
+  /// The Plan panel's tools. A click on the bone (on_bone) or on a slice goes to the active tool:
+  /// landmarks are placed or moved from either; plane points and curve points only from the bone.
+  /// Returns whether the tool took the click.
+  bool plan_click(const Eigen::Vector3f& p_mm, bool on_bone);
+  /// Switches a click tool on (or off when it is the active one); starting one clears its points.
+  void plan_toggle_tool(PlanState::Tool tool);
+  void plan_move_landmark(const std::string& name);  ///< the next click moves landmark `name`
+  void plan_cut_curve();       ///< OpCutCurve from the curve points, depth, kerf, along the camera's forward
+  void plan_name_selected();   ///< OpName for the selected segment, at a point on it
+  void plan_join_selected();   ///< OpJoin of the selected segment into the one typed in join_into_field
+  void plan_import();          ///< OpImport of import_path as import_segment
+  void plan_select_segment(int step);  ///< selects the next (step 1) or previous (-1) segment
 
   /// Camera: a standard view fitted to the bone, or a fit keeping the direction.
   void set_standard_view(StandardView v);
@@ -84,6 +105,14 @@ class Session {
   void draw_side_panel(float x, float y, float w, float h);
   void draw_plan_panel();
   void draw_plan_editing();
+  void draw_landmark_section(bool can_edit);
+  void draw_plane_section(bool can_edit);
+  void draw_curve_section(bool can_edit);
+  void draw_template_section(bool can_edit);
+  void draw_segment_section(bool can_edit);
+  void draw_selected_segment(bool can_edit);
+  void draw_import_section(bool can_edit);
+  void draw_history_section(bool can_edit);
   void draw_nhp_panel();
   void draw_navigate_panel();
   void draw_view3d(float x, float y, float w, float h);
@@ -92,6 +121,8 @@ class Session {
   void draw_job_overlay(float x, float y, float w, float h);
   void draw_help();
   void handle_shortcuts();
+  void plan_shortcuts(bool shift);
+  float* selected_opacity();  ///< the selected segment's opacity, null when none is selected
   void set_cursor(const Eigen::Vector3f& p_mm);
 };
 

@@ -1,5 +1,6 @@
 // Plan editing in the window: the same operations the plan script has, replayed on the worker.
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 
 #include "engine/error.h"
@@ -7,6 +8,224 @@
 #include "session.h"
 
 namespace og::app {
+namespace {
+
+using Tool = PlanState::Tool;
+
+// Whether `name` can name a segment; otherwise says why in p.message.
+bool segment_name_ok(PlanState& p, const std::string& name) {
+  const std::string problem = name.empty() ? "type a name" : plan::landmark_name_problem(name);
+  if (!problem.empty()) p.message = "Segment name: " + problem;
+  return problem.empty();
+}
+
+const plan::CaseSegment* selected(const PlanState& p) {
+  if (!p.result || p.selected_segment < 0 || size_t(p.selected_segment) >= p.result->segments.size()) return nullptr;
+  return &p.result->segments[size_t(p.selected_segment)];
+}
+
+}  // namespace
+
+bool plane_from_points(PlanState& p) {
+  if (p.plane_points.size() < 3) {
+    p.message = "The plane needs three points on the bone.";
+    return false;
+  }
+  const Eigen::Vector3f a = p.plane_points[0], b = p.plane_points[1], c = p.plane_points[2];
+  Eigen::Vector3f n = (b - a).cross(c - a);
+  if (n.norm() <= 1e-3f * (b - a).norm() * (c - a).norm() || n.norm() < 1e-9f) {
+    p.message = "The three points lie on one line: pick them again.";
+    return false;
+  }
+  n.normalize();
+  for (int axis : {2, 1, 0}) {  // superior; a vertical plane posterior, then left
+    if (std::abs(n[axis]) <= 1e-4f) continue;
+    if (n[axis] < 0) n = -n;
+    break;
+  }
+  const Eigen::Vector3f centroid = (a + b + c) / 3.0f;
+  float far = 0;
+  for (const auto& q : {a, b, c}) far = std::max(far, (q - centroid).norm());
+  for (int i = 0; i < 3; ++i) {
+    p.cut_point_mm[size_t(i)] = centroid[i];
+    p.cut_normal[size_t(i)] = n[i];
+  }
+  p.cut_radius_mm = 1.5f * far;
+  p.preview_cut = true;
+  p.message = "Plane from three points: check the preview, then Cut.";
+  return true;
+}
+
+std::optional<Eigen::Vector3d> point_on_segment(const plan::CaseResult& r, size_t i) {
+  if (i >= r.segments.size() || !r.labels) return std::nullopt;
+  const plan::CaseSegment& s = r.segments[i];
+  if (s.imported) return std::nullopt;
+  if (plan::label_at(*r.labels, s.centroid_mm) == s.label) return s.centroid_mm;
+  if (!s.mesh || s.mesh->positions_mm.empty()) return std::nullopt;
+  // A surface vertex lies within label_at's search radius of its segment's voxels; near a cut it
+  // may also be near another segment's, so try a few spread over the surface.
+  const auto& v = s.mesh->positions_mm;
+  const size_t step = std::max<size_t>(1, v.size() / 64);
+  for (size_t k = 0; k < v.size(); k += step)
+    if (plan::label_at(*r.labels, v[k].cast<double>()) == s.label) return v[k].cast<double>();
+  return std::nullopt;
+}
+
+bool Session::plan_click(const Eigen::Vector3f& p_mm, bool on_bone) {
+  PlanState& p = state_.plan;
+  switch (p.tool) {
+    case Tool::PlaceLandmark:
+    case Tool::MoveLandmark: {
+      plan::OpLandmark l;
+      l.name = p.tool == Tool::MoveLandmark ? p.moving_landmark
+                                            : std::string(plan::standard_landmarks()[size_t(p.landmark_choice)].name);
+      l.p_mm = p_mm.cast<double>();
+      p.tool = Tool::None;
+      plan_push(l);
+      return true;
+    }
+    case Tool::PlanePoints:
+      if (!on_bone) return false;
+      p.plane_points.push_back(p_mm);
+      if (p.plane_points.size() == 3) {
+        p.tool = Tool::None;
+        plane_from_points(p);
+      }
+      return true;
+    case Tool::Curve:
+      if (!on_bone) return false;
+      p.curve_points.push_back(p_mm);
+      return true;
+    case Tool::None: break;
+  }
+  return false;
+}
+
+void Session::plan_toggle_tool(PlanState::Tool tool) {
+  PlanState& p = state_.plan;
+  if (p.tool == tool) {
+    p.tool = Tool::None;
+    return;
+  }
+  p.tool = tool;
+  if (tool == Tool::PlanePoints) p.plane_points.clear();
+}
+
+void Session::plan_move_landmark(const std::string& name) {
+  PlanState& p = state_.plan;
+  if (p.tool == Tool::MoveLandmark && p.moving_landmark == name) {
+    p.tool = Tool::None;
+    return;
+  }
+  p.tool = Tool::MoveLandmark;
+  p.moving_landmark = name;
+  p.message = "Click the bone or a slice to move " + name + ".";
+}
+
+void Session::plan_cut_curve() {
+  PlanState& p = state_.plan;
+  if (p.curve_points.size() < (p.curve_closed ? 3u : 2u)) {
+    p.message = p.curve_closed ? "A closed curve needs three points on the bone." : "The curve needs two points on the bone.";
+    return;
+  }
+  if (!(p.curve_depth_mm > 0) || !(p.curve_kerf_mm > 0)) {
+    p.message = "The curve cut needs a positive depth and kerf.";
+    return;
+  }
+  plan::OpCutCurve c;
+  c.name = "curve-" + std::to_string(p.applied + 1);
+  for (const auto& q : p.curve_points) c.points_mm.push_back(q.cast<double>());
+  c.direction = state_.view.camera.forward().cast<double>();
+  c.depth_mm = p.curve_depth_mm;
+  c.closed = p.curve_closed;
+  c.kerf_mm = p.curve_kerf_mm;
+  p.curve_points.clear();
+  if (p.tool == Tool::Curve) p.tool = Tool::None;
+  plan_push(c);
+}
+
+void Session::plan_name_selected() {
+  PlanState& p = state_.plan;
+  const plan::CaseSegment* s = selected(p);
+  if (!s) {
+    p.message = "Select a segment first (click its row).";
+    return;
+  }
+  const std::string& name = p.segment_name_field;
+  if (!segment_name_ok(p, name)) return;
+  if (s->name == name) return;
+  if (s->name != "segment-" + std::to_string(s->label)) {
+    p.message = "'" + s->name + "' is already named: undo its name operation to rename it.";
+    return;
+  }
+  for (const auto& o : p.result->segments)
+    if (o.name == name) {
+      p.message = "A segment is already named '" + name + "'.";
+      return;
+    }
+  const auto at = point_on_segment(*p.result, size_t(p.selected_segment));
+  if (!at) {
+    p.message = "An imported segment keeps the name it was imported with.";
+    return;
+  }
+  plan::OpName n;
+  n.segment = name;
+  n.by = plan::OpName::By::Point;
+  n.p_mm = *at;
+  plan_push(n);
+}
+
+void Session::plan_join_selected() {
+  PlanState& p = state_.plan;
+  const plan::CaseSegment* s = selected(p);
+  if (!s) {
+    p.message = "Select the segment to join first (click its row).";
+    return;
+  }
+  const std::string& into = p.join_into_field;
+  const auto& segs = p.result->segments;
+  const bool found = std::any_of(segs.begin(), segs.end(), [&](const plan::CaseSegment& o) { return !o.imported && o.name == into; });
+  if (!found || into == s->name) {
+    p.message = found ? "A segment cannot join itself." : "No bone segment is named '" + into + "' (name it first).";
+    return;
+  }
+  const auto at = point_on_segment(*p.result, size_t(p.selected_segment));
+  if (!at) {
+    p.message = "An imported segment cannot be joined.";
+    return;
+  }
+  plan::OpJoin j;
+  j.segment = into;
+  j.by = plan::OpName::By::Point;
+  j.p_mm = *at;
+  plan_push(j);
+}
+
+void Session::plan_import() {
+  PlanState& p = state_.plan;
+  if (!segment_name_ok(p, p.import_segment)) return;
+  std::error_code ec;
+  if (p.import_path.empty() || !std::filesystem::is_regular_file(p.import_path, ec)) {
+    p.message = "No mesh file at '" + p.import_path + "'.";
+    return;
+  }
+  if (p.result)
+    for (const auto& o : p.result->segments)
+      if (o.name == p.import_segment) {
+        p.message = "A segment is already named '" + p.import_segment + "'.";
+        return;
+      }
+  // Absolute, so that the saved plan finds the file from wherever it is replayed.
+  plan_push(plan::OpImport{p.import_segment, std::filesystem::absolute(p.import_path, ec).lexically_normal().string()});
+}
+
+void Session::plan_select_segment(int step) {
+  PlanState& p = state_.plan;
+  const int n = p.result ? int(p.result->segments.size()) : 0;
+  if (n == 0) return;
+  p.selected_segment = p.selected_segment < 0 ? (step > 0 ? 0 : n - 1) : ((p.selected_segment + step) % n + n) % n;
+  p.segment_name_field = p.result->segments[size_t(p.selected_segment)].name;
+}
 
 void Session::plan_push(plan::Op op) {
   PlanState& p = state_.plan;
@@ -17,7 +236,7 @@ void Session::plan_push(plan::Op op) {
   p.ops.resize(p.applied);
   // Cuts act on the bone label volume: the first one brings the threshold the surface was made at.
   const bool needs_labels = std::holds_alternative<plan::OpCutPlane>(op) || std::holds_alternative<plan::OpCutCurve>(op) ||
-                            std::holds_alternative<plan::OpSplit>(op);
+                            std::holds_alternative<plan::OpSplit>(op) || std::holds_alternative<plan::OpTemplate>(op);
   const bool has_threshold = std::any_of(p.ops.begin(), p.ops.end(), [](const plan::Operation& o) {
     return std::holds_alternative<plan::OpThreshold>(o.op);
   });
@@ -94,6 +313,7 @@ void Session::apply_plan_result(std::shared_ptr<const plan::CaseResult> r, size_
   p.result = r;
   p.segment_visible.assign(r->segments.size(), true);
   p.segment_opacity.assign(r->segments.size(), 1.0f);
+  if (p.selected_segment >= int(r->segments.size())) p.selected_segment = -1;
   for (const auto& s : r->segments) segment_gpu_.push_back(s.mesh ? renderer_.upload(*s.mesh) : -1);
   p.message = r->report.empty() ? "Plan replayed" : r->report.back();
 }

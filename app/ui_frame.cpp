@@ -26,14 +26,22 @@ constexpr Shortcut kShortcuts[] = {
     {"arrows", "orbit; with Shift: pan"},
     {"W", "next slice window (bone, soft tissue, brain, wide)"},
     {"E", "extract the surface at the threshold in the Plan panel"},
-    {"N", "place the chosen landmark: the next click on the bone"},
+    {"N", "place the chosen landmark: the next click on the bone or a slice"},
+    {"M", "move the chosen landmark: the next click on the bone or a slice"},
     {"C", "preview the cutting plane typed in the Plan panel"},
+    {"Shift C", "cutting plane through the next three clicks on the bone"},
+    {"U", "cutting curve: clicks on the bone add points"},
+    {"Enter / Backspace", "cut along the curve (view direction) / clear its points"},
+    {"G / Shift G", "select the next / previous segment"},
+    {"Shift [ / ]", "selected segment less / more opaque"},
+    {"Enter in a field", "name the selected segment, join it into the typed one, import the mesh"},
+    {"I", "import the mesh file typed in the Plan panel as a segment"},
     {"Ctrl Z / Ctrl Y", "undo / redo the last plan operation"},
     {"[ / ]", "bone less / more opaque"},
     {"S", "show / hide the slice views"},
     {"Ctrl + and Ctrl -", "UI scale"},
     {"H or F1", "this help"},
-    {"Esc", "close help"},
+    {"Esc", "close help; stop the click tool (place, move, 3 points, curve)"},
     {"Ctrl Q", "quit"},
     {"mouse", "left drag orbit, right or middle drag pan, wheel zoom, click to pick"},
     {"touch", "one finger orbits; on-screen buttons zoom and pan"},
@@ -58,7 +66,10 @@ void Session::handle_shortcuts() {
   if (pressed('2')) state_.mode = Mode::Nhp;
   if (pressed('3')) state_.mode = Mode::Navigate;
   if (pressed('H') || pressed(keys::kF1)) state_.ui.show_help = !state_.ui.show_help;
-  if (pressed(keys::kEscape)) state_.ui.show_help = false;
+  if (pressed(keys::kEscape)) {
+    state_.ui.show_help = false;
+    state_.plan.tool = PlanState::Tool::None;
+  }
   if (pressed('S')) state_.ui.show_slices = !state_.ui.show_slices;
   if (pressed('W')) {
     state_.view.window_preset = (state_.view.window_preset + 1) % int(std::size(kWindowPresets));
@@ -68,11 +79,12 @@ void Session::handle_shortcuts() {
       s.level_hu = wl.level_hu;
     }
   }
-  if (pressed('N') && state_.case_data.bone) state_.plan.placing_landmark = !state_.plan.placing_landmark;
-  if (pressed('C')) state_.plan.preview_cut = !state_.plan.preview_cut;
+  if (pressed('C') && !shift) state_.plan.preview_cut = !state_.plan.preview_cut;
+  plan_shortcuts(shift);
   if (pressed('E') && state_.case_data.volume && !state_.job.running()) extract_surface(state_.ui.iso_field_hu);
-  if (pressed_repeat(keys::kLeftBracket)) state_.view.bone_opacity = std::max(0.1f, state_.view.bone_opacity - 0.1f);
-  if (pressed_repeat(keys::kRightBracket)) state_.view.bone_opacity = std::min(1.0f, state_.view.bone_opacity + 0.1f);
+  float& opacity = shift && selected_opacity() ? *selected_opacity() : state_.view.bone_opacity;
+  if (pressed_repeat(keys::kLeftBracket)) opacity = std::max(0.1f, opacity - 0.1f);
+  if (pressed_repeat(keys::kRightBracket)) opacity = std::min(1.0f, opacity + 0.1f);
   if (!state_.case_data.bone) return;
   if (pressed('F')) set_standard_view(StandardView::Frontal);
   if (pressed('L')) set_standard_view(StandardView::LateralLeft);
@@ -90,6 +102,30 @@ void Session::handle_shortcuts() {
     if (shift) state_.view.camera.pan(dx, dy, float(std::max(1, view3d_.height())));
     else state_.view.camera.orbit(dx, dy, 0.3f);
   }
+}
+
+// The Plan panel's tools (no Ctrl, not typing).
+void Session::plan_shortcuts(bool shift) {
+  PlanState& p = state_.plan;
+  const bool idle = state_.case_data.volume && !state_.job.running(), has_bone = state_.case_data.bone != nullptr;
+  if (pressed('N') && has_bone) plan_toggle_tool(PlanState::Tool::PlaceLandmark);
+  if (pressed('M') && has_bone) {
+    const std::string name(plan::standard_landmarks()[size_t(p.landmark_choice)].name);
+    if (p.result && p.result->landmarks.find(name)) plan_move_landmark(name);
+    else p.message = name + " is not placed yet: Place [N] it first.";
+  }
+  if (pressed('C') && shift && has_bone) plan_toggle_tool(PlanState::Tool::PlanePoints);
+  if (pressed('U') && has_bone) plan_toggle_tool(PlanState::Tool::Curve);
+  if ((pressed(keys::kEnter) || pressed(keys::kKpEnter)) && idle && !p.curve_points.empty()) plan_cut_curve();
+  if (pressed(keys::kBackspace)) p.curve_points.clear();
+  if (pressed('G')) plan_select_segment(shift ? -1 : 1);
+  if (pressed('I') && idle) plan_import();
+}
+
+float* Session::selected_opacity() {
+  PlanState& p = state_.plan;
+  if (p.selected_segment < 0 || size_t(p.selected_segment) >= p.segment_opacity.size()) return nullptr;
+  return &p.segment_opacity[size_t(p.selected_segment)];
 }
 
 void Session::draw_top_bar(float x, float y, float w, float h) {

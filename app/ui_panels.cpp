@@ -1,8 +1,10 @@
 // The side panel: one section per mode, drawn from the session state.
 #include <imgui.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
+#include <string>
 
 #include "engine/isosurface.h"
 #include "session.h"
@@ -17,10 +19,48 @@ void section(const char* title) {
   ImGui::Separator();
 }
 
+// Greyed text wrapped at the panel's width (descriptions must not be clipped).
+void disabled_wrapped(const char* text) {
+  ImGui::PushStyleColor(ImGuiCol_Text, ImGui::GetStyle().Colors[ImGuiCol_TextDisabled]);
+  ImGui::TextWrapped("%s", text);
+  ImGui::PopStyleColor();
+}
+
 // Big buttons in rows of `per_row`, full panel width.
 float button_width(int per_row) {
   const float avail = ImGui::GetContentRegionAvail().x, sp = ImGui::GetStyle().ItemSpacing.x;
   return (avail - sp * float(per_row - 1)) / float(per_row);
+}
+
+// Frame padding that makes fields, checkboxes and selectables `height` tall (touch targets).
+struct TallFrames {
+  explicit TallFrames(float height) {
+    const ImGuiStyle& st = ImGui::GetStyle();
+    ImGui::PushStyleVar(ImGuiStyleVar_FramePadding,
+                        ImVec2(st.FramePadding.x, std::max(st.FramePadding.y, (height - ImGui::GetFontSize()) * 0.5f)));
+  }
+  ~TallFrames() { ImGui::PopStyleVar(); }
+  TallFrames(const TallFrames&) = delete;
+  TallFrames& operator=(const TallFrames&) = delete;
+};
+
+// A button that shows whether its click tool is on.
+bool tool_button(const char* label, bool active, ImVec2 size) {
+  if (active) ImGui::PushStyleColor(ImGuiCol_Button, ImVec4(0.18f, 0.46f, 0.72f, 1.0f));
+  const bool clicked = ImGui::Button(label, size);
+  if (active) ImGui::PopStyleColor();
+  return clicked;
+}
+
+// A text field bound to `value`, `height` tall; true when Enter was pressed in it.
+bool text_field(const char* id, const char* hint, std::string& value, float width, float height) {
+  char buf[512];
+  std::snprintf(buf, sizeof buf, "%s", value.c_str());
+  TallFrames tall(height);
+  ImGui::SetNextItemWidth(width);
+  const bool enter = ImGui::InputTextWithHint(id, hint, buf, sizeof buf, ImGuiInputTextFlags_EnterReturnsTrue);
+  value = buf;
+  return enter;
 }
 
 }  // namespace
@@ -124,29 +164,54 @@ void Session::draw_plan_panel() {
 }
 
 void Session::draw_plan_editing() {
+  const bool can_edit = state_.case_data.volume && !state_.job.running();
+  draw_landmark_section(can_edit);
+  draw_plane_section(can_edit);
+  draw_curve_section(can_edit);
+  draw_template_section(can_edit);
+  draw_segment_section(can_edit);
+  draw_import_section(can_edit);
+  draw_history_section(can_edit);
+}
+
+void Session::draw_landmark_section(bool can_edit) {
   const float s = state_.ui.scale, bh = 52 * s;
   PlanState& p = state_.plan;
-  const bool can_edit = state_.case_data.volume && !state_.job.running();
   const auto& standard = plan::standard_landmarks();
-
   section("Landmarks");
-  {
-    std::vector<const char*> names;
-    for (const auto& l : standard) names.push_back(l.name.data());
-    ImGui::SetNextItemWidth(button_width(2));
-    ImGui::Combo("##lmname", &p.landmark_choice, names.data(), int(names.size()));
-    ImGui::SameLine();
-    if (!can_edit) ImGui::BeginDisabled();
-    if (ImGui::Button(p.placing_landmark ? "Click the bone..." : "Place [N]", ImVec2(button_width(1), bh))) p.placing_landmark = !p.placing_landmark;
-    if (!can_edit) ImGui::EndDisabled();
-    ImGui::TextDisabled("%s", standard[size_t(p.landmark_choice)].description.data());
-    if (p.result) {
-      for (const auto& l : p.result->landmarks.list())
-        ImGui::Text("%-5s %6.1f %6.1f %6.1f  %s", l.name.c_str(), l.p_ct_mm.x(), l.p_ct_mm.y(), l.p_ct_mm.z(),
-                    l.segment.empty() ? "" : l.segment.c_str());
+  std::vector<const char*> names;
+  for (const auto& l : standard) names.push_back(l.name.data());
+  ImGui::SetNextItemWidth(button_width(2));
+  ImGui::Combo("##lmname", &p.landmark_choice, names.data(), int(names.size()));
+  ImGui::SameLine();
+  const bool can_click = can_edit && state_.case_data.bone;
+  if (!can_click) ImGui::BeginDisabled();
+  const bool placing = p.tool == PlanState::Tool::PlaceLandmark;
+  if (tool_button(placing ? "Click bone or slice" : "Place [N]", placing, ImVec2(button_width(1), bh)))
+    plan_toggle_tool(PlanState::Tool::PlaceLandmark);
+  disabled_wrapped(standard[size_t(p.landmark_choice)].description.data());
+  if (p.result) {
+    const float mw = 100 * s;
+    for (const auto& l : p.result->landmarks.list()) {
+      ImGui::PushID(l.name.c_str());
+      {
+        TallFrames tall(bh);
+        ImGui::AlignTextToFramePadding();
+      }
+      ImGui::Text("%-5s %6.1f %6.1f %6.1f", l.name.c_str(), l.p_ct_mm.x(), l.p_ct_mm.y(), l.p_ct_mm.z());
+      ImGui::SameLine(ImGui::GetWindowContentRegionMax().x - mw);
+      const bool moving = p.tool == PlanState::Tool::MoveLandmark && p.moving_landmark == l.name;
+      const bool chosen = l.name == standard[size_t(p.landmark_choice)].name;
+      if (tool_button(moving ? "Click..." : chosen ? "Move [M]" : "Move", moving, ImVec2(mw, bh))) plan_move_landmark(l.name);
+      ImGui::PopID();
     }
   }
+  if (!can_click) ImGui::EndDisabled();
+}
 
+void Session::draw_plane_section(bool can_edit) {
+  const float s = state_.ui.scale, bh = 52 * s;
+  PlanState& p = state_.plan;
   section("Cutting plane");
   ImGui::SetNextItemWidth(button_width(1));
   ImGui::InputFloat3("point mm", p.cut_point_mm.data(), "%.1f");
@@ -156,14 +221,21 @@ void Session::draw_plan_editing() {
   ImGui::InputFloat("radius mm", &p.cut_radius_mm, 0, 0, "%.1f");
   ImGui::SetNextItemWidth(button_width(2));
   ImGui::InputFloat("kerf mm", &p.cut_kerf_mm, 0, 0, "%.2f");
-  const float w3 = button_width(3);
-  if (ImGui::Button("At cursor", ImVec2(w3, bh)) && state_.view.cursor_mm)
+  const float w2 = button_width(2);
+  if (ImGui::Button("At cursor", ImVec2(w2, bh)) && state_.view.cursor_mm)
     for (int a = 0; a < 3; ++a) p.cut_point_mm[size_t(a)] = (*state_.view.cursor_mm)[a];
   ImGui::SameLine();
-  if (ImGui::Button(p.preview_cut ? "Hide [C]" : "Preview [C]", ImVec2(w3, bh))) p.preview_cut = !p.preview_cut;
+  const bool can_click = can_edit && state_.case_data.bone;
+  if (!can_click) ImGui::BeginDisabled();
+  const bool picking = p.tool == PlanState::Tool::PlanePoints;
+  char label[48];
+  std::snprintf(label, sizeof label, picking ? "Click point %zu of 3" : "3 points [Shift C]", p.plane_points.size() + 1);
+  if (tool_button(label, picking, ImVec2(w2, bh))) plan_toggle_tool(PlanState::Tool::PlanePoints);
+  if (!can_click) ImGui::EndDisabled();
+  if (ImGui::Button(p.preview_cut ? "Hide [C]" : "Preview [C]", ImVec2(w2, bh))) p.preview_cut = !p.preview_cut;
   ImGui::SameLine();
   if (!can_edit) ImGui::BeginDisabled();
-  if (ImGui::Button("Cut", ImVec2(w3, bh))) {
+  if (ImGui::Button("Cut", ImVec2(w2, bh))) {
     plan::OpCutPlane c;
     c.name = "plane-" + std::to_string(p.applied + 1);
     c.point_mm = Eigen::Vector3f(p.cut_point_mm.data()).cast<double>();
@@ -174,11 +246,69 @@ void Session::draw_plan_editing() {
       p.message = "The cut needs a non-zero normal, a positive radius and kerf.";
     } else {
       p.preview_cut = false;
+      p.plane_points.clear();
       plan_push(c);
     }
   }
   if (!can_edit) ImGui::EndDisabled();
+}
 
+void Session::draw_curve_section(bool can_edit) {
+  const float s = state_.ui.scale, bh = 52 * s;
+  PlanState& p = state_.plan;
+  section("Cutting curve");
+  const float w2 = button_width(2);
+  const bool can_click = can_edit && state_.case_data.bone;
+  if (!can_click) ImGui::BeginDisabled();
+  const bool drawing = p.tool == PlanState::Tool::Curve;
+  if (tool_button(drawing ? "Click the bone..." : "Curve [U]", drawing, ImVec2(w2, bh))) plan_toggle_tool(PlanState::Tool::Curve);
+  if (!can_click) ImGui::EndDisabled();
+  ImGui::SameLine();
+  if (ImGui::Button("Clear [Bksp]", ImVec2(w2, bh))) p.curve_points.clear();
+  ImGui::Text("%zu points; cuts along the view direction", p.curve_points.size());
+  ImGui::SetNextItemWidth(w2);
+  ImGui::InputFloat("depth mm", &p.curve_depth_mm, 0, 0, "%.1f");
+  ImGui::SetNextItemWidth(w2);
+  ImGui::InputFloat("kerf mm##curve", &p.curve_kerf_mm, 0, 0, "%.2f");
+  {
+    TallFrames tall(bh);
+    ImGui::Checkbox("closed", &p.curve_closed);
+  }
+  const bool ready = can_edit && p.curve_points.size() >= (p.curve_closed ? 3u : 2u);
+  if (!ready) ImGui::BeginDisabled();
+  if (ImGui::Button("Cut curve [Enter]", ImVec2(button_width(1), bh))) plan_cut_curve();
+  if (!ready) ImGui::EndDisabled();
+}
+
+// Templates expand, from the landmarks placed so far, into ordinary cuts (listed in the history's
+// report line, so they can be copied into the script and edited).
+void Session::draw_template_section(bool can_edit) {
+  const float s = state_.ui.scale, bh = 52 * s;
+  section("Templates");
+  disabled_wrapped("Placed from landmarks: Le Fort I needs U1, U6-L/R; mandible separation U1, L1; sagittal split Go and L6.");
+  const struct {
+    const char* label;
+    plan::OpTemplate::Kind kind;
+  } kinds[] = {{"Le Fort I", plan::OpTemplate::Kind::LeFort1},
+               {"Mandible sep.", plan::OpTemplate::Kind::MandibleSeparation},
+               {"Sagittal split L", plan::OpTemplate::Kind::SagittalSplitL},
+               {"Sagittal split R", plan::OpTemplate::Kind::SagittalSplitR}};
+  if (!can_edit) ImGui::BeginDisabled();
+  const float w2 = button_width(2);
+  for (int i = 0; i < 4; ++i) {
+    if (i % 2) ImGui::SameLine();
+    if (ImGui::Button(kinds[i].label, ImVec2(w2, bh))) {
+      plan::OpTemplate t;
+      t.kind = kinds[i].kind;
+      plan_push(t);
+    }
+  }
+  if (!can_edit) ImGui::EndDisabled();
+}
+
+void Session::draw_segment_section(bool can_edit) {
+  const float s = state_.ui.scale, bh = 52 * s;
+  PlanState& p = state_.plan;
   section("Segments");
   ImGui::SetNextItemWidth(button_width(2));
   ImGui::InputFloat("min fragment mm\xc2\xb3", &p.min_fragment_mm3, 0, 0, "%.0f");
@@ -191,22 +321,79 @@ void Session::draw_plan_editing() {
     plan_push(sp);
   }
   if (!can_edit) ImGui::EndDisabled();
-  if (p.result) {
-    for (size_t i = 0; i < p.result->segments.size() && i < 12; ++i) {
-      const auto& seg = p.result->segments[i];
-      ImGui::PushID(int(i));
-      bool vis = p.segment_visible[i];
-      const ImVec4 col(seg.color.x(), seg.color.y(), seg.color.z(), 1.0f);
-      ImGui::ColorButton("##c", col, ImGuiColorEditFlags_NoTooltip, ImVec2(28 * s, 28 * s));
-      ImGui::SameLine();
+  if (!p.result) return;
+  const size_t shown = std::min<size_t>(p.result->segments.size(), 12);
+  for (size_t i = 0; i < shown; ++i) {
+    const auto& seg = p.result->segments[i];
+    ImGui::PushID(int(i));
+    bool vis = p.segment_visible[i];
+    const ImVec4 col(seg.color.x(), seg.color.y(), seg.color.z(), 1.0f);
+    ImGui::ColorButton("##c", col, ImGuiColorEditFlags_NoTooltip, ImVec2(28 * s, bh));
+    ImGui::SameLine();
+    {
+      TallFrames tall(bh);
       if (ImGui::Checkbox("##v", &vis)) p.segment_visible[i] = vis;
-      ImGui::SameLine();
-      ImGui::Text("%s  %.1f cm\xc2\xb3", seg.name.c_str(), seg.volume_mm3 / 1000.0);
-      ImGui::PopID();
     }
-    if (p.result->segments.size() > 12) ImGui::TextDisabled("+ %zu smaller segments", p.result->segments.size() - 12);
+    ImGui::SameLine();
+    char row[128];
+    std::snprintf(row, sizeof row, "%s  %.1f cm\xc2\xb3", seg.name.c_str(), seg.volume_mm3 / 1000.0);
+    ImGui::PushStyleVar(ImGuiStyleVar_ButtonTextAlign, ImVec2(0.0f, 0.5f));
+    const bool clicked = tool_button(row, p.selected_segment == int(i), ImVec2(ImGui::GetContentRegionAvail().x, bh));
+    ImGui::PopStyleVar();
+    if (clicked) {
+      p.selected_segment = int(i);
+      p.segment_name_field = seg.name;
+    }
+    ImGui::PopID();
   }
+  if (p.result->segments.size() > shown) ImGui::TextDisabled("+ %zu smaller segments (G selects them)", p.result->segments.size() - shown);
+  draw_selected_segment(can_edit);
+}
 
+void Session::draw_selected_segment(bool can_edit) {
+  const float s = state_.ui.scale, bh = 52 * s;
+  PlanState& p = state_.plan;
+  if (p.selected_segment < 0 || size_t(p.selected_segment) >= p.result->segments.size()) {
+    ImGui::PushTextWrapPos(0.0f);
+    ImGui::TextDisabled("Click a row (or G) to name, join or fade a segment.");
+    ImGui::PopTextWrapPos();
+    return;
+  }
+  const size_t i = size_t(p.selected_segment);
+  ImGui::Text("Selected: %s  [G / Shift G]", p.result->segments[i].name.c_str());
+  {
+    TallFrames tall(bh);
+    ImGui::SetNextItemWidth(button_width(1));
+    ImGui::SliderFloat("##segop", &p.segment_opacity[i], 0.1f, 1.0f, "opacity %.1f  [Shift [ ]]");
+  }
+  const float w2 = button_width(2);
+  if (!can_edit) ImGui::BeginDisabled();
+  if (text_field("##segname", "new name", p.segment_name_field, w2, bh)) plan_name_selected();
+  ImGui::SameLine();
+  if (ImGui::Button("Name [Enter]", ImVec2(w2, bh))) plan_name_selected();
+  if (text_field("##joininto", "into segment", p.join_into_field, w2, bh)) plan_join_selected();
+  ImGui::SameLine();
+  if (ImGui::Button("Join into [Enter]", ImVec2(w2, bh))) plan_join_selected();
+  if (!can_edit) ImGui::EndDisabled();
+}
+
+void Session::draw_import_section(bool can_edit) {
+  const float s = state_.ui.scale, bh = 52 * s;
+  PlanState& p = state_.plan;
+  section("Import segment");
+  if (!can_edit) ImGui::BeginDisabled();
+  bool go = text_field("##imppath", "mesh file: STL, PLY or OBJ (CT frame)", p.import_path, button_width(1), bh);
+  const float w2 = button_width(2);
+  go |= text_field("##impseg", "segment name", p.import_segment, w2, bh);
+  ImGui::SameLine();
+  go |= ImGui::Button("Import [I]", ImVec2(w2, bh));
+  if (go) plan_import();
+  if (!can_edit) ImGui::EndDisabled();
+}
+
+void Session::draw_history_section(bool can_edit) {
+  const float s = state_.ui.scale, bh = 52 * s;
+  PlanState& p = state_.plan;
   section("History");
   const float w2 = button_width(2);
   if (p.applied == 0 || state_.job.running()) ImGui::BeginDisabled();
@@ -222,10 +409,7 @@ void Session::draw_plan_editing() {
     if (i < p.applied) ImGui::TextWrapped("%zu  %s", i + 1, t.c_str());
     else ImGui::TextDisabled("%zu  %s (undone)", i + 1, t.c_str());
   }
-  ImGui::SetNextItemWidth(button_width(1));
-  char path[512];
-  std::snprintf(path, sizeof path, "%s", p.script_path.c_str());
-  if (ImGui::InputText("##script", path, sizeof path)) p.script_path = path;
+  text_field("##script", "plan file", p.script_path, button_width(1), bh);
   if (ImGui::Button("Save plan", ImVec2(w2, bh))) plan_save(p.script_path);
   ImGui::SameLine();
   if (!can_edit) ImGui::BeginDisabled();

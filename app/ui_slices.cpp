@@ -71,8 +71,11 @@ void Session::draw_slices(float x, float y, float w, float h) {
 
       // Click sets the cursor (in plane); the wheel steps the slice along its normal by one voxel.
       if (ImGui::IsItemHovered()) {
-        if (ImGui::IsMouseClicked(ImGuiMouseButton_Left))
-          set_cursor(sv.to_world(io.MousePos.x - p0.x, io.MousePos.y - p0.y));
+        if (ImGui::IsMouseClicked(ImGuiMouseButton_Left)) {
+          const Eigen::Vector3f at = sv.to_world(io.MousePos.x - p0.x, io.MousePos.y - p0.y);
+          set_cursor(at);
+          plan_click(at, false);  // places or moves a landmark when that tool is on
+        }
         if (io.MouseWheel != 0.0f && state_.case_data.volume) {
           const Eigen::Vector3d sp = state_.case_data.volume->spacing_mm;
           const float step = float(std::abs(n.x()) * sp.x() + std::abs(n.y()) * sp.y() + std::abs(n.z()) * sp.z());

@@ -47,6 +47,40 @@ std::string render_key(const Camera& c, int w, int h, int mesh, float opacity, c
   return k;
 }
 
+// The picks of the plane and curve tools: small spheres, the curve as an on-top polyline.
+void add_tool_points(gfx::Scene3D& scene, const PlanState& plan) {
+  for (const auto& q : plan.plane_points) scene.spheres.push_back({q, 1.2f, Eigen::Vector4f(1.0f, 0.55f, 0.15f, 1.0f)});
+  for (const auto& q : plan.curve_points) scene.spheres.push_back({q, 1.0f, Eigen::Vector4f(0.95f, 0.9f, 0.2f, 1.0f)});
+  if (plan.curve_points.size() >= 2) {
+    gfx::DrawPolyline line;
+    line.points_mm = plan.curve_points;
+    line.color = Eigen::Vector4f(0.95f, 0.9f, 0.2f, 1.0f);
+    line.width_px = 3.0f;
+    line.closed = plan.curve_closed;
+    line.on_top = true;
+    scene.polylines.push_back(std::move(line));
+  }
+}
+
+// The plan's part of the picture key: replay generation, visibility, opacity, tool picks, the
+// previewed cut.
+void append_plan_key(std::string& key, const PlanState& plan) {
+  auto put = [&key](const void* p, size_t n) { key.append(static_cast<const char*>(p), n); };
+  key += std::to_string(reinterpret_cast<uintptr_t>(plan.result.get()));
+  for (size_t i = 0; i < plan.segment_visible.size(); ++i) key += plan.segment_visible[i] ? '1' : '0';
+  if (!plan.segment_opacity.empty()) put(plan.segment_opacity.data(), plan.segment_opacity.size() * sizeof(float));
+  key += '|';
+  for (const auto& q : plan.plane_points) put(q.data(), 3 * sizeof(float));
+  key += '|';
+  for (const auto& q : plan.curve_points) put(q.data(), 3 * sizeof(float));
+  key += plan.curve_closed ? 'c' : 'o';
+  if (plan.preview_cut) {
+    put(plan.cut_point_mm.data(), 3 * sizeof(float));
+    put(plan.cut_normal.data(), 3 * sizeof(float));
+    put(&plan.cut_radius_mm, sizeof(float));
+  }
+}
+
 }  // namespace
 
 void Session::draw_view3d(float x, float y, float w, float h) {
@@ -98,6 +132,7 @@ void Session::draw_view3d(float x, float y, float w, float h) {
         scene.planes.push_back({Eigen::Vector3f(plan.cut_point_mm.data()), n.normalized(), plan.cut_radius_mm,
                                 Eigen::Vector4f(1.0f, 0.35f, 0.25f, 0.30f)});
     }
+    add_tool_points(scene, plan);
     if (state_.view.last_pick) {
       const PickHit& hit = *state_.view.last_pick;
       scene.spheres.push_back({hit.point_mm, 1.6f, Eigen::Vector4f(1.0f, 0.25f, 0.2f, 1.0f)});
@@ -106,13 +141,7 @@ void Session::draw_view3d(float x, float y, float w, float h) {
       scene.labels.push_back({hit.point_mm, buf});
     }
     std::string key = render_key(cam, tw, th, bone_mesh, state_.view.bone_opacity, state_.view.last_pick);
-    // The plan's part of the picture: its replay generation, visibility and the previewed cut.
-    key += std::to_string(reinterpret_cast<uintptr_t>(plan.result.get()));
-    for (size_t i = 0; i < plan.segment_visible.size(); ++i) key += plan.segment_visible[i] ? '1' : '0';
-    if (plan.preview_cut)
-      key.append(reinterpret_cast<const char*>(plan.cut_point_mm.data()), 3 * sizeof(float))
-          .append(reinterpret_cast<const char*>(plan.cut_normal.data()), 3 * sizeof(float))
-          .append(reinterpret_cast<const char*>(&plan.cut_radius_mm), sizeof(float));
+    append_plan_key(key, plan);
     if (key != view3d_key_) {
       view3d_labels_ = renderer_.render_3d(view3d_, scene, cam);
       view3d_key_ = key;
@@ -138,13 +167,7 @@ void Session::draw_view3d(float x, float y, float w, float h) {
       if (auto hit = picker_.pick(ray)) {
         state_.view.last_pick = hit;
         set_cursor(hit->point_mm);
-        if (state_.plan.placing_landmark) {
-          plan::OpLandmark l;
-          l.name = std::string(plan::standard_landmarks()[size_t(state_.plan.landmark_choice)].name);
-          l.p_mm = hit->point_mm.cast<double>();
-          state_.plan.placing_landmark = false;
-          plan_push(l);
-        }
+        plan_click(hit->point_mm, true);
       }
     }
 

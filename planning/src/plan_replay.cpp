@@ -5,6 +5,7 @@
 #include <cstdlib>
 #include <cstdio>
 #include <filesystem>
+#include <type_traits>
 #include <nlohmann/json.hpp>
 
 #include "engine/error.h"
@@ -14,6 +15,7 @@
 #include "engine/mesh_ops.h"
 #include "engine/paths.h"
 #include "engine/volume_io.h"
+#include "planning/templates.h"
 
 namespace og::plan {
 namespace {
@@ -226,6 +228,27 @@ struct Replayer {
     const std::string piece_name = piece->name;
     r.segments.erase(piece);
     r.report.push_back("join " + o.segment + ": " + piece_name + " at " + where);
+  }
+
+  // A template expands, with the landmarks present now, into ordinary cuts, applied in order. The
+  // report gives each expanded cut's script text, so the user can paste it into the script and edit.
+  void apply(const Operation& op, const OpTemplate& o) {
+    labels(op, "a template");
+    std::vector<Op> cuts;
+    try {
+      cuts = expand_template(o, r.landmarks);
+    } catch (const ArgumentError& e) {
+      fail(op, e.what());
+    }
+    const std::string head = std::string("template ").append(template_word(o.kind)).append(": ");
+    for (const Op& c : cuts) {
+      std::visit([&](const auto& cut) {
+        using T = std::decay_t<decltype(cut)>;
+        if constexpr (std::is_same_v<T, OpCutPlane> || std::is_same_v<T, OpCutCurve>) this->apply(op, cut);
+        else fail(op, "internal: a template expanded into a non-cut operation");
+      }, c);
+      r.report.back() = std::string(head).append(to_text(c));
+    }
   }
 
   void apply(const Operation& op, const OpImport& o) {

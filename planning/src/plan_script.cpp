@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <sstream>
 
 namespace og::plan {
@@ -103,10 +104,12 @@ std::string quote(const std::string& s) {
 std::string num(double v) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%.17g", v);
-  // Shortest form that round-trips.
+  // Shortest form that round-trips, without an exponent for ordinary magnitudes ("10", not "1e+01").
+  const bool plain = v == 0 || (std::abs(v) >= 1e-4 && std::abs(v) < 1e15);
   for (int prec = 1; prec <= 17; ++prec) {
     char b[32];
     std::snprintf(b, sizeof b, "%.*g", prec, v);
+    if (plain && std::strchr(b, 'e')) continue;
     if (std::strtod(b, nullptr) == v) return b;
   }
   return buf;
@@ -220,6 +223,31 @@ std::optional<Operation> parse_line(const std::string& line, int n) {
       c.fail("join needs 'at x y z' or 'at-landmark <name>'");
     }
     out.op = jn;
+  } else if (cmd == "template") {
+    OpTemplate tp;
+    const std::string kind = c.word("template kind (lefort1, mandible-separation, sagittal-split-L or sagittal-split-R)");
+    if (kind == "lefort1") tp.kind = OpTemplate::Kind::LeFort1;
+    else if (kind == "mandible-separation") tp.kind = OpTemplate::Kind::MandibleSeparation;
+    else if (kind == "sagittal-split-L") tp.kind = OpTemplate::Kind::SagittalSplitL;
+    else if (kind == "sagittal-split-R") tp.kind = OpTemplate::Kind::SagittalSplitR;
+    else
+      c.fail(std::string("unknown template '").append(kind).append(
+          "' (lefort1, mandible-separation, sagittal-split-L or sagittal-split-R)"));
+    const bool sagittal = tp.kind == OpTemplate::Kind::SagittalSplitL || tp.kind == OpTemplate::Kind::SagittalSplitR;
+    for (;;) {
+      if (c.accept("height")) {
+        if (tp.kind != OpTemplate::Kind::LeFort1) c.fail("'height' applies to the lefort1 template only");
+        tp.height_mm = c.positive("height (mm)");
+      } else if (c.accept("kerf")) {
+        tp.kerf_mm = c.positive("kerf (mm)");
+      } else if (c.accept("depth")) {
+        if (!sagittal) c.fail("'depth' applies to the sagittal-split templates only");
+        tp.depth_mm = c.positive("depth (mm)");
+      } else {
+        break;
+      }
+    }
+    out.op = tp;
   } else if (cmd == "import") {
     OpImport im;
     im.segment = c.word("segment name");
@@ -230,6 +258,16 @@ std::optional<Operation> parse_line(const std::string& line, int n) {
   }
   c.end();
   return out;
+}
+
+const char* template_word(OpTemplate::Kind kind) {
+  switch (kind) {
+    case OpTemplate::Kind::LeFort1: return "lefort1";
+    case OpTemplate::Kind::MandibleSeparation: return "mandible-separation";
+    case OpTemplate::Kind::SagittalSplitL: return "sagittal-split-L";
+    case OpTemplate::Kind::SagittalSplitR: return "sagittal-split-R";
+  }
+  return "?";
 }
 
 std::vector<Operation> parse_script(const std::string& text) {
@@ -285,6 +323,13 @@ std::string to_text(const Op& op) {
     std::string operator()(const OpJoin& o) const {
       if (o.by == OpName::By::Landmark) return "join " + quote(o.segment) + " at-landmark " + quote(o.landmark);
       return "join " + quote(o.segment) + " at " + pt(o.p_mm);
+    }
+    std::string operator()(const OpTemplate& o) const {
+      std::string s = std::string("template ").append(template_word(o.kind));
+      if (o.height_mm) s.append(" height ").append(num(*o.height_mm));
+      if (o.kerf_mm) s.append(" kerf ").append(num(*o.kerf_mm));
+      if (o.depth_mm) s.append(" depth ").append(num(*o.depth_mm));
+      return s;
     }
   };
   return std::visit(V{}, op);

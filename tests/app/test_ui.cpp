@@ -8,6 +8,7 @@
 #include <thread>
 
 #include "engine/image.h"
+#include "engine/mesh_io.h"
 #include "engine/paths.h"
 #include "gui.h"
 #include "session.h"
@@ -117,4 +118,137 @@ TEST(UiErrors, AMissingCaseShowsItsErrorAndTheUiGoesOn) {
   ui.frame(session, 640, 400);
   EXPECT_NE(session.state().case_data.error.find("/no/such/case.inv3"), std::string::npos) << session.state().case_data.error;
   EXPECT_EQ(session.state().case_data.bone, nullptr);
+}
+
+// ---- Plan panel tools: each ends in a plan operation (so it replays and undoes) ----------------
+
+TEST(UiPlanTools, ThreePointsGiveTheCentroidASuperiorNormalAndARadius) {
+  og::app::PlanState p;
+  p.plane_points = {{10, 0, 5}, {0, 10, 5}, {0, 0, 5}};  // clockwise seen from above: cross points down
+  ASSERT_TRUE(og::app::plane_from_points(p)) << p.message;
+  EXPECT_NEAR(p.cut_point_mm[0], 10.0f / 3, 1e-4);
+  EXPECT_NEAR(p.cut_point_mm[1], 10.0f / 3, 1e-4);
+  EXPECT_NEAR(p.cut_point_mm[2], 5.0f, 1e-4);
+  EXPECT_NEAR(p.cut_normal[2], 1.0f, 1e-5);  // flipped to superior
+  const float far = Eigen::Vector3f(10 - 10.0f / 3, -10.0f / 3, 0).norm();
+  EXPECT_NEAR(p.cut_radius_mm, 1.5f * far, 1e-4);
+  EXPECT_TRUE(p.preview_cut);
+
+  p.plane_points = {{0, 0, 0}, {0, 0, 10}, {10, 0, 0}};  // a vertical (coronal) plane: posterior
+  ASSERT_TRUE(og::app::plane_from_points(p));
+  EXPECT_NEAR(p.cut_normal[1], 1.0f, 1e-5);
+
+  p.plane_points = {{0, 0, 0}, {1, 1, 1}, {3, 3, 3}};
+  EXPECT_FALSE(og::app::plane_from_points(p));
+  EXPECT_NE(p.message.find("one line"), std::string::npos);
+}
+
+namespace {
+
+void settle(og::app::HeadlessUi& ui, og::app::Session& session) {
+  for (int i = 0; i < 20000 && session.busy(); ++i) ui.frame(session, 1280, 800);
+  ui.frame(session, 1280, 800);
+}
+
+template <class T>
+const T* last_op(const og::app::PlanState& p) {
+  return p.applied ? std::get_if<T>(&p.ops[p.applied - 1].op) : nullptr;
+}
+
+}  // namespace
+
+TEST(UiPlanTools, MovePlaneCurveNameJoinAndImportArePlanOperations) {
+  const std::string sample = og::sample_case_path();
+  ASSERT_TRUE(fs::exists(sample)) << "run tools/fetch-sample.sh";
+  og::app::HeadlessUi ui;
+  og::app::Session session;
+  session.open_case(sample);
+  settle(ui, session);
+  session.plan_load(std::string(OG_SOURCE_DIR) + "/assets/plans/lefort1_sample.ogplan");
+  settle(ui, session);
+  og::app::PlanState& p = session.state().plan;
+  ASSERT_TRUE(p.result) << p.message;
+  using Tool = og::app::PlanState::Tool;
+
+  // Move: the next click (a slice's point) re-places the landmark under the same name.
+  session.plan_move_landmark("N");
+  EXPECT_TRUE(session.plan_click({122.0f, -200.0f, 70.0f}, false));
+  ASSERT_NE(last_op<og::plan::OpLandmark>(p), nullptr);
+  EXPECT_EQ(last_op<og::plan::OpLandmark>(p)->name, "N");
+  EXPECT_EQ(p.tool, Tool::None);
+  settle(ui, session);
+  ASSERT_NE(p.result->landmarks.find("N"), nullptr);
+  EXPECT_NEAR(p.result->landmarks.find("N")->p_ct_mm.z(), 70.0, 1e-4);
+  session.plan_undo();
+  settle(ui, session);
+  EXPECT_NEAR(p.result->landmarks.find("N")->p_ct_mm.z(), 72.0, 1e-4);
+
+  // Three points: slices do not take them, the bone does; the third fills the plane fields.
+  const size_t ops_before = p.ops.size();
+  session.plan_toggle_tool(Tool::PlanePoints);
+  EXPECT_FALSE(session.plan_click({0, 0, 0}, false));
+  for (const Eigen::Vector3f& q : {Eigen::Vector3f(100, -180, 30), Eigen::Vector3f(150, -180, 30), Eigen::Vector3f(125, -210, 30)})
+    EXPECT_TRUE(session.plan_click(q, true));
+  EXPECT_EQ(p.tool, Tool::None);
+  EXPECT_TRUE(p.preview_cut);
+  EXPECT_NEAR(p.cut_normal[2], 1.0f, 1e-5);
+  EXPECT_EQ(p.ops.size(), ops_before);  // nothing is cut until the user presses Cut
+
+  // Name and join the selected segment (the lefort plan leaves unnamed pieces).
+  int unnamed = -1;
+  for (size_t i = 0; i < p.result->segments.size(); ++i)
+    if (p.result->segments[i].name == "segment-" + std::to_string(p.result->segments[i].label)) {
+      unnamed = int(i);
+      break;
+    }
+  ASSERT_GE(unnamed, 0);
+  p.selected_segment = unnamed;
+  p.segment_name_field = "piece-a";
+  session.plan_name_selected();
+  ASSERT_NE(last_op<og::plan::OpName>(p), nullptr) << p.message;
+  EXPECT_EQ(last_op<og::plan::OpName>(p)->by, og::plan::OpName::By::Point);
+  settle(ui, session);
+  const auto named = [&](const std::string& n) {
+    return std::count_if(p.result->segments.begin(), p.result->segments.end(), [&](const auto& s) { return s.name == n; });
+  };
+  EXPECT_EQ(named("piece-a"), 1) << p.message;
+  const size_t segments = p.result->segments.size();
+  for (size_t i = 0; i < segments; ++i)
+    if (p.result->segments[i].name == "piece-a") p.selected_segment = int(i);
+  p.join_into_field = "maxilla";
+  session.plan_join_selected();
+  ASSERT_NE(last_op<og::plan::OpJoin>(p), nullptr) << p.message;
+  settle(ui, session);
+  EXPECT_EQ(p.result->segments.size(), segments - 1) << p.message;
+  EXPECT_EQ(named("piece-a"), 0);
+
+  // Import: a segment's surface written out and read back as a new segment.
+  const fs::path stl = fs::path(OG_BINARY_DIR) / "ui_import_test.stl";
+  og::write_stl(*p.result->segments[0].mesh, stl.string());
+  p.import_path = stl.string();
+  p.import_segment = "guide";
+  session.plan_import();
+  ASSERT_NE(last_op<og::plan::OpImport>(p), nullptr) << p.message;
+  settle(ui, session);
+  EXPECT_EQ(named("guide"), 1) << p.message;
+
+  // The selected segment's block, for a look (not compared).
+  p.selected_segment = 0;
+  ui.frame(session, 1280, 3000);  // tall enough for the whole Plan panel
+  fs::create_directories(fs::path(OG_BINARY_DIR) / "snapshots");
+  og::write_png(ui.capture(), (fs::path(OG_BINARY_DIR) / "snapshots" / "plan_tools.png").string());
+
+  // Curve: points from the bone only, the camera's forward as the direction.
+  session.plan_toggle_tool(Tool::Curve);
+  EXPECT_FALSE(session.plan_click({0, 0, 0}, false));
+  EXPECT_TRUE(session.plan_click({100, -200, 20}, true));
+  EXPECT_TRUE(session.plan_click({150, -200, 20}, true));
+  session.plan_cut_curve();
+  const auto* c = last_op<og::plan::OpCutCurve>(p);
+  ASSERT_NE(c, nullptr) << p.message;
+  EXPECT_EQ(c->points_mm.size(), 2u);
+  EXPECT_NEAR(c->depth_mm, 10.0, 1e-9);
+  EXPECT_TRUE(c->direction.isApprox(session.state().view.camera.forward().cast<double>(), 1e-6));
+  EXPECT_TRUE(p.curve_points.empty());
+  settle(ui, session);
 }

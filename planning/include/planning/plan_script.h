@@ -61,7 +61,20 @@ struct OpJoin {
   std::string landmark;
 };
 
-using Op = std::variant<OpLoad, OpThreshold, OpLandmark, OpCutPlane, OpCutCurve, OpSplit, OpName, OpImport, OpJoin>;
+/// template <lefort1|mandible-separation|sagittal-split-L|sagittal-split-R> [height <mm>] [kerf <mm>]
+/// [depth <mm>]: an osteotomy template (templates.h) that, when replayed, expands into ordinary cut
+/// operations placed from the landmarks present at that point. `height` is for lefort1 only (height
+/// of the horizontal cut above the occlusal plane), `depth` for the sagittal splits only (sweep depth
+/// into the bone); unset parameters take the template's defaults and are not written back.
+struct OpTemplate {
+  enum class Kind { LeFort1, MandibleSeparation, SagittalSplitL, SagittalSplitR } kind = Kind::LeFort1;
+  std::optional<double> height_mm, kerf_mm, depth_mm;
+};
+/// The script word of a template kind ("lefort1", "mandible-separation", "sagittal-split-L", ...).
+const char* template_word(OpTemplate::Kind kind);
+
+using Op = std::variant<OpLoad, OpThreshold, OpLandmark, OpCutPlane, OpCutCurve, OpSplit, OpName, OpImport, OpJoin,
+                        OpTemplate>;
 
 struct Operation {
   Op op;
