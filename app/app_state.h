@@ -2,6 +2,7 @@
 // Everything the window shows, as plain data. Modes and panels draw themselves from it each frame
 // (immediate mode); background jobs reach it only through the run queue in Session.
 #include <array>
+#include <map>
 #include <memory>
 #include <optional>
 #include <string>
@@ -95,6 +96,10 @@ struct PlanState {
   float min_fragment_mm3 = 50.0f;
   bool merge_fragments = true;
   std::string script_path = "plan.ogplan";
+  std::map<std::string, std::string> landmark_rename_fields;  ///< typed new name, per landmark row
+  std::string landmarks_path = "landmarks.mrk.json";        ///< landmark file to import or export (.mrk.json or .csv)
+  std::array<float, 3> segment_color{1, 1, 1};               ///< the colour picker's value while it is edited
+  int segment_color_for = -1;                                ///< the segment that value is for; -1 = follow the case
   std::string message;                ///< the last plan action's outcome or error
 };
 

@@ -59,6 +59,12 @@ class Session {
   void plan_name_selected();   ///< OpName for the selected segment, at a point on it
   void plan_join_selected();   ///< OpJoin of the selected segment into the one typed in join_into_field
   void plan_import();          ///< OpImport of import_path as import_segment
+  void plan_cut_plane();       ///< OpCutPlane from the typed cutting plane (the Cut button, Enter in its fields)
+  void plan_rename_landmark(const std::string& name);  ///< OpLandmarkRename to landmark_rename_fields[name]
+  void plan_remove_landmark(const std::string& name);  ///< OpLandmarkRemove
+  void plan_import_landmarks();  ///< OpLandmarksImport of landmarks_path (made absolute)
+  void plan_export_landmarks();  ///< writes the current result's landmarks to landmarks_path (not an operation)
+  void plan_color_selected(const Eigen::Vector3f& rgb);  ///< OpColor for the selected segment
   void plan_select_segment(int step);  ///< selects the next (step 1) or previous (-1) segment
 
   /// Camera: a standard view fitted to the bone, or a fit keeping the direction.

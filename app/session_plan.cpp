@@ -219,6 +219,97 @@ void Session::plan_import() {
   plan_push(plan::OpImport{p.import_segment, std::filesystem::absolute(p.import_path, ec).lexically_normal().string()});
 }
 
+void Session::plan_cut_plane() {
+  PlanState& p = state_.plan;
+  plan::OpCutPlane c;
+  c.name = "plane-" + std::to_string(p.applied + 1);
+  c.point_mm = Eigen::Vector3f(p.cut_point_mm.data()).cast<double>();
+  c.normal = Eigen::Vector3f(p.cut_normal.data()).cast<double>();
+  c.radius_mm = p.cut_radius_mm;
+  c.kerf_mm = p.cut_kerf_mm;
+  if (c.normal.norm() < 1e-6 || !(c.radius_mm > 0) || !(c.kerf_mm > 0)) {
+    p.message = "The cut needs a non-zero normal, a positive radius and kerf.";
+    return;
+  }
+  p.preview_cut = false;
+  p.plane_points.clear();
+  plan_push(c);
+}
+
+void Session::plan_rename_landmark(const std::string& name) {
+  PlanState& p = state_.plan;
+  if (!p.result || !p.result->landmarks.find(name)) {
+    p.message = std::string("No landmark '").append(name).append("' to rename.");
+    return;
+  }
+  const std::string to = p.landmark_rename_fields[name];
+  if (to == name) return;
+  const std::string problem = to.empty() ? "type a name" : plan::landmark_name_problem(to);
+  if (!problem.empty()) {
+    p.message = std::string("Rename ").append(name).append(": ").append(problem);
+    return;
+  }
+  if (p.result->landmarks.find(to)) {
+    p.message = std::string("Rename ").append(name).append(": a landmark is already named '").append(to).append("'.");
+    return;
+  }
+  p.landmark_rename_fields.erase(name);
+  if (p.moving_landmark == name) p.moving_landmark = to;
+  plan_push(plan::OpLandmarkRename{name, to});
+}
+
+void Session::plan_remove_landmark(const std::string& name) {
+  PlanState& p = state_.plan;
+  if (!p.result || !p.result->landmarks.find(name)) {
+    p.message = std::string("No landmark '").append(name).append("' to delete.");
+    return;
+  }
+  if (p.tool == Tool::MoveLandmark && p.moving_landmark == name) p.tool = Tool::None;
+  p.landmark_rename_fields.erase(name);
+  plan_push(plan::OpLandmarkRemove{name});
+}
+
+void Session::plan_import_landmarks() {
+  PlanState& p = state_.plan;
+  std::error_code ec;
+  if (p.landmarks_path.empty() || !std::filesystem::is_regular_file(p.landmarks_path, ec)) {
+    p.message = std::string("No landmark file at '").append(p.landmarks_path).append("'.");
+    return;
+  }
+  // Absolute, so that the saved plan finds the file from wherever it is replayed.
+  plan_push(plan::OpLandmarksImport{std::filesystem::absolute(p.landmarks_path, ec).lexically_normal().string()});
+}
+
+void Session::plan_export_landmarks() {
+  PlanState& p = state_.plan;
+  if (!p.result || p.result->landmarks.empty()) {
+    p.message = "No landmarks to export.";
+    return;
+  }
+  try {
+    plan::write_landmarks(p.landmarks_path, p.result->landmarks);
+    p.message = std::string("Exported ").append(std::to_string(p.result->landmarks.size())).append(" landmarks to ").append(
+        p.landmarks_path);
+  } catch (const std::exception& e) {
+    p.message = std::string("Not exported: ").append(e.what());
+  }
+}
+
+void Session::plan_color_selected(const Eigen::Vector3f& rgb) {
+  PlanState& p = state_.plan;
+  const plan::CaseSegment* s = selected(p);
+  if (!s) {
+    p.message = "Select a segment first (click its row).";
+    return;
+  }
+  plan::OpColor c;
+  c.segment = s->name;
+  // Three decimals: a readable script line, finer than a screen shows.
+  for (int a = 0; a < 3; ++a) c.rgb[a] = std::round(std::clamp(double(rgb[a]), 0.0, 1.0) * 1000.0) / 1000.0;
+  if ((c.rgb.cast<float>() - s->color).cwiseAbs().maxCoeff() < 5e-4f) return;
+  plan_push(c);
+}
+
 void Session::plan_select_segment(int step) {
   PlanState& p = state_.plan;
   const int n = p.result ? int(p.result->segments.size()) : 0;

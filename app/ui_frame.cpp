@@ -28,13 +28,15 @@ constexpr Shortcut kShortcuts[] = {
     {"E", "extract the surface at the threshold in the Plan panel"},
     {"N", "place the chosen landmark: the next click on the bone or a slice"},
     {"M", "move the chosen landmark: the next click on the bone or a slice"},
+    {"Delete", "delete the chosen landmark (undo brings it back)"},
     {"C", "preview the cutting plane typed in the Plan panel"},
     {"Shift C", "cutting plane through the next three clicks on the bone"},
     {"U", "cutting curve: clicks on the bone add points"},
     {"Enter / Backspace", "cut along the curve (view direction) / clear its points"},
     {"G / Shift G", "select the next / previous segment"},
     {"Shift [ / ]", "selected segment less / more opaque"},
-    {"Enter in a field", "name the selected segment, join it into the typed one, import the mesh"},
+    {"Enter in a field", "name the selected segment, join it into the typed one, import the mesh or the landmark "
+                         "file, rename the landmark, cut with the typed plane"},
     {"I", "import the mesh file typed in the Plan panel as a segment"},
     {"Ctrl Z / Ctrl Y", "undo / redo the last plan operation"},
     {"[ / ]", "bone less / more opaque"},
@@ -118,6 +120,11 @@ void Session::plan_shortcuts(bool shift) {
   if (pressed('U') && has_bone) plan_toggle_tool(PlanState::Tool::Curve);
   if ((pressed(keys::kEnter) || pressed(keys::kKpEnter)) && idle && !p.curve_points.empty()) plan_cut_curve();
   if (pressed(keys::kBackspace)) p.curve_points.clear();
+  if (pressed(keys::kDelete) && idle) {
+    const std::string name(plan::standard_landmarks()[size_t(p.landmark_choice)].name);
+    if (p.result && p.result->landmarks.find(name)) plan_remove_landmark(name);
+    else p.message = name + " is not placed.";
+  }
   if (pressed('G')) plan_select_segment(shift ? -1 : 1);
   if (pressed('I') && idle) plan_import();
 }

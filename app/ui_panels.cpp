@@ -7,6 +7,7 @@
 #include <string>
 
 #include "engine/isosurface.h"
+#include "keys.h"
 #include "session.h"
 #include "ui_theme.h"
 
@@ -191,7 +192,8 @@ void Session::draw_landmark_section(bool can_edit) {
     plan_toggle_tool(PlanState::Tool::PlaceLandmark);
   disabled_wrapped(standard[size_t(p.landmark_choice)].description.data());
   if (p.result) {
-    const float mw = 100 * s;
+    const float mw = 100 * s, sp = ImGui::GetStyle().ItemSpacing.x;
+    std::string rename, remove;  // acted on after the loop (the list changes with the replay)
     for (const auto& l : p.result->landmarks.list()) {
       ImGui::PushID(l.name.c_str());
       {
@@ -203,24 +205,55 @@ void Session::draw_landmark_section(bool can_edit) {
       const bool moving = p.tool == PlanState::Tool::MoveLandmark && p.moving_landmark == l.name;
       const bool chosen = l.name == standard[size_t(p.landmark_choice)].name;
       if (tool_button(moving ? "Click..." : chosen ? "Move [M]" : "Move", moving, ImVec2(mw, bh))) plan_move_landmark(l.name);
+      // Second line: the new name, Rename (Enter in the field renames too) and Delete.
+      const float fw = ImGui::GetContentRegionAvail().x - 2 * mw - 2 * sp;
+      if (text_field("##rename", "new name", p.landmark_rename_fields[l.name], fw, bh)) rename = l.name;
+      ImGui::SameLine();
+      if (ImGui::Button("Rename", ImVec2(mw, bh))) rename = l.name;
+      ImGui::SameLine();
+      if (ImGui::Button("Delete", ImVec2(mw, bh))) remove = l.name;
       ImGui::PopID();
     }
+    if (!remove.empty()) plan_remove_landmark(remove);
+    else if (!rename.empty()) plan_rename_landmark(rename);
   }
   if (!can_click) ImGui::EndDisabled();
+  // Landmark files: 3D Slicer markups (.mrk.json) or CSV. Import is a plan operation; export
+  // writes the current landmarks.
+  if (!can_edit) ImGui::BeginDisabled();
+  const bool enter = text_field("##lmfile", "landmark file: .mrk.json or .csv", p.landmarks_path, button_width(1), bh);
+  const float w2 = button_width(2);
+  if (ImGui::Button("Import landmarks", ImVec2(w2, bh)) || enter) plan_import_landmarks();
+  if (!can_edit) ImGui::EndDisabled();
+  ImGui::SameLine();
+  const bool can_export = p.result && !p.result->landmarks.empty();
+  if (!can_export) ImGui::BeginDisabled();
+  if (ImGui::Button("Export landmarks", ImVec2(w2, bh))) plan_export_landmarks();
+  if (!can_export) ImGui::EndDisabled();
 }
 
 void Session::draw_plane_section(bool can_edit) {
   const float s = state_.ui.scale, bh = 52 * s;
   PlanState& p = state_.plan;
   section("Cutting plane");
+  // Enter in any of these fields cuts, as the Cut button does. (Not EnterReturnsTrue: in ImGui
+  // 1.86 that flag keeps a typed number out of the value until Enter, so a click on Cut would lose it.)
+  bool enter = false;
+  const auto entered = [] {
+    return ImGui::IsItemDeactivated() && (ImGui::IsKeyPressed(keys::kEnter, false) || ImGui::IsKeyPressed(keys::kKpEnter, false));
+  };
   ImGui::SetNextItemWidth(button_width(1));
   ImGui::InputFloat3("point mm", p.cut_point_mm.data(), "%.1f");
+  enter |= entered();
   ImGui::SetNextItemWidth(button_width(1));
   ImGui::InputFloat3("normal", p.cut_normal.data(), "%.2f");
+  enter |= entered();
   ImGui::SetNextItemWidth(button_width(2));
   ImGui::InputFloat("radius mm", &p.cut_radius_mm, 0, 0, "%.1f");
+  enter |= entered();
   ImGui::SetNextItemWidth(button_width(2));
   ImGui::InputFloat("kerf mm", &p.cut_kerf_mm, 0, 0, "%.2f");
+  enter |= entered();
   const float w2 = button_width(2);
   if (ImGui::Button("At cursor", ImVec2(w2, bh)) && state_.view.cursor_mm)
     for (int a = 0; a < 3; ++a) p.cut_point_mm[size_t(a)] = (*state_.view.cursor_mm)[a];
@@ -235,21 +268,7 @@ void Session::draw_plane_section(bool can_edit) {
   if (ImGui::Button(p.preview_cut ? "Hide [C]" : "Preview [C]", ImVec2(w2, bh))) p.preview_cut = !p.preview_cut;
   ImGui::SameLine();
   if (!can_edit) ImGui::BeginDisabled();
-  if (ImGui::Button("Cut", ImVec2(w2, bh))) {
-    plan::OpCutPlane c;
-    c.name = "plane-" + std::to_string(p.applied + 1);
-    c.point_mm = Eigen::Vector3f(p.cut_point_mm.data()).cast<double>();
-    c.normal = Eigen::Vector3f(p.cut_normal.data()).cast<double>();
-    c.radius_mm = p.cut_radius_mm;
-    c.kerf_mm = p.cut_kerf_mm;
-    if (c.normal.norm() < 1e-6 || !(c.radius_mm > 0) || !(c.kerf_mm > 0)) {
-      p.message = "The cut needs a non-zero normal, a positive radius and kerf.";
-    } else {
-      p.preview_cut = false;
-      p.plane_points.clear();
-      plan_push(c);
-    }
-  }
+  if (ImGui::Button("Cut [Enter]", ImVec2(w2, bh)) || (enter && can_edit)) plan_cut_plane();
   if (!can_edit) ImGui::EndDisabled();
 }
 
@@ -368,6 +387,22 @@ void Session::draw_selected_segment(bool can_edit) {
   }
   const float w2 = button_width(2);
   if (!can_edit) ImGui::BeginDisabled();
+  // The colour: the picker's value follows the case until it is edited; the release of an edit
+  // (drag, picker or typed value) becomes a `color` operation.
+  if (p.segment_color_for != int(i)) {
+    const Eigen::Vector3f& c = p.result->segments[i].color;
+    p.segment_color = {c.x(), c.y(), c.z()};
+  }
+  {
+    TallFrames tall(bh);
+    ImGui::SetNextItemWidth(button_width(1) - bh - ImGui::GetStyle().ItemInnerSpacing.x);
+    if (ImGui::ColorEdit3("##segcolor", p.segment_color.data(), ImGuiColorEditFlags_Float)) p.segment_color_for = int(i);
+  }
+  const bool released = ImGui::IsItemDeactivatedAfterEdit() || (p.segment_color_for == int(i) && !ImGui::IsAnyItemActive());
+  if (p.segment_color_for == int(i) && released) {
+    p.segment_color_for = -1;
+    plan_color_selected(Eigen::Vector3f(p.segment_color.data()));
+  }
   if (text_field("##segname", "new name", p.segment_name_field, w2, bh)) plan_name_selected();
   ImGui::SameLine();
   if (ImGui::Button("Name [Enter]", ImVec2(w2, bh))) plan_name_selected();

@@ -251,6 +251,67 @@ struct Replayer {
     }
   }
 
+  void apply(const Operation& op, const OpLandmarkRemove& o) {
+    if (!r.landmarks.find(o.name)) fail(op, std::string("no landmark '").append(o.name).append("' to remove"));
+    try {
+      r.landmarks.remove(o.name);
+    } catch (const ArgumentError& e) {
+      fail(op, e.what());
+    }
+    r.report.push_back(std::string("landmark-remove ").append(o.name));
+  }
+
+  void apply(const Operation& op, const OpLandmarkRename& o) {
+    if (!r.landmarks.find(o.old_name))
+      fail(op, std::string("no landmark '").append(o.old_name).append("' to rename"));
+    if (o.new_name != o.old_name && r.landmarks.find(o.new_name))
+      fail(op, std::string("cannot rename landmark '").append(o.old_name).append("' to '").append(o.new_name).append(
+                   "': a landmark of that name exists"));
+    try {
+      r.landmarks.rename(o.old_name, o.new_name);
+    } catch (const ArgumentError& e) {
+      fail(op, e.what());
+    }
+    r.report.push_back(std::string("landmark-rename ").append(o.old_name).append(" to ").append(o.new_name));
+  }
+
+  void apply(const Operation& op, const OpColor& o) {
+    auto it = std::find_if(r.segments.begin(), r.segments.end(), [&](const CaseSegment& s) { return s.name == o.segment; });
+    if (it == r.segments.end()) fail(op, std::string("no segment named '").append(o.segment).append("' to colour"));
+    for (int a = 0; a < 3; ++a)
+      if (!(o.rgb[a] >= 0 && o.rgb[a] <= 1)) fail(op, "colour components must be between 0 and 1");
+    it->color = o.rgb.cast<float>();
+    char b[96];
+    std::snprintf(b, sizeof b, " (%.2f, %.2f, %.2f)", o.rgb.x(), o.rgb.y(), o.rgb.z());
+    r.report.push_back(std::string("color ").append(o.segment).append(b));
+  }
+
+  void apply(const Operation& op, const OpLandmarksImport& o) {
+    const std::string path = resolve(o.path, opt.base_dir);
+    LandmarkSet in;
+    try {
+      in = read_landmarks(path);
+    } catch (const std::exception& e) {
+      fail(op, std::string("landmarks-import: ").append(e.what()));
+    }
+    size_t added = 0, moved = 0;
+    for (const Landmark& l : in.list()) {
+      try {
+        if (r.landmarks.find(l.name)) {
+          r.landmarks.move(l.name, l.p_ct_mm);
+          ++moved;
+        } else {
+          r.landmarks.add(l.name, l.p_ct_mm);
+          ++added;
+        }
+      } catch (const ArgumentError& e) {
+        fail(op, std::string("landmarks-import ").append(path).append(": ").append(e.what()));
+      }
+    }
+    r.report.push_back(std::string("landmarks-import ").append(path).append(": ").append(std::to_string(added)).append(
+        " added, ").append(std::to_string(moved)).append(" moved"));
+  }
+
   void apply(const Operation& op, const OpImport& o) {
     CaseSegment cs;
     cs.name = o.segment;

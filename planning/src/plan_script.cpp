@@ -248,6 +248,25 @@ std::optional<Operation> parse_line(const std::string& line, int n) {
       }
     }
     out.op = tp;
+  } else if (cmd == "landmark-remove") {
+    out.op = OpLandmarkRemove{c.word("landmark name")};
+  } else if (cmd == "landmark-rename") {
+    OpLandmarkRename rn;
+    rn.old_name = c.word("landmark name");
+    rn.new_name = c.word("new landmark name");
+    out.op = rn;
+  } else if (cmd == "color") {
+    OpColor col;
+    col.segment = c.word("segment name");
+    const char* what[] = {"red (0..1)", "green (0..1)", "blue (0..1)"};
+    for (int a = 0; a < 3; ++a) {
+      col.rgb[a] = c.number(what[a]);
+      if (col.rgb[a] < 0 || col.rgb[a] > 1)
+        c.fail(std::string(what[a]).append(" must be between 0 and 1, got ").append(Cursor::fmt(col.rgb[a])));
+    }
+    out.op = col;
+  } else if (cmd == "landmarks-import") {
+    out.op = OpLandmarksImport{c.word("landmark file (.mrk.json or .csv)")};
   } else if (cmd == "import") {
     OpImport im;
     im.segment = c.word("segment name");
@@ -323,6 +342,18 @@ std::string to_text(const Op& op) {
     std::string operator()(const OpJoin& o) const {
       if (o.by == OpName::By::Landmark) return "join " + quote(o.segment) + " at-landmark " + quote(o.landmark);
       return "join " + quote(o.segment) + " at " + pt(o.p_mm);
+    }
+    std::string operator()(const OpLandmarkRemove& o) const {
+      return std::string("landmark-remove ").append(quote(o.name));
+    }
+    std::string operator()(const OpLandmarkRename& o) const {
+      return std::string("landmark-rename ").append(quote(o.old_name)).append(" ").append(quote(o.new_name));
+    }
+    std::string operator()(const OpColor& o) const {
+      return std::string("color ").append(quote(o.segment)).append(" ").append(pt(o.rgb));
+    }
+    std::string operator()(const OpLandmarksImport& o) const {
+      return std::string("landmarks-import ").append(quote(o.path));
     }
     std::string operator()(const OpTemplate& o) const {
       std::string s = std::string("template ").append(template_word(o.kind));

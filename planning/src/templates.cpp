@@ -90,18 +90,27 @@ std::vector<Op> lefort1_template(const LandmarkSet& lm, double height, double ke
   f.a = fwd.normalized();
   f.l = f.n.cross(f.a);
   if (f.l.dot(u6l - u6r) < 0) f.l = -f.l;
-  const double a0 = -kLeFortPosterior_mm, a1 = f.ca(u1) + kLeFortAnterior_mm;
-  const double l0 = std::min({f.cl(u1), f.cl(u6l), f.cl(u6r)}) - kLeFortLateral_mm;
-  const double l1 = std::max({f.cl(u1), f.cl(u6l), f.cl(u6r)}) + kLeFortLateral_mm;
+  const double a0 = -kLeFortPosterior_mm, a_step = -kLeFortStep_mm, a1 = f.ca(u1) + kLeFortAnterior_mm;
+  const double lmin = std::min(f.cl(u6l), f.cl(u6r)), lmax = std::max(f.cl(u6l), f.cl(u6r));
+  const double w0 = lmin - kLeFortLateralAnterior_mm, w1 = lmax + kLeFortLateralAnterior_mm;  // wide
+  const double n0 = lmin - kLeFortLateralPosterior_mm, n1 = lmax + kLeFortLateralPosterior_mm;  // narrow
   std::vector<Op> out;
-  out.push_back(rect_plane("lefort1-horizontal", f, a0, a1, l0, l1, height, kerf));
+  OpCutPlane h;
+  h.name = "lefort1-horizontal";
+  h.normal = round_dir(f.n);
+  h.point_mm = round_point(f.to_ct(0.5 * (a_step + a1), 0.5 * (w0 + w1), height));
+  for (const auto& [ca, cl] : {std::pair{a1, w0}, std::pair{a1, w1}, std::pair{a_step, w1}, std::pair{a_step, n1},
+                               std::pair{a0, n1}, std::pair{a0, n0}, std::pair{a_step, n0}, std::pair{a_step, w0}})
+    h.polygon_mm.push_back(round_point(f.to_ct(ca, cl, height)));
+  h.kerf_mm = kerf;
+  out.push_back(h);
   // The pterygomaxillary plane: normal -a (posterior), spanning lateral x height.
   Frame g;
   g.o = f.o;
   g.n = -f.a;     // the plane's normal
   g.a = f.n;      // "along a" of the rectangle = height above the occlusal plane
   g.l = f.l;
-  out.push_back(rect_plane("lefort1-pterygomaxillary", g, -kLeFortBelow_mm, height + 1.0, l0, l1, kLeFortPosterior_mm, kerf));
+  out.push_back(rect_plane("lefort1-pterygomaxillary", g, -kLeFortBelow_mm, height + 1.0, n0, n1, kLeFortPosterior_mm, kerf));
   return out;
 }
 

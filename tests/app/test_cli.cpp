@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <set>
 #include <nlohmann/json.hpp>
 #include <string>
 
@@ -141,12 +142,31 @@ TEST(CliPlan, TheLeFortIExamplePlanSeparatesTheMaxillaAndReplaysIdentically) {
   EXPECT_EQ(on["U6-L"], "maxilla");
   EXPECT_EQ(on["U6-R"], "maxilla");
   EXPECT_EQ(on["N"], "skull");
-  bool maxilla = false, skull = false;
+  bool maxilla = false, skull = false, ramus_l = false, ramus_r = false;
+  std::map<std::string, int> label_of;
   for (const auto& s : j["segments"]) {
-    EXPECT_TRUE(s["watertight"].get<bool>()) << s["name"];
     const std::string name = s["name"];
+    label_of[name] = s["label"].get<int>();
+    if (name == "ramus-L" || name == "ramus-R") {
+      // Each ramus above the occlusal plane, cut free at its condylar neck: a few cm^3 (about 6.2 on
+      // this CT), its own segment on its own side (L = +x), below the skull base.
+      const double vol = s["volume_mm3"].get<double>();
+      EXPECT_GT(vol, 3000.0) << name;
+      EXPECT_LT(vol, 12000.0) << name;
+      const double x = s["centroid_mm"][0].get<double>(), z = s["centroid_mm"][2].get<double>();
+      EXPECT_TRUE(name == "ramus-L" ? x > 150.0 : x < 100.0) << name << " centroid x " << x;
+      EXPECT_LT(z, 30.0) << name;
+    }
+    if (name == "skull") {
+      // The skull without the rami (the condylar heads stay in their fossae).
+      EXPECT_GT(s["volume_mm3"].get<double>(), 500000.0);
+      EXPECT_LT(s["volume_mm3"].get<double>(), 554000.0);
+    }
+    EXPECT_TRUE(s["watertight"].get<bool>()) << s["name"];
     maxilla |= name == "maxilla";
     skull |= name == "skull";
+    ramus_l |= name == "ramus-L";
+    ramus_r |= name == "ramus-R";
     if (name == "maxilla") {
       // The maxilla with its teeth: tens of cm^3, far less than the skull.
       EXPECT_GT(s["volume_mm3"].get<double>(), 15000.0);
@@ -156,6 +176,11 @@ TEST(CliPlan, TheLeFortIExamplePlanSeparatesTheMaxillaAndReplaysIdentically) {
     }
   }
   EXPECT_TRUE(maxilla && skull);
+  EXPECT_TRUE(ramus_l && ramus_r) << "the condylar neck cuts must free both rami from the skull";
+  // Four distinct segments (none of them the skull under another name): skull, maxilla, the two rami.
+  std::set<int> labels;
+  for (const char* n : {"skull", "maxilla", "ramus-L", "ramus-R"}) labels.insert(label_of[n]);
+  EXPECT_EQ(labels.size(), 4u);
   EXPECT_TRUE(fs::exists(a + "/landmarks.mrk.json") && fs::exists(a + "/landmarks.csv") && fs::exists(a + "/report.txt"));
 }
 

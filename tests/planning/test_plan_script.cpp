@@ -189,3 +189,82 @@ TEST(PlanReplay, OperationsOutOfOrderFailNamingTheirLine) {
     EXPECT_NE(std::string(e.what()).find("no bone segment"), std::string::npos);
   }
 }
+
+TEST(PlanScript, LandmarkEditColorAndImportLinesRoundTrip) {
+  const auto ops = parse_script(
+      "landmark-remove \"free name\"\nlandmark-rename U1 U1b\ncolor maxilla 0.25 0.5 1\nlandmarks-import \"my dir/pts.mrk.json\"\n");
+  ASSERT_EQ(ops.size(), 4u);
+  EXPECT_EQ(std::get<OpLandmarkRemove>(ops[0].op).name, "free name");
+  EXPECT_EQ(std::get<OpLandmarkRename>(ops[1].op).old_name, "U1");
+  EXPECT_EQ(std::get<OpLandmarkRename>(ops[1].op).new_name, "U1b");
+  EXPECT_EQ(std::get<OpColor>(ops[2].op).segment, "maxilla");
+  EXPECT_EQ(std::get<OpColor>(ops[2].op).rgb, Eigen::Vector3d(0.25, 0.5, 1));
+  EXPECT_EQ(std::get<OpLandmarksImport>(ops[3].op).path, "my dir/pts.mrk.json");
+  EXPECT_EQ(to_text(ops[0].op), "landmark-remove \"free name\"");
+  EXPECT_EQ(to_text(ops[1].op), "landmark-rename U1 U1b");
+  EXPECT_EQ(to_text(ops[2].op), "color maxilla 0.25 0.5 1");
+  EXPECT_EQ(to_text(ops[3].op), "landmarks-import \"my dir/pts.mrk.json\"");
+  const auto again = parse_script(to_script(ops));
+  ASSERT_EQ(again.size(), ops.size());
+  for (size_t i = 0; i < ops.size(); ++i) EXPECT_EQ(to_text(again[i].op), to_text(ops[i].op)) << i;
+  EXPECT_NE(error_of("landmark-rename U1").find("missing new landmark name"), std::string::npos);
+  EXPECT_NE(error_of("landmark-remove").find("missing landmark name"), std::string::npos);
+  EXPECT_EQ(error_of("\ncolor a 0 1.5 0"), "line 2: green (0..1) must be between 0 and 1, got 1.5");
+  EXPECT_NE(error_of("color a 0 -0.1 0").find("between 0 and 1"), std::string::npos);
+  EXPECT_NE(error_of("color a 0 0").find("missing blue"), std::string::npos);
+  EXPECT_NE(error_of("landmarks-import").find("missing landmark file"), std::string::npos);
+}
+
+TEST(PlanReplay, LandmarksAreRemovedRenamedAndImported) {
+  const auto dir = std::filesystem::path(::testing::TempDir()) / "og_lm_import";
+  std::filesystem::create_directories(dir);
+  {
+    std::ofstream f(dir / "pts.csv");
+    f << "name,x,y,z\nA,1,2,3\nNew,4,5,6\n";
+  }
+  ReplayOptions opt;
+  opt.volume = box_ct();
+  opt.base_dir = dir.string();
+  const CaseResult r = replay(parse_script("landmark A 10 10 10\nlandmark B 11 11 11\nlandmark C 12 12 12\n"
+                                           "landmark-remove B\nlandmark-rename C Cx\nlandmarks-import pts.csv\n"),
+                              opt);
+  ASSERT_EQ(r.landmarks.size(), 3u);
+  EXPECT_EQ(r.landmarks.list()[0].name, "A");
+  EXPECT_EQ(r.landmarks.list()[0].p_ct_mm, Eigen::Vector3d(1, 2, 3)) << "moved by the import";
+  EXPECT_EQ(r.landmarks.list()[1].name, "Cx");
+  EXPECT_EQ(r.landmarks.list()[1].p_ct_mm, Eigen::Vector3d(12, 12, 12));
+  EXPECT_EQ(r.landmarks.list()[2].name, "New");
+  EXPECT_EQ(r.landmarks.find("B"), nullptr);
+
+  const auto fails = [&](const std::string& script, int line, const std::string& part) {
+    try {
+      replay(parse_script(script), opt);
+      ADD_FAILURE() << "no error for " << script;
+    } catch (const ScriptError& e) {
+      EXPECT_EQ(e.line(), line) << e.what();
+      EXPECT_NE(std::string(e.what()).find(part), std::string::npos) << e.what();
+    }
+  };
+  fails("landmark A 1 1 1\nlandmark-remove Z\n", 2, "no landmark 'Z'");
+  fails("landmark A 1 1 1\nlandmark-rename Z Y\n", 2, "no landmark 'Z'");
+  fails("landmark A 1 1 1\nlandmark B 2 2 2\nlandmark-rename A B\n", 3, "'B'");
+  fails("landmark A 1 1 1\nlandmark-rename A \"bad,name\"\n", 2, "bad,name");
+  fails("\nlandmarks-import missing.csv\n", 2, "missing.csv");
+  fails("landmarks-import pts.txt\n", 1, "pts.txt");
+}
+
+TEST(PlanReplay, ColorSetsTheNamedSegmentsColour) {
+  ReplayOptions opt;
+  opt.volume = box_ct();
+  opt.surfaces = false;
+  const CaseResult r = replay(parse_script("threshold 500\nsplit\nname box largest\ncolor box 0.1 0.2 0.3\n"), opt);
+  ASSERT_EQ(r.segments.size(), 1u);
+  EXPECT_EQ(r.segments[0].color, Eigen::Vector3f(0.1f, 0.2f, 0.3f));
+  try {
+    replay(parse_script("threshold 500\nsplit\ncolor nothing 0 0 0\n"), opt);
+    FAIL() << "no error";
+  } catch (const ScriptError& e) {
+    EXPECT_EQ(e.line(), 3);
+    EXPECT_NE(std::string(e.what()).find("no segment named 'nothing'"), std::string::npos) << e.what();
+  }
+}

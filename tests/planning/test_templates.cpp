@@ -308,8 +308,8 @@ TEST(TemplatesSample, LeFortITemplateSeparatesTheMaxillaWithU1) {
 threshold 226 3071
 landmark N 122.5 -201.0 72.0
 landmark U1 126.3 -206.7 0.0
-landmark U6-R 80.4 -153.1 3.0
-landmark U6-L 171.3 -153.1 3.0
+landmark U6-R 101.9 -171.2 3.0
+landmark U6-L 151.1 -172.0 3.0
 template lefort1 kerf 1.5
 split min-fragment 50 merge
 name maxilla at-landmark U1
@@ -325,17 +325,18 @@ join maxilla at-landmark U6-R
   ASSERT_EQ(cuts.size(), 2u);
   const auto& h = std::get<OpCutPlane>(cuts[0]);
   const auto& p = std::get<OpCutPlane>(cuts[1]);
-  EXPECT_GT(h.normal.dot(Vector3d(0, 0, 1)), std::cos(4.0 * std::numbers::pi / 180));
+  EXPECT_GT(h.normal.dot(Vector3d(0, 0, 1)), std::cos(6.0 * std::numbers::pi / 180));  // the occlusal plane tilts ~5 deg
   EXPECT_NEAR(h.point_mm.z(), 27.0, 3.0);
   EXPECT_NEAR(std::abs(p.normal.dot(Vector3d(0, 1, 0))), 1.0, 0.01);
-  EXPECT_NEAR(p.point_mm.y(), -134.0, 1.0);
-  // The template follows the occlusal plane, which rises 3 mm from U1 to the U6s: its posterior
-  // corners sit about 4 mm above the script's horizontal (z = 27) ones.
-  const Vector3d ref_h[4] = {{64, -134, 27}, {186, -134, 27}, {186, -222, 27}, {64, -222, 27}};
+  EXPECT_NEAR(p.point_mm.y(), -134.0, 2.0);
+  // The template follows the occlusal plane, which rises 3 mm from U1 to the U6s (about 5 degrees):
+  // its posterior corners sit up to about 7 mm above the script's level (z = 27) ones.
+  const Vector3d ref_h[8] = {{89, -134, 27}, {164, -134, 27}, {164, -166, 27}, {186, -166, 27},
+                             {186, -222, 27}, {64, -222, 27},  {64, -166, 27},  {89, -166, 27}};
   for (const Vector3d& c : h.polygon_mm) {
     double best = 1e9;
     for (const Vector3d& r : ref_h) best = std::min(best, (c - r).norm());
-    EXPECT_LT(best, 5.0) << c.transpose();
+    EXPECT_LT(best, 8.0) << c.transpose();
   }
 
   ReplayOptions opt;

@@ -70,11 +70,21 @@ struct OpTemplate {
   enum class Kind { LeFort1, MandibleSeparation, SagittalSplitL, SagittalSplitR } kind = Kind::LeFort1;
   std::optional<double> height_mm, kerf_mm, depth_mm;
 };
+/// landmark-remove <name>: removes a landmark (an error when there is none of that name).
+struct OpLandmarkRemove { std::string name; };
+/// landmark-rename <old> <new>: renames a landmark, keeping its place and position.
+struct OpLandmarkRename { std::string old_name, new_name; };
+/// color <segment> <r> <g> <b>: the named segment's colour, each component in 0..1.
+struct OpColor { std::string segment; Eigen::Vector3d rgb{1, 1, 1}; };
+/// landmarks-import <file>: adds (or moves) every landmark of a 3D Slicer .mrk.json or .csv file
+/// (read_landmarks); a relative path is taken from the script's folder, as for `load`.
+struct OpLandmarksImport { std::string path; };
+
 /// The script word of a template kind ("lefort1", "mandible-separation", "sagittal-split-L", ...).
 const char* template_word(OpTemplate::Kind kind);
 
 using Op = std::variant<OpLoad, OpThreshold, OpLandmark, OpCutPlane, OpCutCurve, OpSplit, OpName, OpImport, OpJoin,
-                        OpTemplate>;
+                        OpTemplate, OpLandmarkRemove, OpLandmarkRename, OpColor, OpLandmarksImport>;
 
 struct Operation {
   Op op;

@@ -25,21 +25,25 @@ namespace og::plan {
 /// superior), anterior axis a (from the U6 midpoint M towards U1, in the plane) and lateral axis l
 /// (towards U6-L). Expands into two bounded cut planes:
 ///  * `lefort1-horizontal`: parallel to the occlusal plane, height_above_occlusal_mm above it
-///    (along n), bounded by a rectangle in the (a, l) frame from kLeFortPosterior_mm behind M to
-///    kLeFortAnterior_mm in front of U1, and laterally kLeFortLateral_mm beyond the outermost of
-///    U1 / U6-L / U6-R;
+///    (along n), bounded in the (a, l) frame by a stepped polygon: from kLeFortStep_mm behind M
+///    to kLeFortAnterior_mm in front of U1 it reaches kLeFortLateralAnterior_mm beyond the outermost
+///    U6 (through the lateral walls and zygomatic buttresses); behind that, back to
+///    kLeFortPosterior_mm behind M, only kLeFortLateralPosterior_mm beyond them, which keeps the
+///    cut medial to the coronoid processes and the rami;
 ///  * `lefort1-pterygomaxillary`: the pterygomaxillary separation behind the tuberosities, the plane
-///    perpendicular to a (coronal to the occlusal plane) kLeFortPosterior_mm behind M, with the same
-///    lateral extent, from kLeFortBelow_mm below the occlusal plane up to 1 mm above the horizontal
+///    perpendicular to a (coronal to the occlusal plane) kLeFortPosterior_mm behind M, as wide as the
+///    narrow part, from kLeFortBelow_mm below the occlusal plane up to 1 mm above the horizontal
 ///    cut, so the two cuts meet along the posterior edge of the horizontal one.
 /// On the sample CT (assets/plans/lefort1_sample.ogplan) this reproduces the hand-placed cuts of
-/// that script to within a few millimetres (the horizontal plane follows the occlusal plane's 3 degree
-/// tilt). Throws og::ArgumentError on missing landmarks, coincident or collinear U1 / U6s, a
-/// non-positive or non-finite height or kerf.
-inline constexpr double kLeFortPosterior_mm = 19;  ///< behind the U6 midpoint (past the tuberosities)
-inline constexpr double kLeFortAnterior_mm = 15;   ///< in front of U1
-inline constexpr double kLeFortLateral_mm = 15;    ///< beyond the U6s (zygomatic buttresses)
-inline constexpr double kLeFortBelow_mm = 5;       ///< pterygomaxillary cut below the occlusal plane
+/// that script to within a few millimetres (the horizontal plane follows the occlusal plane's tilt).
+/// Throws og::ArgumentError on missing landmarks, coincident or collinear U1 / U6s, a non-positive or
+/// non-finite height or kerf.
+inline constexpr double kLeFortPosterior_mm = 37.5;        ///< behind the U6 midpoint (past the tuberosities)
+inline constexpr double kLeFortAnterior_mm = 15;           ///< in front of U1
+inline constexpr double kLeFortStep_mm = 5.5;              ///< where the wide part begins, behind M
+inline constexpr double kLeFortLateralAnterior_mm = 36;    ///< beyond the U6s, in front of the step
+inline constexpr double kLeFortLateralPosterior_mm = 13;   ///< beyond the U6s, behind the step
+inline constexpr double kLeFortBelow_mm = 5;               ///< pterygomaxillary cut below the occlusal plane
 std::vector<Op> lefort1_template(const LandmarkSet& landmarks, double height_above_occlusal_mm = 27,
                                  double kerf_mm = 1.0);
 
