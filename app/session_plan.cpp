@@ -5,6 +5,7 @@
 
 #include "engine/error.h"
 #include "engine/file_io.h"
+#include "planning/plane_fit.h"
 #include "session.h"
 
 namespace og::app {
@@ -31,26 +32,17 @@ bool plane_from_points(PlanState& p) {
     p.message = "The plane needs three points on the bone.";
     return false;
   }
-  const Eigen::Vector3f a = p.plane_points[0], b = p.plane_points[1], c = p.plane_points[2];
-  Eigen::Vector3f n = (b - a).cross(c - a);
-  if (n.norm() <= 1e-3f * (b - a).norm() * (c - a).norm() || n.norm() < 1e-9f) {
+  const auto plane = plan::plane_through_points(p.plane_points[0].cast<double>(), p.plane_points[1].cast<double>(),
+                                                p.plane_points[2].cast<double>());
+  if (!plane) {
     p.message = "The three points lie on one line: pick them again.";
     return false;
   }
-  n.normalize();
-  for (int axis : {2, 1, 0}) {  // superior; a vertical plane posterior, then left
-    if (std::abs(n[axis]) <= 1e-4f) continue;
-    if (n[axis] < 0) n = -n;
-    break;
-  }
-  const Eigen::Vector3f centroid = (a + b + c) / 3.0f;
-  float far = 0;
-  for (const auto& q : {a, b, c}) far = std::max(far, (q - centroid).norm());
   for (int i = 0; i < 3; ++i) {
-    p.cut_point_mm[size_t(i)] = centroid[i];
-    p.cut_normal[size_t(i)] = n[i];
+    p.cut_point_mm[size_t(i)] = float(plane->point_mm[i]);
+    p.cut_normal[size_t(i)] = float(plane->normal[i]);
   }
-  p.cut_radius_mm = 1.5f * far;
+  p.cut_radius_mm = float(plane->radius_mm);
   p.preview_cut = true;
   p.message = "Plane from three points: check the preview, then Cut.";
   return true;
