@@ -75,6 +75,8 @@ struct PlanState {
   std::vector<float> segment_opacity;
   // Editing fields (typed values are what counts; the cursor only fills them in).
   int landmark_choice = 0;            ///< index into standard_landmarks()
+  std::array<float, 3> typed_landmark_mm{0, 0, 0};  ///< a landmark position typed instead of picked
+  float resample_mm = 0.0f;           ///< label grid for cuts: 0 = the CT's, else isotropic (mm)
   /// What the next click on the bone (or, for landmarks, on a slice) does.
   enum class Tool { None, PlaceLandmark, MoveLandmark, PlanePoints, Curve } tool = Tool::None;
   std::string moving_landmark;        ///< the landmark the Move tool places

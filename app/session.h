@@ -45,6 +45,10 @@ class Session {
   /// undo/redo move the applied count and replay; load/save read and write the plan script.
   void plan_push(plan::Op op);
   void plan_undo();
+  /// Moves the typed cutting plane by offset_mm along its normal (when `move`), or tilts its
+  /// normal by tilt_a_deg / tilt_b_deg about its two in-plane axes; turns the preview on.
+  void nudge_plane(float offset_mm, float tilt_a_deg, float tilt_b_deg, bool move);
+
   void plan_redo();
   void plan_load(const std::string& path);
   void plan_save(const std::string& path);

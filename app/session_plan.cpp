@@ -1,4 +1,5 @@
 // Plan editing in the window: the same operations the plan script has, replayed on the worker.
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
@@ -326,6 +327,7 @@ void Session::plan_push(plan::Op op) {
   if (needs_labels && !has_threshold) {
     plan::OpThreshold t;
     t.lo_hu = state_.case_data.bone_iso_hu;
+    t.resample_mm = std::max(0.0, double(p.resample_mm));
     p.ops.push_back({t, 0});
   }
   p.ops.push_back({std::move(op), 0});
@@ -399,6 +401,27 @@ void Session::apply_plan_result(std::shared_ptr<const plan::CaseResult> r, size_
   if (p.selected_segment >= int(r->segments.size())) p.selected_segment = -1;
   for (const auto& s : r->segments) segment_gpu_.push_back(s.mesh ? renderer_.upload(*s.mesh) : -1);
   p.message = r->report.empty() ? "Plan replayed" : r->report.back();
+}
+
+}  // namespace og::app
+
+namespace og::app {
+
+void Session::nudge_plane(float offset_mm, float tilt_a_deg, float tilt_b_deg, bool move) {
+  PlanState& p = state_.plan;
+  Eigen::Vector3f n(p.cut_normal.data());
+  if (n.norm() < 1e-6f) return;
+  n.normalize();
+  if (move) {
+    const Eigen::Vector3f c = Eigen::Vector3f(p.cut_point_mm.data()) + offset_mm * n;
+    for (int i = 0; i < 3; ++i) p.cut_point_mm[size_t(i)] = c[i];
+  } else {
+    const Eigen::Vector3f u = n.unitOrthogonal(), v = n.cross(u);
+    const float kDeg = 3.14159265f / 180.0f;
+    n = (Eigen::AngleAxisf(tilt_a_deg * kDeg, u) * Eigen::AngleAxisf(tilt_b_deg * kDeg, v) * n).normalized();
+    for (int i = 0; i < 3; ++i) p.cut_normal[size_t(i)] = n[i];
+  }
+  p.preview_cut = true;
 }
 
 }  // namespace og::app

@@ -30,6 +30,7 @@ constexpr Shortcut kShortcuts[] = {
     {"M", "move the chosen landmark: the next click on the bone or a slice"},
     {"Delete", "delete the chosen landmark (undo brings it back)"},
     {"C", "preview the cutting plane typed in the Plan panel"},
+    {"Page Up / Page Down", "move the typed cutting plane 1 mm along its normal"},
     {"Shift C", "cutting plane through the next three clicks on the bone"},
     {"U", "cutting curve: clicks on the bone add points"},
     {"Enter / Backspace", "cut along the curve (view direction) / clear its points"},
@@ -82,6 +83,8 @@ void Session::handle_shortcuts() {
     }
   }
   if (pressed('C') && !shift) state_.plan.preview_cut = !state_.plan.preview_cut;
+  if (pressed_repeat(keys::kPageUp)) nudge_plane(1.0f, 0, 0, true);
+  if (pressed_repeat(keys::kPageDown)) nudge_plane(-1.0f, 0, 0, true);
   plan_shortcuts(shift);
   if (pressed('E') && state_.case_data.volume && !state_.job.running()) extract_surface(state_.ui.iso_field_hu);
   float& opacity = shift && selected_opacity() ? *selected_opacity() : state_.view.bone_opacity;

@@ -2,6 +2,7 @@
 #include <imgui.h>
 
 #include <algorithm>
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <string>
@@ -191,6 +192,20 @@ void Session::draw_landmark_section(bool can_edit) {
   if (tool_button(placing ? "Click bone or slice" : "Place [N]", placing, ImVec2(button_width(1), bh)))
     plan_toggle_tool(PlanState::Tool::PlaceLandmark);
   disabled_wrapped(standard[size_t(p.landmark_choice)].description.data());
+  // Or typed: the position in the CT frame (LPS, mm); Enter or the button places it.
+  {
+    TallFrames tall(bh);
+    ImGui::SetNextItemWidth(button_width(1) - 110 * s);
+    ImGui::InputFloat3("##typedlm", p.typed_landmark_mm.data(), "%.1f");
+    const bool enter = ImGui::IsItemDeactivated() && (ImGui::IsKeyPressed(keys::kEnter, false) || ImGui::IsKeyPressed(keys::kKpEnter, false));
+    ImGui::SameLine();
+    if ((ImGui::Button("Place at", ImVec2(100 * s, bh)) || enter) && can_edit) {
+      plan::OpLandmark l;
+      l.name = std::string(standard[size_t(p.landmark_choice)].name);
+      l.p_mm = Eigen::Vector3f(p.typed_landmark_mm.data()).cast<double>();
+      plan_push(l);
+    }
+  }
   if (p.result) {
     const float mw = 100 * s, sp = ImGui::GetStyle().ItemSpacing.x;
     std::string rename, remove;  // acted on after the loop (the list changes with the replay)
@@ -242,10 +257,10 @@ void Session::draw_plane_section(bool can_edit) {
   const auto entered = [] {
     return ImGui::IsItemDeactivated() && (ImGui::IsKeyPressed(keys::kEnter, false) || ImGui::IsKeyPressed(keys::kKpEnter, false));
   };
-  ImGui::SetNextItemWidth(button_width(1));
+  ImGui::SetNextItemWidth(button_width(1) - 90 * s);
   ImGui::InputFloat3("point mm", p.cut_point_mm.data(), "%.1f");
   enter |= entered();
-  ImGui::SetNextItemWidth(button_width(1));
+  ImGui::SetNextItemWidth(button_width(1) - 90 * s);
   ImGui::InputFloat3("normal", p.cut_normal.data(), "%.2f");
   enter |= entered();
   ImGui::SetNextItemWidth(button_width(2));
@@ -254,6 +269,20 @@ void Session::draw_plane_section(bool can_edit) {
   ImGui::SetNextItemWidth(button_width(2));
   ImGui::InputFloat("kerf mm", &p.cut_kerf_mm, 0, 0, "%.2f");
   enter |= entered();
+  ImGui::SetNextItemWidth(button_width(2));
+  const bool first_cut = std::none_of(p.ops.begin(), p.ops.begin() + long(p.applied), [](const plan::Operation& o) {
+    return std::holds_alternative<plan::OpThreshold>(o.op);
+  });
+  if (!first_cut) ImGui::BeginDisabled();
+  ImGui::InputFloat("grid mm (0 = CT)", &p.resample_mm, 0, 0, "%.2f");
+  if (!first_cut) ImGui::EndDisabled();
+  // Nudging the typed plane: along its normal, and tilted about its two in-plane axes.
+  const float w4 = button_width(4);
+  const char* nudges[4] = {"-1 mm", "+1 mm", "tilt A", "tilt B"};
+  for (int i = 0; i < 4; ++i) {
+    if (i) ImGui::SameLine();
+    if (ImGui::Button(nudges[i], ImVec2(w4, bh))) nudge_plane(i == 0 ? -1.0f : 1.0f, i == 2 ? 2.0f : 0.0f, i == 3 ? 2.0f : 0.0f, i < 2);
+  }
   const float w2 = button_width(2);
   if (ImGui::Button("At cursor", ImVec2(w2, bh)) && state_.view.cursor_mm)
     for (int a = 0; a < 3; ++a) p.cut_point_mm[size_t(a)] = (*state_.view.cursor_mm)[a];

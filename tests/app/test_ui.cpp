@@ -252,3 +252,19 @@ TEST(UiPlanTools, MovePlaneCurveNameJoinAndImportArePlanOperations) {
   EXPECT_TRUE(p.curve_points.empty());
   settle(ui, session);
 }
+
+TEST(UiPlanTools, NudgingMovesThePlaneAlongItsNormalAndTiltsItByTheAngle) {
+  og::app::HeadlessUi ui;
+  og::app::Session session;
+  auto& p = session.state().plan;
+  p.cut_point_mm = {1, 2, 3};
+  p.cut_normal = {0, 0, 2};  // not unit: the nudge normalises
+  session.nudge_plane(1.0f, 0, 0, true);
+  EXPECT_FLOAT_EQ(p.cut_point_mm[2], 4.0f);
+  EXPECT_FLOAT_EQ(p.cut_point_mm[0], 1.0f);
+  session.nudge_plane(0, 2.0f, 0, false);
+  const Eigen::Vector3f n(p.cut_normal.data());
+  EXPECT_NEAR(n.norm(), 1.0f, 1e-6f);
+  EXPECT_NEAR(std::acos(n.dot(Eigen::Vector3f(0, 0, 1))) * 180.0f / 3.14159265f, 2.0f, 1e-3f);
+  EXPECT_TRUE(p.preview_cut);
+}
