@@ -44,6 +44,9 @@ class Session {
   /// Plan editing: adds an operation after the applied ones (dropping undone ones) and replays;
   /// undo/redo move the applied count and replay; load/save read and write the plan script.
   void plan_push(plan::Op op);
+  void plan_push_all(std::vector<plan::Op> ops);
+  /// Expands a template from the current landmarks into its cuts and adds them (message on failure).
+  void plan_apply_template(const plan::OpTemplate& t);
   void plan_undo();
   /// Moves the typed cutting plane by offset_mm along its normal (when `move`), or tilts its
   /// normal by tilt_a_deg / tilt_b_deg about its two in-plane axes; turns the preview on.

@@ -7,6 +7,7 @@
 #include "engine/error.h"
 #include "engine/file_io.h"
 #include "planning/plane_fit.h"
+#include "planning/templates.h"
 #include "session.h"
 
 namespace og::app {
@@ -311,16 +312,21 @@ void Session::plan_select_segment(int step) {
   p.segment_name_field = p.result->segments[size_t(p.selected_segment)].name;
 }
 
-void Session::plan_push(plan::Op op) {
+void Session::plan_push(plan::Op op) { plan_push_all({std::move(op)}); }
+
+void Session::plan_push_all(std::vector<plan::Op> ops) {
   PlanState& p = state_.plan;
   if (!state_.case_data.volume) {
     p.message = "Open a case first.";
     return;
   }
+  if (ops.empty()) return;
   p.ops.resize(p.applied);
   // Cuts act on the bone label volume: the first one brings the threshold the surface was made at.
-  const bool needs_labels = std::holds_alternative<plan::OpCutPlane>(op) || std::holds_alternative<plan::OpCutCurve>(op) ||
-                            std::holds_alternative<plan::OpSplit>(op) || std::holds_alternative<plan::OpTemplate>(op);
+  const bool needs_labels = std::any_of(ops.begin(), ops.end(), [](const plan::Op& op) {
+    return std::holds_alternative<plan::OpCutPlane>(op) || std::holds_alternative<plan::OpCutCurve>(op) ||
+           std::holds_alternative<plan::OpSplit>(op) || std::holds_alternative<plan::OpTemplate>(op);
+  });
   const bool has_threshold = std::any_of(p.ops.begin(), p.ops.end(), [](const plan::Operation& o) {
     return std::holds_alternative<plan::OpThreshold>(o.op);
   });
@@ -330,9 +336,31 @@ void Session::plan_push(plan::Op op) {
     t.resample_mm = std::max(0.0, double(p.resample_mm));
     p.ops.push_back({t, 0});
   }
-  p.ops.push_back({std::move(op), 0});
+  for (auto& op : ops) p.ops.push_back({std::move(op), 0});
   p.applied = p.ops.size();
   replay_plan();
+}
+
+void Session::plan_apply_template(const plan::OpTemplate& t) {
+  PlanState& p = state_.plan;
+  // Expanded now, from the landmarks placed so far, into ordinary cuts: each one is then in the
+  // history like any other, to undo, or to retype in the plane fields and cut again.
+  plan::LandmarkSet none;
+  const plan::LandmarkSet& lm = p.result ? p.result->landmarks : none;
+  std::vector<plan::Op> cuts;
+  try {
+    cuts = plan::expand_template(t, lm);
+  } catch (const std::exception& e) {
+    p.message = e.what();
+    return;
+  }
+  std::string names;
+  for (const auto& c : cuts) {
+    if (const auto* pl = std::get_if<plan::OpCutPlane>(&c)) names += (names.empty() ? "" : ", ") + pl->name;
+    if (const auto* cu = std::get_if<plan::OpCutCurve>(&c)) names += (names.empty() ? "" : ", ") + cu->name;
+  }
+  plan_push_all(std::move(cuts));
+  p.message = std::string(plan::template_word(t.kind)).append(": added ").append(names);
 }
 
 void Session::plan_undo() {

@@ -328,8 +328,7 @@ void Session::draw_curve_section(bool can_edit) {
   if (!ready) ImGui::EndDisabled();
 }
 
-// Templates expand, from the landmarks placed so far, into ordinary cuts (listed in the history's
-// report line, so they can be copied into the script and edited).
+// Templates expand, from the landmarks placed so far, into ordinary cuts added to the history.
 void Session::draw_template_section(bool can_edit) {
   const float s = state_.ui.scale, bh = 52 * s;
   section("Templates");
@@ -348,7 +347,7 @@ void Session::draw_template_section(bool can_edit) {
     if (ImGui::Button(kinds[i].label, ImVec2(w2, bh))) {
       plan::OpTemplate t;
       t.kind = kinds[i].kind;
-      plan_push(t);
+      plan_apply_template(t);
     }
   }
   if (!can_edit) ImGui::EndDisabled();

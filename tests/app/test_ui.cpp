@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <thread>
 
 #include "engine/image.h"
@@ -267,4 +268,38 @@ TEST(UiPlanTools, NudgingMovesThePlaneAlongItsNormalAndTiltsItByTheAngle) {
   EXPECT_NEAR(n.norm(), 1.0f, 1e-6f);
   EXPECT_NEAR(std::acos(n.dot(Eigen::Vector3f(0, 0, 1))) * 180.0f / 3.14159265f, 2.0f, 1e-3f);
   EXPECT_TRUE(p.preview_cut);
+}
+
+TEST(UiPlanTools, ATemplateButtonAddsItsCutsAsOrdinaryOperations) {
+  const std::string sample = og::sample_case_path();
+  ASSERT_TRUE(fs::exists(sample)) << "run tools/fetch-sample.sh";
+  og::app::HeadlessUi ui;
+  og::app::Session session;
+  auto settle = [&] {
+    for (int i = 0; i < 3000 && session.busy(); ++i) {
+      ui.frame(session, 640, 400);
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+  };
+  session.open_case(sample);
+  settle();
+  // Without landmarks the template says what it needs and adds nothing.
+  og::plan::OpTemplate lefort;
+  session.plan_apply_template(lefort);
+  EXPECT_NE(session.state().plan.message.find("U6-L"), std::string::npos) << session.state().plan.message;
+  EXPECT_TRUE(session.state().plan.ops.empty());
+  const fs::path script = fs::path(::testing::TempDir()) / "landmarks_only.ogplan";
+  std::ofstream(script) << "landmark U1 126.3 -206.7 0\nlandmark U6-R 101.9 -171.2 3\nlandmark U6-L 151.1 -172 3\n";
+  session.plan_load(script.string());
+  settle();
+  session.plan_apply_template(lefort);
+  settle();
+  const auto& ops = session.state().plan.ops;
+  ASSERT_EQ(ops.size(), 3u + 1u + 2u) << "landmarks, the threshold, two cuts";
+  EXPECT_TRUE(std::holds_alternative<og::plan::OpThreshold>(ops[3].op));
+  EXPECT_EQ(std::get<og::plan::OpCutPlane>(ops[4].op).name, "lefort1-horizontal");
+  EXPECT_EQ(std::get<og::plan::OpCutPlane>(ops[5].op).name, "lefort1-pterygomaxillary");
+  session.plan_undo();
+  settle();
+  EXPECT_EQ(session.state().plan.applied, 5u) << "each cut undoes on its own";
 }
