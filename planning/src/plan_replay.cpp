@@ -104,38 +104,37 @@ struct Replayer {
     r.report.push_back("landmark " + o.name + " at " + fmt3(o.p_mm));
   }
 
-  void apply(const Operation& op, const OpCutPlane& o) {
+  // Applies a plane or curve cut to the label volume; the next name/join needs a new split.
+  template <typename Cut>
+  void cut(const Operation& op, const Cut& c, std::string report_line) {
     LabelVolume& lv = labels(op, "a cut");
+    try {
+      apply_cut(lv, c, opt.threads);
+    } catch (const ArgumentError& e) {
+      fail(op, e.what());
+    }
+    split_done = false;
+    r.report.push_back(std::move(report_line));
+  }
+
+  void apply(const Operation& op, const OpCutPlane& o) {
     PlaneCut c;
     c.point_mm = o.point_mm;
     c.normal = o.normal;
     c.radius_mm = o.radius_mm;
     c.polygon_mm = o.polygon_mm;
     c.kerf_mm = o.kerf_mm;
-    try {
-      apply_cut(lv, c, opt.threads);
-    } catch (const ArgumentError& e) {
-      fail(op, e.what());
-    }
-    split_done = false;
-    r.report.push_back("cut plane " + o.name + " through " + fmt3(o.point_mm));
+    cut(op, c, "cut plane " + o.name + " through " + fmt3(o.point_mm));
   }
 
   void apply(const Operation& op, const OpCutCurve& o) {
-    LabelVolume& lv = labels(op, "a cut");
     CurveCut c;
     c.points_mm = o.points_mm;
     c.closed = o.closed;
     c.direction = o.direction;
     c.depth_mm = o.depth_mm;
     c.kerf_mm = o.kerf_mm;
-    try {
-      apply_cut(lv, c, opt.threads);
-    } catch (const ArgumentError& e) {
-      fail(op, e.what());
-    }
-    split_done = false;
-    r.report.push_back("cut curve " + o.name + " (" + std::to_string(o.points_mm.size()) + " points)");
+    cut(op, c, "cut curve " + o.name + " (" + std::to_string(o.points_mm.size()) + " points)");
   }
 
   void apply(const Operation& op, const OpSplit& o) {
