@@ -21,6 +21,13 @@ void section(const char* title) {
   ImGui::Separator();
 }
 
+// Whether the field just drawn was left by pressing Enter. (Not ImGuiInputTextFlags_EnterReturnsTrue:
+// in ImGui 1.86 that flag keeps a typed number out of the value until Enter, so a click on the
+// button next to the field would lose it.)
+bool left_with_enter() {
+  return ImGui::IsItemDeactivated() && (ImGui::IsKeyPressed(keys::kEnter, false) || ImGui::IsKeyPressed(keys::kKpEnter, false));
+}
+
 // Greyed text wrapped at the panel's width (descriptions must not be clipped).
 void disabled_wrapped(const char* text) {
   ImGui::PushStyleColor(ImGuiCol_Text, ImGui::GetStyle().Colors[ImGuiCol_TextDisabled]);
@@ -197,7 +204,7 @@ void Session::draw_landmark_section(bool can_edit) {
     TallFrames tall(bh);
     ImGui::SetNextItemWidth(button_width(1) - 110 * s);
     ImGui::InputFloat3("##typedlm", p.typed_landmark_mm.data(), "%.1f");
-    const bool enter = ImGui::IsItemDeactivated() && (ImGui::IsKeyPressed(keys::kEnter, false) || ImGui::IsKeyPressed(keys::kKpEnter, false));
+    const bool enter = left_with_enter();
     ImGui::SameLine();
     if ((ImGui::Button("Place at", ImVec2(100 * s, bh)) || enter) && can_edit) {
       plan::OpLandmark l;
@@ -251,24 +258,20 @@ void Session::draw_plane_section(bool can_edit) {
   const float s = state_.ui.scale, bh = 52 * s;
   PlanState& p = state_.plan;
   section("Cutting plane");
-  // Enter in any of these fields cuts, as the Cut button does. (Not EnterReturnsTrue: in ImGui
-  // 1.86 that flag keeps a typed number out of the value until Enter, so a click on Cut would lose it.)
+  // Enter in any of these fields cuts, as the Cut button does.
   bool enter = false;
-  const auto entered = [] {
-    return ImGui::IsItemDeactivated() && (ImGui::IsKeyPressed(keys::kEnter, false) || ImGui::IsKeyPressed(keys::kKpEnter, false));
-  };
   ImGui::SetNextItemWidth(button_width(1) - 90 * s);
   ImGui::InputFloat3("point mm", p.cut_point_mm.data(), "%.1f");
-  enter |= entered();
+  enter |= left_with_enter();
   ImGui::SetNextItemWidth(button_width(1) - 90 * s);
   ImGui::InputFloat3("normal", p.cut_normal.data(), "%.2f");
-  enter |= entered();
+  enter |= left_with_enter();
   ImGui::SetNextItemWidth(button_width(2));
   ImGui::InputFloat("radius mm", &p.cut_radius_mm, 0, 0, "%.1f");
-  enter |= entered();
+  enter |= left_with_enter();
   ImGui::SetNextItemWidth(button_width(2));
   ImGui::InputFloat("kerf mm", &p.cut_kerf_mm, 0, 0, "%.2f");
-  enter |= entered();
+  enter |= left_with_enter();
   ImGui::SetNextItemWidth(button_width(2));
   const bool first_cut = std::none_of(p.ops.begin(), p.ops.begin() + long(p.applied), [](const plan::Operation& o) {
     return std::holds_alternative<plan::OpThreshold>(o.op);

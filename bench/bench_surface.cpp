@@ -13,6 +13,7 @@
 #include <map>
 #include <string>
 
+#include "bench_main.h"
 #include "engine/isosurface.h"
 #include "engine/paths.h"
 #include "engine/volume_io.h"
@@ -130,16 +131,6 @@ class SummaryReporter : public benchmark::ConsoleReporter {
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (!std::filesystem::exists(og::sample_case_path())) {
-    std::fprintf(stderr, "og_bench_surface: sample case missing at %s (run tools/fetch-sample.sh)\n",
-                 og::sample_case_path().c_str());
-    return 1;
-  }
-  benchmark::Initialize(&argc, argv);
-  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
   SummaryReporter reporter;
-  benchmark::RunSpecifiedBenchmarks(&reporter);
-  reporter.Summary();
-  benchmark::Shutdown();
-  return 0;
+  return og::bench::run_on_sample("og_bench_surface", argc, argv, reporter);
 }
