@@ -60,12 +60,18 @@ inline Mesh unit_cube() { return make_box(Eigen::Vector3f::Zero(), Eigen::Vector
 /// read-only folders included. Readable and searchable by everyone, so that a child process that
 /// dropped root to nobody can reach it.
 class TempFolder {
+  static int& counter() {
+    static int n = 0;
+    return n;
+  }
+
  public:
   TempFolder() {
     namespace fs = std::filesystem;
     const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
     path_ = fs::path(::testing::TempDir()) /
-            ("og_" + std::string(info->test_suite_name()) + "_" + info->name() + "_" + std::to_string(::getpid()));
+            ("og_" + std::string(info->test_suite_name()) + "_" + info->name() + "_" + std::to_string(::getpid()) + "_" +
+             std::to_string(counter()++));  // several in one test are distinct
     fs::remove_all(path_);
     fs::create_directories(path_);
     fs::permissions(path_, fs::perms::owner_all | fs::perms::group_read | fs::perms::group_exec |
@@ -139,6 +145,20 @@ inline std::string io_error_of(const std::function<void()>& f) {
     return e.what();
   } catch (const std::exception& e) {
     ADD_FAILURE() << "threw something other than og::IoError: " << e.what();
+    return "";
+  }
+  ADD_FAILURE() << "did not throw";
+  return "";
+}
+
+/// The ArgumentError message `f` throws ("" and a test failure if it throws nothing or something else).
+inline std::string argument_error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const og::ArgumentError& e) {
+    return e.what();
+  } catch (const std::exception& e) {
+    ADD_FAILURE() << "threw something other than og::ArgumentError: " << e.what();
     return "";
   }
   ADD_FAILURE() << "did not throw";

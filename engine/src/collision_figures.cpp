@@ -1,0 +1,486 @@
+// The figures of a collision query (options.figures): which vertices of each mesh lie inside the
+// other (exact ray parity, per patch of the surface between intersection curves), the largest
+// distance from such a vertex to the other surface, and the volume inside both meshes integrated
+// over vertical columns.
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <numeric>
+#include <string>
+
+#include "collision_internal.h"
+#include "engine/error.h"
+
+namespace og::col {
+namespace {
+
+constexpr double kMargin_mm = 1e-5;  // node box slack, as in the descent
+constexpr size_t kMaxColumns = size_t(1) << 34;  ///< 2^34 columns: far beyond any sane use
+constexpr size_t kBandColumns = size_t(1) << 19;  ///< columns integrated together (memory bound)
+
+/// One of the two meshes seen from A's frame: its hierarchy and its grid vertices there.
+struct Side {
+  const CollisionMesh::Impl* im = nullptr;
+  const std::vector<P3>* grid = nullptr;  ///< vertices on the grid, A's frame
+  const Motion* m = nullptr;              ///< B -> A, or null for A itself
+  /// Node box in A's frame: centre, half extents (conservative).
+  void box(uint32_t n, double c[3], double e[3]) const {
+    const Node& nd = im->nodes[n];
+    double lc[3], le[3];
+    for (int k = 0; k < 3; ++k) lc[k] = 0.5 * (double(nd.lo[k]) + nd.hi[k]), le[k] = 0.5 * (double(nd.hi[k]) - nd.lo[k]);
+    if (!m) {
+      for (int k = 0; k < 3; ++k) c[k] = lc[k], e[k] = le[k] + kMargin_mm;
+      return;
+    }
+    for (int i = 0; i < 3; ++i) {
+      c[i] = m->r[i][0] * lc[0] + m->r[i][1] * lc[1] + m->r[i][2] * lc[2] + m->t[i];
+      e[i] = std::fabs(m->r[i][0]) * le[0] + std::fabs(m->r[i][1]) * le[1] + std::fabs(m->r[i][2]) * le[2] + kMargin_mm;
+    }
+  }
+  const P3& v(uint32_t i) const { return (*grid)[i]; }
+  size_t vertex_count() const { return grid->size(); }
+  const std::array<uint32_t, 3>& tri(uint32_t t) const { return im->mesh->triangles[t]; }
+};
+
+inline bool seg_hits_box(const P3& p, const P3& q, const double c[3], const double e[3]) {
+  double t0 = 0, t1 = 1;
+  for (int k = 0; k < 3; ++k) {
+    const double o = p[k], d = q[k] - p[k], lo = c[k] - e[k], hi = c[k] + e[k];
+    if (d == 0) {
+      if (o < lo || o > hi) return false;
+      continue;
+    }
+    double a = (lo - o) / d, b = (hi - o) / d;
+    if (a > b) std::swap(a, b);
+    t0 = std::max(t0, a), t1 = std::min(t1, b);
+    if (t0 > t1) return false;
+  }
+  return true;
+}
+
+/// Ray parity of grid point p against the closed mesh `s`: +1 inside, 0 outside, -1 undecided (every
+/// direction tried met an edge, a vertex or a plane containing the ray: p on the surface, say).
+int inside(const Side& s, const P3& p, std::vector<uint32_t>& stack) {
+  static const double kDirs[9][3] = {{0.5773, 0.5791, 0.5759},  {-0.6123, 0.4472, 0.6522}, {0.3312, -0.7791, 0.5323},
+                                     {0.7071, 0.0311, -0.7064}, {-0.4181, -0.5772, -0.7013}, {0.1337, 0.9856, -0.1031},
+                                     {-0.8812, 0.2711, -0.3871}, {0.2213, 0.3313, 0.9172},  {-0.3391, -0.9307, 0.1371}};
+  double rc[3], re[3];
+  s.box(0, rc, re);
+  int votes_in = 0, votes = 0;
+  for (int attempt = 0; attempt < 9 && votes < 3; ++attempt) {
+    const double* d = kDirs[attempt];
+    // Far enough to leave the mesh's box: its diagonal plus 1 mm from the point.
+    double reach = 1;
+    for (int k = 0; k < 3; ++k) reach += std::fabs(p[k] - rc[k]) + re[k];
+    const P3 q{round_to_grid(p.x + d[0] * reach), round_to_grid(p.y + d[1] * reach), round_to_grid(p.z + d[2] * reach)};
+    bool degenerate = false;
+    int crossings = 0;
+    stack.clear();
+    stack.push_back(0);
+    while (!stack.empty() && !degenerate) {
+      const uint32_t n = stack.back();
+      stack.pop_back();
+      double c[3], e[3];
+      s.box(n, c, e);
+      if (!seg_hits_box(p, q, c, e)) continue;
+      const Node& nd = s.im->nodes[n];
+      if (nd.count == 0) {
+        stack.push_back(nd.index);
+        stack.push_back(n + 1);
+        continue;
+      }
+      for (uint32_t i = 0; i < nd.count && !degenerate; ++i) {
+        const auto& t = s.im->leaf_vtx[nd.index + i];
+        const P3 &a = s.v(t[0]), &b = s.v(t[1]), &c3 = s.v(t[2]);
+        const int sp = orient3d(a, b, c3, p), sq = orient3d(a, b, c3, q);
+        if (sp == sq && sp != 0) continue;
+        if (sp == 0 && sq == 0) {
+          // The ray in the triangle's plane: undecided if it touches the triangle (a zero-area
+          // triangle it touches also makes it pass an edge of the triangles around).
+          const P3* tv[3] = {&a, &b, &c3};
+          const P3* sv[3] = {&p, &q, &q};
+          if (tri_tri_intersect(tv, sv)) degenerate = true;
+          continue;
+        }
+        const int o0 = orient3d(p, q, a, b), o1 = orient3d(p, q, b, c3), o2 = orient3d(p, q, c3, a);
+        const bool pos = o0 > 0 || o1 > 0 || o2 > 0, neg = o0 < 0 || o1 < 0 || o2 < 0;
+        if (pos && neg) continue;  // the line passes outside the triangle
+        if (sp == 0 || sq == 0 || o0 == 0 || o1 == 0 || o2 == 0) {
+          degenerate = true;  // through an edge, a vertex, or starting on the triangle
+          continue;
+        }
+        ++crossings;
+      }
+    }
+    if (degenerate) continue;
+    ++votes;
+    votes_in += crossings & 1;
+  }
+  if (votes == 0) return -1;
+  return 2 * votes_in > votes ? 1 : 0;
+}
+
+/// Squared distance from p to the surface of `s` (A's frame), stopping early once it is certainly
+/// below `stop2` (then any value < stop2 is returned).
+double nearest2(const Side& s, const P3& p, double stop2, std::vector<std::pair<double, uint32_t>>& heap) {
+  auto box_d2 = [&](uint32_t n) {
+    double c[3], e[3];
+    s.box(n, c, e);
+    double d2 = 0;
+    for (int k = 0; k < 3; ++k) {
+      const double d = std::fabs(p[k] - c[k]) - e[k];
+      if (d > 0) d2 += d * d;
+    }
+    return d2;
+  };
+  double best = INFINITY;
+  heap.clear();
+  heap.push_back({box_d2(0), 0});
+  auto cmp = [](const std::pair<double, uint32_t>& x, const std::pair<double, uint32_t>& y) { return x.first > y.first; };
+  while (!heap.empty()) {
+    std::pop_heap(heap.begin(), heap.end(), cmp);
+    const auto [d2, n] = heap.back();
+    heap.pop_back();
+    if (d2 >= best) break;
+    const Node& nd = s.im->nodes[n];
+    if (nd.count == 0) {
+      for (uint32_t c : {n + 1, nd.index}) {
+        const double cd = box_d2(c);
+        if (cd < best) heap.push_back({cd, c}), std::push_heap(heap.begin(), heap.end(), cmp);
+      }
+      continue;
+    }
+    for (uint32_t i = 0; i < nd.count; ++i) {
+      const auto& t = s.im->leaf_vtx[nd.index + i];
+      const P3 x = closest_point_on_triangle(p, s.v(t[0]), s.v(t[1]), s.v(t[2]));
+      const double dd = (x.x - p.x) * (x.x - p.x) + (x.y - p.y) * (x.y - p.y) + (x.z - p.z) * (x.z - p.z);
+      best = std::min(best, dd);
+    }
+    if (best < stop2) return best;
+  }
+  return best;
+}
+
+struct UnionFind {
+  std::vector<uint32_t> parent;
+  explicit UnionFind(size_t n) : parent(n) { std::iota(parent.begin(), parent.end(), 0u); }
+  uint32_t find(uint32_t x) {
+    while (parent[x] != x) x = parent[x] = parent[parent[x]];
+    return x;
+  }
+  void join(uint32_t a, uint32_t b) {
+    a = find(a), b = find(b);
+    if (a != b) parent[std::max(a, b)] = std::min(a, b);
+  }
+};
+
+/// Inside flags (1 inside, 0 not) of the vertices of `self` with respect to closed mesh `other`.
+/// The surface of `self` minus its triangles that meet `other` falls into patches, each wholly
+/// inside or outside; one ray decides a patch. Vertices outside the other's box are outside.
+std::vector<uint8_t> inside_flags(const Side& self, const Side& other, const std::vector<uint8_t>& tri_hit) {
+  const size_t nv = self.vertex_count();
+  std::vector<uint8_t> flag(nv, 0);
+  double oc[3], oe[3];
+  other.box(0, oc, oe);
+  std::vector<uint8_t> cand(nv, 0);
+  for (size_t i = 0; i < nv; ++i) {
+    const P3& p = self.v(uint32_t(i));
+    cand[i] = std::fabs(p.x - oc[0]) <= oe[0] && std::fabs(p.y - oc[1]) <= oe[1] && std::fabs(p.z - oc[2]) <= oe[2];
+  }
+  const uint32_t outside = uint32_t(nv);
+  UnionFind uf(nv + 1);
+  const auto& start = self.im->vtx_tri_start;
+  const auto& around = self.im->vtx_tri;
+  for (size_t v = 0; v < nv; ++v) {
+    if (!cand[v]) continue;
+    for (uint32_t k = start[v]; k < start[v + 1]; ++k) {
+      const uint32_t t = around[k];
+      if (tri_hit[t]) continue;  // it may cross the other surface
+      for (uint32_t w : self.tri(t)) uf.join(uint32_t(v), cand[w] ? w : outside);
+    }
+  }
+  std::vector<int8_t> root_state(nv + 1, -2);  // -2 unknown
+  root_state[uf.find(outside)] = 0;
+  std::vector<uint32_t> stack;
+  for (size_t v = 0; v < nv; ++v) {
+    if (!cand[v]) continue;
+    const uint32_t r = uf.find(uint32_t(v));
+    if (root_state[r] == -2) root_state[r] = int8_t(inside(other, self.v(uint32_t(v)), stack));
+    flag[v] = root_state[r] == 1;
+  }
+  return flag;
+}
+
+struct Crossing {
+  uint32_t column;
+  double z;
+  int8_t delta;  ///< change of the winding number going up
+  uint8_t mesh;
+};
+
+/// The best inside vertex so far: larger distance first, then the lower (side, vertex).
+struct Deepest {
+  double d2 = -1;
+  int side = 0;
+  uint32_t vertex = 0;
+  bool better_than(const Deepest& o) const {
+    if (d2 != o.d2) return d2 > o.d2;
+    return side != o.side ? side < o.side : vertex < o.vertex;
+  }
+};
+
+}  // namespace
+
+void compute_figures(const Query& q, const CollisionOptions& options, CollisionResult& r) {
+  const Side sa{q.a, &q.a->grid_mm, nullptr};
+  const Side sb{q.b, &q.b_grid_mm, &q.m};
+  if (q.a->nodes.empty() || q.b->nodes.empty()) return;
+  const int workers = std::max(1, q.threads);
+  const size_t nta = q.a->mesh->triangles.size(), ntb = q.b->mesh->triangles.size();
+  std::vector<uint8_t> hit_a(nta, 0), hit_b(ntb, 0);
+  for (const auto& p : r.pairs) hit_a[p.a] = 1, hit_b[p.b] = 1;
+  std::vector<uint8_t> in_a, in_b;  // A's vertices inside B, B's inside A
+  run_workers(std::min(2, workers), [&](int w) {
+    if (w == 0 || workers == 1) in_a = inside_flags(sa, sb, hit_a);
+    if (w == 1 || workers == 1) in_b = inside_flags(sb, sa, hit_b);
+  });
+
+  // Penetration: the inside vertex farthest from the other surface. A vertex's search stops as
+  // soon as it is certainly closer than the deepest so far (then it cannot be the deepest).
+  {
+    std::vector<std::pair<int, uint32_t>> todo;
+    for (int side = 0; side < 2; ++side) {
+      const auto& flags = side == 0 ? in_a : in_b;
+      for (size_t v = 0; v < flags.size(); ++v)
+        if (flags[v]) todo.push_back({side, uint32_t(v)});
+    }
+    std::vector<Deepest> best(static_cast<size_t>(workers));
+    std::atomic<size_t> next{0};
+    run_workers(workers, [&](int w) {
+      Deepest& b = best[size_t(w)];
+      std::vector<std::pair<double, uint32_t>> heap;
+      for (;;) {
+        const size_t c = next.fetch_add(64, std::memory_order_relaxed);
+        if (c >= todo.size()) break;
+        for (size_t k = c; k < std::min(todo.size(), c + 64); ++k) {
+          const auto [side, v] = todo[k];
+          const Side& self = side == 0 ? sa : sb;
+          const Side& other = side == 0 ? sb : sa;
+          const Deepest d{nearest2(other, self.v(v), std::max(b.d2, 0.0), heap), side, v};
+          if (d.better_than(b)) b = d;
+        }
+      }
+    });
+    Deepest deepest;
+    for (const Deepest& b : best)
+      if (b.better_than(deepest)) deepest = b;
+    if (deepest.d2 > 0) {
+      r.max_penetration_mm = std::sqrt(deepest.d2);
+      const Eigen::Vector3f& o = (deepest.side == 0 ? sa : sb).im->mesh->positions_mm[deepest.vertex];
+      if (deepest.side == 0) {
+        r.deepest_point_mm = o.cast<double>();
+      } else {
+        const P3 x = map_point(q.m, P3{o.x(), o.y(), o.z()});
+        r.deepest_point_mm = Eigen::Vector3d(x.x, x.y, x.z);
+      }
+    }
+  }
+
+  // Overlap volume. Every column through A and B's common part enters it through a triangle of A
+  // inside B or meeting B, or one of B inside A or meeting A ("key" triangles): their footprints
+  // decide which columns to integrate, and their box bounds the common part.
+  const double h = options.volume_cell_mm;
+  double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
+  std::vector<uint32_t> key[2];  // triangle ids (the mesh's own numbering)
+  for (int mi = 0; mi < 2; ++mi) {
+    const Side& s = mi == 0 ? sa : sb;
+    const auto& hit = mi == 0 ? hit_a : hit_b;
+    const auto& in = mi == 0 ? in_a : in_b;
+    std::vector<uint8_t> taken(hit.size(), 0);
+    auto take = [&](uint32_t t) {
+      if (taken[t]) return;
+      taken[t] = 1;
+      key[mi].push_back(t);
+      for (uint32_t i : s.tri(t))
+        for (int k = 0; k < 3; ++k) lo[k] = std::min(lo[k], s.v(i)[k]), hi[k] = std::max(hi[k], s.v(i)[k]);
+    };
+    const auto& pairs = r.pairs;
+    for (const auto& p : pairs) take(mi == 0 ? p.a : p.b);
+    const auto& start = s.im->vtx_tri_start;
+    for (size_t v = 0; v < in.size(); ++v)
+      if (in[v])
+        for (uint32_t k = start[v]; k < start[v + 1]; ++k) take(s.im->vtx_tri[k]);
+    std::sort(key[mi].begin(), key[mi].end());
+  }
+  if (key[0].empty() && key[1].empty()) return;
+  const long i0 = long(std::floor(lo[0] / h - 0.5)), i1 = long(std::ceil(hi[0] / h - 0.5));
+  const long j0 = long(std::floor(lo[1] / h - 0.5)), j1 = long(std::ceil(hi[1] / h - 0.5));
+  const size_t ni = size_t(i1 - i0 + 1), nj = size_t(j1 - j0 + 1);
+  if (double(ni) * double(nj) > double(kMaxColumns))
+    throw ArgumentError(std::string("collide: the overlap region needs more than 2^34 columns of ")
+                            .append(std::to_string(h))
+                            .append(" mm; use a larger volume_cell_mm"));
+  const double z0 = lo[2], z1 = hi[2];
+  // Column centres on the grid; column (i, j) at ((i0 + i + 0.5) h, (j0 + j + 0.5) h).
+  std::vector<double> cx(ni), cy(nj);
+  for (size_t i = 0; i < ni; ++i) cx[i] = round_to_grid((double(i0 + long(i)) + 0.5) * h);
+  for (size_t j = 0; j < nj; ++j) cy[j] = round_to_grid((double(j0 + long(j)) + 0.5) * h);
+  auto col_range = [](const std::vector<double>& c, double a, double b, size_t& first, size_t& last) {
+    first = size_t(std::lower_bound(c.begin(), c.end(), a) - c.begin());
+    last = size_t(std::upper_bound(c.begin(), c.end(), b) - c.begin());  // exclusive
+  };
+
+  // Triangles that can cross a column within [z0, z1] or below it ("below": the winding number
+  // counts up from -inf) or within or above it ("above": counts down from +inf): whichever set is
+  // smaller.
+  std::vector<uint32_t> crossers[2];  // leaf-order triangle ids
+  bool above[2] = {false, false};
+  run_workers(std::min(2, workers), [&](int w) {
+    for (int mi = 0; mi < 2; ++mi) {
+      if (workers > 1 && mi != w) continue;
+      const Side& s = mi == 0 ? sa : sb;
+      // The two descents run in lockstep and the first to finish (the smaller set, nearly
+      // always) is taken.
+      std::vector<uint32_t> set[2], stack[2] = {{0}, {0}};
+      int done = -1;
+      while (done < 0) {
+        for (int d = 0; d < 2 && done < 0; ++d) {  // d = 0: below, 1: above
+          if (stack[d].empty()) {
+            done = d;
+            break;
+          }
+          const uint32_t n = stack[d].back();
+          stack[d].pop_back();
+          double c[3], e[3];
+          s.box(n, c, e);
+          if (c[0] + e[0] < lo[0] || c[0] - e[0] > hi[0] || c[1] + e[1] < lo[1] || c[1] - e[1] > hi[1]) continue;
+          if (d == 0 ? c[2] - e[2] > z1 : c[2] + e[2] < z0) continue;
+          const Node& nd = s.im->nodes[n];
+          if (nd.count == 0) {
+            stack[d].push_back(nd.index);
+            stack[d].push_back(n + 1);
+            continue;
+          }
+          for (uint32_t k = 0; k < nd.count; ++k) {
+            const auto& v = s.im->leaf_vtx[nd.index + k];
+            const P3 &a = s.v(v[0]), &b = s.v(v[1]), &cc = s.v(v[2]);
+            if (std::max({a.x, b.x, cc.x}) < lo[0] || std::min({a.x, b.x, cc.x}) > hi[0] ||
+                std::max({a.y, b.y, cc.y}) < lo[1] || std::min({a.y, b.y, cc.y}) > hi[1])
+              continue;
+            if (d == 0 ? std::min({a.z, b.z, cc.z}) <= z1 : std::max({a.z, b.z, cc.z}) >= z0) set[d].push_back(nd.index + k);
+          }
+        }
+      }
+      above[mi] = done == 1;
+      crossers[mi] = std::move(set[done]);
+    }
+  });
+
+  // Bands of rows, each integrated on its own (bounded memory; the bands run in parallel).
+  const size_t band_rows = std::max<size_t>(1, std::min(nj, kBandColumns / ni));
+  const size_t bands = (nj + band_rows - 1) / band_rows;
+  struct Item {
+    uint32_t tri;
+    uint8_t mesh;
+  };
+  std::vector<std::vector<Item>> band_key(bands), band_cross(bands);
+  auto bucket = [&](const Side& s, const std::array<uint32_t, 3>& v, uint32_t t, uint8_t mi, std::vector<std::vector<Item>>& into) {
+    size_t ja, jb;
+    col_range(cy, std::min({s.v(v[0]).y, s.v(v[1]).y, s.v(v[2]).y}), std::max({s.v(v[0]).y, s.v(v[1]).y, s.v(v[2]).y}), ja, jb);
+    if (ja >= jb) return;
+    for (size_t b = ja / band_rows; b <= (jb - 1) / band_rows; ++b) into[b].push_back({t, mi});
+  };
+  for (uint8_t mi = 0; mi < 2; ++mi) {
+    const Side& s = mi == 0 ? sa : sb;
+    for (uint32_t t : key[mi]) bucket(s, s.tri(t), t, mi, band_key);
+    for (uint32_t t : crossers[mi]) bucket(s, s.im->leaf_vtx[t], t, mi, band_cross);
+  }
+  std::vector<double> band_length(bands, 0.0);
+  std::atomic<size_t> next_band{0};
+  run_workers(workers, [&](int) {
+    std::vector<uint8_t> marked;
+    std::vector<Crossing> crossings, sorted;
+    std::vector<uint32_t> start;
+    for (;;) {
+      const size_t band = next_band.fetch_add(1, std::memory_order_relaxed);
+      if (band >= bands) break;
+      const size_t r0 = band * band_rows, r1 = std::min(nj, r0 + band_rows), nr = r1 - r0;
+      marked.assign(ni * nr, 0);
+      for (const Item& it : band_key[band]) {
+        const Side& s = it.mesh == 0 ? sa : sb;
+        const auto& v = s.tri(it.tri);
+        const P3 &a = s.v(v[0]), &b = s.v(v[1]), &c = s.v(v[2]);
+        size_t ia, ib, ja, jb;
+        col_range(cx, std::min({a.x, b.x, c.x}), std::max({a.x, b.x, c.x}), ia, ib);
+        col_range(cy, std::min({a.y, b.y, c.y}), std::max({a.y, b.y, c.y}), ja, jb);
+        for (size_t j = std::max(ja, r0); j < std::min(jb, r1); ++j)
+          for (size_t i = ia; i < ib; ++i) marked[(j - r0) * ni + i] = 1;
+      }
+      crossings.clear();
+      for (const Item& it : band_cross[band]) {
+        const Side& s = it.mesh == 0 ? sa : sb;
+        const auto& v = s.im->leaf_vtx[it.tri];
+        const P3* p[3] = {&s.v(v[0]), &s.v(v[1]), &s.v(v[2])};
+        const int orient = orient2d(p[0]->x, p[0]->y, p[1]->x, p[1]->y, p[2]->x, p[2]->y);
+        if (orient == 0) continue;  // vertical: a perturbed column never crosses it
+        const double ux = p[1]->x - p[0]->x, uy = p[1]->y - p[0]->y, uz = p[1]->z - p[0]->z;
+        const double wx = p[2]->x - p[0]->x, wy = p[2]->y - p[0]->y, wz = p[2]->z - p[0]->z;
+        const double nx = uy * wz - uz * wy, ny = uz * wx - ux * wz, nz = ux * wy - uy * wx;
+        const double zmin = std::min({p[0]->z, p[1]->z, p[2]->z}), zmax = std::max({p[0]->z, p[1]->z, p[2]->z});
+        size_t ia, ib, ja, jb;
+        col_range(cx, std::min({p[0]->x, p[1]->x, p[2]->x}), std::max({p[0]->x, p[1]->x, p[2]->x}), ia, ib);
+        col_range(cy, std::min({p[0]->y, p[1]->y, p[2]->y}), std::max({p[0]->y, p[1]->y, p[2]->y}), ja, jb);
+        for (size_t j = std::max(ja, r0); j < std::min(jb, r1); ++j)
+          for (size_t i = ia; i < ib; ++i) {
+            if (!marked[(j - r0) * ni + i]) continue;
+            // Inside the projected triangle, ties broken as if the column moved by (e, e^2): every
+            // column then crosses a closed surface an even number of times.
+            bool in = true;
+            for (int k = 0; k < 3 && in; ++k) {
+              const P3& s0 = *p[k];
+              const P3& s1 = *p[(k + 1) % 3];
+              int o = orient2d(s0.x, s0.y, s1.x, s1.y, cx[i], cy[j]);
+              if (o == 0) o = s1.y != s0.y ? (s0.y > s1.y ? 1 : -1) : (s1.x > s0.x ? 1 : -1);
+              in = o == orient;
+            }
+            if (!in) continue;
+            const double z = std::clamp(p[0]->z - (nx * (cx[i] - p[0]->x) + ny * (cy[j] - p[0]->y)) / nz, zmin, zmax);
+            crossings.push_back({uint32_t((j - r0) * ni + i), z, int8_t(orient > 0 ? -1 : 1), it.mesh});
+          }
+      }
+      // Group by column (counting sort), then sweep each column upwards.
+      const size_t ncol = ni * nr;
+      start.assign(ncol + 1, 0);
+      for (const auto& c : crossings) ++start[c.column + 1];
+      for (size_t k = 0; k < ncol; ++k) start[k + 1] += start[k];
+      sorted.resize(crossings.size());
+      for (const auto& c : crossings) sorted[start[c.column]++] = c;  // start[k] becomes the end of k
+      double length = 0;
+      uint32_t b = 0;
+      for (size_t col = 0; col < ncol; ++col) {
+        const uint32_t e = start[col];
+        if (e - b > 1) {
+          std::sort(sorted.begin() + b, sorted.begin() + e,
+                    [](const Crossing& x, const Crossing& y) { return x.z != y.z ? x.z < y.z : x.mesh < y.mesh; });
+          int w[2] = {0, 0};
+          for (uint32_t k = b; k < e; ++k)
+            if (above[sorted[k].mesh]) w[sorted[k].mesh] -= sorted[k].delta;
+          for (uint32_t k = b; k < e; ++k) {
+            w[sorted[k].mesh] += sorted[k].delta;
+            if (k + 1 < e && w[0] > 0 && w[1] > 0) {
+              const double za = std::max(sorted[k].z, z0), zb = std::min(sorted[k + 1].z, z1);
+              if (zb > za) length += zb - za;
+            }
+          }
+        }
+        b = e;
+      }
+      band_length[band] = length;
+    }
+  });
+  double length_sum = 0;
+  for (double l : band_length) length_sum += l;
+  r.overlap_volume_mm3 = length_sum * h * h;
+}
+
+}  // namespace og::col
