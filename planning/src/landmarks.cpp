@@ -1,5 +1,6 @@
 // Landmarks: the standard set, the validated LandmarkSet, and the Slicer markups JSON and CSV formats.
 #include "planning/landmarks.h"
+#include "text_fields.h"
 
 #include <algorithm>
 #include <array>
@@ -13,6 +14,11 @@
 #include "engine/file_io.h"
 
 namespace og::plan {
+
+using text::lower;
+using text::parse_finite_double;
+using text::split;
+using text::trim;
 
 namespace {
 
@@ -48,48 +54,8 @@ std::string format_point(const Eigen::Vector3d& p) {
   return "(" + format_double(p.x()) + ", " + format_double(p.y()) + ", " + format_double(p.z()) + ")";
 }
 
-std::string_view trim(std::string_view s) {
-  while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
-  while (!s.empty() && (s.back() == ' ' || s.back() == '\t')) s.remove_suffix(1);
-  return s;
-}
-
-std::string lower(std::string_view s) {
-  std::string out(s);
-  for (char& c : out)
-    if (c >= 'A' && c <= 'Z') c = static_cast<char>(c - 'A' + 'a');
-  return out;
-}
-
 bool ends_with_nocase(std::string_view s, std::string_view suffix) {
   return s.size() >= suffix.size() && lower(s.substr(s.size() - suffix.size())) == suffix;
-}
-
-/// Parses the whole of `tok` as a finite double (an optional leading '+' allowed). False otherwise.
-bool parse_finite_double(std::string_view tok, double& out) {
-  if (tok.empty()) return false;
-  const char* b = tok.data();
-  const char* e = b + tok.size();
-  if (*b == '+') {
-    ++b;
-    if (b == e || *b == '-' || *b == '+') return false;
-  }
-  const auto r = std::from_chars(b, e, out);
-  return r.ec == std::errc() && r.ptr == e && std::isfinite(out);
-}
-
-std::vector<std::string_view> split(std::string_view s, char sep) {
-  std::vector<std::string_view> out;
-  size_t start = 0;
-  for (;;) {
-    const size_t at = s.find(sep, start);
-    if (at == std::string_view::npos) {
-      out.push_back(s.substr(start));
-      return out;
-    }
-    out.push_back(s.substr(start, at - start));
-    start = at + 1;
-  }
 }
 
 void check_name(const std::string& name) {

@@ -2,6 +2,8 @@
 // Slicer markups JSON and CSV formats (round trips, hand-written Slicer files, malformed input that
 // must throw og::IoError naming the file and the line or field).
 #include <gtest/gtest.h>
+
+#include "../engine/test_support.h"
 #include <unistd.h>
 
 #include <filesystem>
@@ -55,33 +57,8 @@ std::string read_text(const std::string& path) {
   return std::string(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
 }
 
-/// The message of the og::IoError that `f` throws ("" and a test failure if it throws none).
-std::string io_error(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const og::IoError& e) {
-    return e.what();
-  } catch (const std::exception& e) {
-    ADD_FAILURE() << "expected og::IoError, got: " << e.what();
-    return "";
-  }
-  ADD_FAILURE() << "expected og::IoError, nothing thrown";
-  return "";
-}
-
-/// The message of the og::ArgumentError that `f` throws.
-std::string argument_error(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const og::ArgumentError& e) {
-    return e.what();
-  } catch (const std::exception& e) {
-    ADD_FAILURE() << "expected og::ArgumentError, got: " << e.what();
-    return "";
-  }
-  ADD_FAILURE() << "expected og::ArgumentError, nothing thrown";
-  return "";
-}
+std::string io_error(const std::function<void()>& f) { return og::test::io_error_of(f); }
+std::string argument_error(const std::function<void()>& f) { return og::test::argument_error_of(f); }
 
 #define EXPECT_HAS(haystack, needle) EXPECT_NE(std::string(haystack).find(needle), std::string::npos) << (haystack)
 

@@ -1,0 +1,56 @@
+#pragma once
+// Small text helpers the planning readers share (CSV rows, numbers in fields). Internal to
+// og_planning.
+#include <charconv>
+#include <cmath>
+#include <string>
+#include <string_view>
+#include <system_error>
+#include <vector>
+
+namespace og::plan::text {
+
+/// `s` without leading and trailing spaces and tabs.
+inline std::string_view trim(std::string_view s) {
+  while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
+  while (!s.empty() && (s.back() == ' ' || s.back() == '\t')) s.remove_suffix(1);
+  return s;
+}
+
+/// ASCII lower case.
+inline std::string lower(std::string_view s) {
+  std::string out(s);
+  for (char& c : out)
+    if (c >= 'A' && c <= 'Z') c = static_cast<char>(c - 'A' + 'a');
+  return out;
+}
+
+/// The fields of `s` between separators (no quoting).
+inline std::vector<std::string_view> split(std::string_view s, char sep) {
+  std::vector<std::string_view> out;
+  size_t start = 0;
+  for (;;) {
+    const size_t at = s.find(sep, start);
+    if (at == std::string_view::npos) {
+      out.push_back(s.substr(start));
+      return out;
+    }
+    out.push_back(s.substr(start, at - start));
+    start = at + 1;
+  }
+}
+
+/// Parses the whole of `tok` as a finite double (an optional leading '+' allowed). False otherwise.
+inline bool parse_finite_double(std::string_view tok, double& out) {
+  if (tok.empty()) return false;
+  const char* b = tok.data();
+  const char* e = b + tok.size();
+  if (*b == '+') {
+    ++b;
+    if (b == e || *b == '-' || *b == '+') return false;
+  }
+  const auto r = std::from_chars(b, e, out);
+  return r.ec == std::errc() && r.ptr == e && std::isfinite(out);
+}
+
+}  // namespace og::plan::text
