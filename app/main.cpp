@@ -37,7 +37,8 @@ usage:
   orthoguide [<volume>]            open the window on a case (default: the bundled sample case);
                                    with no display, render the three modes to PNG and say where
   orthoguide snapshot [--volume V] --mode plan|nhp|navigate [--view frontal|posterior|lateral-left|
-                     lateral-right|top|bottom] [--size WxH] [--scale S] [--help-overlay] [--plan P.ogplan] --out FILE.png
+                     lateral-right|top|bottom] [--size WxH] [--scale S] [--help-overlay] [--plan P.ogplan
+                     [--select SEGMENT [--opacity 0.1..1]]] --out FILE.png
   orthoguide sample-job            bone surface of the sample case to STL and glTF (no GUI)
   orthoguide info <volume> [--json] [--series UID] [--show-identifiers]
   orthoguide surface <volume> --out FILE [--iso HU|bone|skin] [--simplify RATIO] [--largest]
@@ -214,7 +215,7 @@ bool parse_size(const std::string& s, int& w, int& h) {
 }
 
 int cmd_snapshot(int argc, char** argv) {
-  const Args a = og::cli::parse(argc, argv, 2, {"help-overlay"}, {"volume", "mode", "view", "size", "scale", "out", "plan"});
+  const Args a = og::cli::parse(argc, argv, 2, {"help-overlay"}, {"volume", "mode", "view", "size", "scale", "out", "plan", "select", "opacity"});
   if (!a.positional.empty()) throw UsageError("unexpected argument '" + a.positional[0] + "'");
   og::app::SnapshotOptions o;
   o.volume = a.value("volume").value_or(og::sample_case_path());
@@ -229,6 +230,12 @@ int cmd_snapshot(int argc, char** argv) {
   o.show_help = a.flag("help-overlay");
   o.plan = a.value("plan").value_or("");
   if (!o.plan.empty() && !std::filesystem::exists(o.plan)) throw og::IoError(o.plan, "no such plan script");
+  o.select_segment = a.value("select").value_or("");
+  if (!o.select_segment.empty() && o.plan.empty()) throw UsageError("--select needs --plan (the segments come from the plan)");
+  if (auto op = a.number("opacity", 0.1, 1.0)) {
+    if (o.select_segment.empty()) throw UsageError("--opacity is the selected segment's: it needs --select SEGMENT");
+    o.selected_opacity = float(*op);
+  }
   const auto out = a.value("out");
   if (!out || out->empty()) throw UsageError("needs --out FILE.png");
   o.out = *out;
@@ -300,12 +307,26 @@ int cmd_plan(int argc, char** argv) {
     j["out"] = *out;
     j["seconds"] = seconds;
     j["segments"] = nlohmann::json::array();
-    for (const auto& s : result.segments) j["segments"].push_back({{"name", s.name}, {"volume_mm3", s.volume_mm3}});
+    for (const auto& s : result.segments) j["segments"].push_back({{"name", s.name}, {"volume_mm3", s.volume_mm3}, {"moved", s.moved()}});
+    j["movements"] = nlohmann::json::array();
+    if (!result.steps.empty())
+      for (const auto& m : result.movements())
+        j["movements"].push_back({{"name", m.name}, {"segment", m.segment}, {"delta_anat_mm", vec_json(m.delta_anat_mm)},
+                                  {"distance_mm", m.distance_mm}});
+    size_t over = 0;
+    for (const auto& d : result.deviations) over += d.over_tolerance ? 1 : 0;
+    if (!result.plan_table.empty()) j["landmarks_off_plan_table"] = over;
+    j["collisions"] = nlohmann::json::array();
+    for (const auto& c : result.collisions)
+      j["collisions"].push_back({{"a", c.a}, {"b", c.b}, {"triangle_pairs", c.result.pairs.size()},
+                                 {"line_length_mm", c.result.line_length_mm}, {"max_penetration_mm", c.result.max_penetration_mm},
+                                 {"overlap_volume_mm3", c.result.overlap_volume_mm3}});
     std::cout << j.dump(2) << "\n";
     return 0;
   }
   for (const auto& line : result.report) std::cout << line << "\n";
-  std::cout << "\ncase written to " << *out << " (case.json, segments/*.stl, landmarks.mrk.json/.csv, plan.ogplan, report.txt) in "
+  std::cout << "\ncase written to " << *out << " (case.json, report.txt, plan.ogplan, segments/ and planned/*.stl, case.glb, navigation-plan.json,\n"
+               "landmarks.mrk.json/.csv, landmark-movements.csv, transforms/*.tfm) in "
             << fmt(seconds, 2) << " s\n";
   return 0;
 }

@@ -42,4 +42,5 @@ file(GLOB OG_PLANNING_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}
 add_executable(og_planning_tests ${OG_PLANNING_TEST_SOURCES})
 target_link_libraries(og_planning_tests PRIVATE og_planning og_engine og_warnings GTest::gtest_main
   nlohmann_json::nlohmann_json)
+target_compile_definitions(og_planning_tests PRIVATE OG_TEST_DATA_DIR="${OG_TEST_DATA_DIR}" OG_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 gtest_discover_tests(og_planning_tests DISCOVERY_TIMEOUT 60)

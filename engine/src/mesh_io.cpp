@@ -33,18 +33,8 @@
 // tinygltf (and the nlohmann/json it includes) is third-party code: keep its warnings out of ours.
 // Images are never read or written, so stb is left out; the test binary includes tiny_gltf.h with
 // the same two macros and links against the implementation compiled here.
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wall"
-#pragma GCC diagnostic ignored "-Wextra"
-#pragma GCC diagnostic ignored "-Wpedantic"
-#pragma GCC diagnostic ignored "-Wshadow"
-#pragma GCC diagnostic ignored "-Wconversion"
-#pragma GCC diagnostic ignored "-Wsign-conversion"
 #define TINYGLTF_IMPLEMENTATION
-#define TINYGLTF_NO_STB_IMAGE
-#define TINYGLTF_NO_STB_IMAGE_WRITE
-#include <tiny_gltf.h>
-#pragma GCC diagnostic pop
+#include "tinygltf_include.h"
 
 namespace og {
 namespace {

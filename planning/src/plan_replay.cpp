@@ -5,6 +5,7 @@
 #include <cstdlib>
 #include <cstdio>
 #include <filesystem>
+#include <map>
 #include <type_traits>
 #include <nlohmann/json.hpp>
 
@@ -15,6 +16,7 @@
 #include "engine/mesh_ops.h"
 #include "engine/paths.h"
 #include "engine/volume_io.h"
+#include "planning/plan_export.h"
 #include "planning/templates.h"
 
 namespace og::plan {
@@ -52,6 +54,140 @@ struct Replayer {
   explicit Replayer(const ReplayOptions& o) : opt(o) {}
 
   [[noreturn]] static void fail(const Operation& op, const std::string& what) { throw ScriptError(op.line, what); }
+
+  // The planned move of each segment, by name: a move moves the named bone; cuts, splits and names
+  // act on the CT as scanned, so a segment made again under the same name keeps its move.
+  std::map<std::string, Eigen::Isometry3d> poses;
+  std::vector<std::pair<std::string, std::string>> collide_pairs;
+  size_t current_index = 0;  // of the operation being replayed
+
+  Eigen::Isometry3d pose_of(const std::string& segment) const {
+    auto it = poses.find(segment);
+    return it == poses.end() ? Eigen::Isometry3d::Identity() : it->second;
+  }
+
+  CaseSegment* find_segment(const std::string& name) {
+    for (auto& s : r.segments)
+      if (s.name == name) return &s;
+    return nullptr;
+  }
+
+  // The segment a landmark (at its position in the CT as scanned) lies on, "" when none.
+  std::string segment_of(const Eigen::Vector3d& p_ct_mm) const {
+    if (!r.labels || !split_done) return "";
+    const uint16_t label = label_at(*r.labels, p_ct_mm);
+    if (label == 0) return "";
+    for (const auto& s : r.segments)
+      if (!s.imported && s.label == label) return s.name;
+    return "";
+  }
+
+  // Where a landmark is now: moved with its segment.
+  Eigen::Vector3d current_ct(const Landmark& l) const {
+    const std::string seg = segment_of(l.p_ct_mm);
+    return seg.empty() ? l.p_ct_mm : Eigen::Vector3d(pose_of(seg) * l.p_ct_mm);
+  }
+
+  std::vector<LandmarkMovement> movements_now() const {
+    std::vector<LandmarkMovement> out;
+    for (const Landmark& l : r.landmarks.list()) {
+      LandmarkMovement m;
+      m.name = l.name;
+      m.segment = segment_of(l.p_ct_mm);
+      m.initial_ct_mm = l.p_ct_mm;
+      m.current_ct_mm = current_ct(l);
+      m.delta_anat_mm = r.frame.T_anat_ct.linear() * (m.current_ct_mm - m.initial_ct_mm);
+      m.distance_mm = m.delta_anat_mm.norm();
+      out.push_back(std::move(m));
+    }
+    return out;
+  }
+
+  Eigen::Vector3d landmark_anat(const Operation& op, const std::string& name, const char* role) const {
+    const Landmark* l = r.landmarks.find(name);
+    if (!l) fail(op, std::string("no landmark '").append(name).append("' for the ").append(role));
+    return r.frame.T_anat_ct * current_ct(*l);
+  }
+
+  void apply(const Operation& op, const OpMove& o) {
+    CaseSegment* seg = find_segment(o.segment);
+    if (!seg) fail(op, std::string("no segment named '").append(o.segment).append("' to move"));
+    MoveStep step;
+    step.operation = current_index;
+    step.segment = o.segment;
+    Eigen::Isometry3d T_move_anat = Eigen::Isometry3d::Identity();
+    char b[320];
+    const Eigen::Vector3d axis = axis_vector(rotation_axis(o.rotation));
+    switch (o.kind) {
+      case OpMove::Kind::Translate:
+        T_move_anat.translation() = o.translation_mm;
+        std::snprintf(b, sizeof b, "translate %+.2f %+.2f %+.2f mm (x right, y anterior, z superior)", o.translation_mm.x(),
+                      o.translation_mm.y(), o.translation_mm.z());
+        break;
+      case OpMove::Kind::RotateAngle: {
+        const Eigen::Vector3d c = o.center_ct_mm ? Eigen::Vector3d(r.frame.T_anat_ct * *o.center_ct_mm)
+                                                 : landmark_anat(op, o.center, "rotation centre");
+        T_move_anat = rotation_about(c, axis, o.angle_deg);
+        std::snprintf(b, sizeof b, "%s %+.2f deg about %s", rotation_word(o.rotation), o.angle_deg,
+                      o.center_ct_mm ? fmt3(*o.center_ct_mm).c_str() : o.center.c_str());
+        break;
+      }
+      case OpMove::Kind::RotateLandmarks: {
+        const Eigen::Vector3d R = landmark_anat(op, o.center, "rotation centre");
+        const Eigen::Vector3d T = landmark_anat(op, o.target, "rotation target");
+        const std::string on = segment_of(r.landmarks.find(o.target)->p_ct_mm);
+        if (on != o.segment)
+          fail(op, std::string("the rotation target ").append(o.target).append(" is not on ").append(o.segment).append(
+                       on.empty() ? " (it lies on no segment)" : std::string(" (it lies on ").append(on).append(")")));
+        const Axis along = o.along.value_or(default_displacement_axis(o.rotation));
+        try {
+          const LandmarkRotation lr = landmark_driven_rotation(R, T, axis, axis_vector(along), o.displacement_mm);
+          T_move_anat = lr.T_move;
+          step.rotation = lr;
+          std::snprintf(b, sizeof b, "%s %+.3f deg about %s so that %s moves %+.2f mm along %s (radius %.2f mm, compensation %+.3f %+.3f %+.3f mm)",
+                        rotation_word(o.rotation), lr.angle_deg, o.center.c_str(), o.target.c_str(), o.displacement_mm,
+                        axis_word(along), lr.radius_mm, lr.compensation_mm.x(), lr.compensation_mm.y(), lr.compensation_mm.z());
+        } catch (const ArgumentError& e) {
+          fail(op, std::string(rotation_word(o.rotation)).append(" of ").append(o.segment).append(": ").append(e.what()));
+        }
+        break;
+      }
+    }
+    step.T_move_ct = move_in_ct(r.frame, T_move_anat);
+    poses[o.segment] = step.T_move_ct * pose_of(o.segment);
+    seg->T_plan_init = poses[o.segment];
+    step.description = b;
+    step.movements = movements_now();
+    std::string line = std::string("move ").append(o.segment).append(": ").append(b);
+    if (!r.plan_table.empty()) {
+      size_t over = 0;
+      for (const auto& d : compare_movements(step.movements, r.plan_table, r.plan_tolerance_mm)) over += d.over_tolerance ? 1 : 0;
+      line.append("; ").append(std::to_string(over)).append(over == 1 ? " landmark" : " landmarks").append(" off the plan table");
+    }
+    r.report.push_back(std::move(line));
+    r.steps.push_back(std::move(step));
+  }
+
+  void apply(const Operation& op, const OpPlanTable& o) {
+    const std::string path = resolve(o.path, opt.base_dir);
+    try {
+      r.plan_table = read_plan_table(path);
+    } catch (const std::exception& e) {
+      fail(op, std::string("plan-table: ").append(e.what()));
+    }
+    if (o.tolerance_mm) r.plan_tolerance_mm = *o.tolerance_mm;
+    char b[64];
+    std::snprintf(b, sizeof b, " (tolerance %.2f mm)", r.plan_tolerance_mm);
+    r.report.push_back(std::string("plan-table ").append(path).append(": ").append(std::to_string(r.plan_table.size())).append(
+        " planned landmark movements").append(b));
+  }
+
+  void apply(const Operation& op, const OpCollide& o) {
+    for (const std::string* n : {&o.a, &o.b})
+      if (!find_segment(*n)) fail(op, std::string("no segment named '").append(*n).append("' to check for collision"));
+    collide_pairs.emplace_back(o.a, o.b);
+    r.report.push_back(std::string("collide ").append(o.a).append(" ").append(o.b).append(": checked at the end"));
+  }
 
   LabelVolume& labels(const Operation& op, const char* what) {
     if (!r.labels) fail(op, std::string(what) + " needs a bone label volume first (a 'threshold' line)");
@@ -368,20 +504,29 @@ struct Replayer {
   }
 
   void finish() {
-    // Landmarks belong to the segment they lie on.
-    if (r.labels && split_done) {
-      for (const Landmark& l : std::vector<Landmark>(r.landmarks.list())) {
-        const uint16_t label = label_at(*r.labels, l.p_ct_mm);
-        std::string seg;
-        for (const auto& s : r.segments)
-          if (!s.imported && s.label == label && label != 0) seg = s.name;
-        r.landmarks.assign_segment(l.name, seg);
+    // Each segment's planned move, by name; a move whose segment no longer exists is reported.
+    for (auto& s : r.segments) s.T_plan_init = pose_of(s.name);
+    for (const auto& [name, pose] : poses)
+      if (!find_segment(name)) r.report.push_back(std::string("move of '").append(name).append("': no segment of that name at the end; the move is not applied"));
+    // Landmarks belong to the segment they lie on (where the CT has them), and move with it.
+    if (r.labels && split_done)
+      for (const Landmark& l : std::vector<Landmark>(r.landmarks.list())) r.landmarks.assign_segment(l.name, segment_of(l.p_ct_mm));
+    r.initial_landmarks = r.landmarks;
+    LandmarkSet planned;
+    for (const Landmark& l : r.initial_landmarks.list()) {
+      try {
+        planned.add(l.name, current_ct(l), l.segment);
+      } catch (const ArgumentError&) {
+        // A moved landmark landing exactly on another one: keep its initial place in the set's
+        // terms, the movement table (from the segment's pose) still tells where it went.
+        planned.add(l.name, l.p_ct_mm, l.segment);
       }
     }
+    r.landmarks = std::move(planned);
     if (opt.surfaces && r.labels && split_done) {
       for (size_t i = 0; i < r.segments.size(); ++i) {
         CaseSegment& s = r.segments[i];
-        if (s.imported) continue;
+        if (s.imported || s.mesh) continue;  // imported, or reused from an earlier replay's structure
         // On the CT's own grid the segment's surface is the CT's iso-surface inside its label (as
         // smooth as the whole-bone surface; closed at the cut by the cleared kerf). A resampled
         // label grid has no CT values of its own: its binary surface is smoothed instead.
@@ -390,37 +535,198 @@ struct Replayer {
         if (opt.progress) opt.progress->set(0.5f + 0.5f * float(i + 1) / float(r.segments.size()));
       }
     }
+    if (!r.plan_table.empty()) r.deviations = compare_movements(r.movements(), r.plan_table, r.plan_tolerance_mm);
+    if (opt.collisions) check_collisions();
+  }
+
+  // Collision in the planned positions: the pairs asked for, and every pair of a moved segment with
+  // another whose planned bounding boxes come within 1 mm.
+  void check_collisions() {
+    std::vector<std::pair<size_t, size_t>> pairs;
+    auto index_of = [&](const std::string& n) {
+      for (size_t i = 0; i < r.segments.size(); ++i)
+        if (r.segments[i].name == n) return i;
+      return r.segments.size();
+    };
+    auto add = [&](size_t i, size_t j) {
+      if (i == j || i >= r.segments.size() || j >= r.segments.size()) return;
+      if (!r.segments[i].mesh || !r.segments[j].mesh || r.segments[i].mesh->empty() || r.segments[j].mesh->empty()) return;
+      for (const auto& p : pairs)
+        if ((p.first == i && p.second == j) || (p.first == j && p.second == i)) return;
+      pairs.emplace_back(i, j);
+    };
+    for (const auto& p : collide_pairs) add(index_of(p.first), index_of(p.second));
+    auto planned_box = [&](const CaseSegment& s) {
+      Eigen::AlignedBox3d box;
+      for (const auto& v : s.mesh->positions_mm) box.extend(s.T_plan_init * v.cast<double>());
+      return box;
+    };
+    std::vector<Eigen::AlignedBox3d> boxes(r.segments.size());
+    for (size_t i = 0; i < r.segments.size(); ++i)
+      if (r.segments[i].mesh && !r.segments[i].mesh->empty()) boxes[i] = planned_box(r.segments[i]);
+    for (size_t i = 0; i < r.segments.size(); ++i) {
+      if (!r.segments[i].moved() || boxes[i].isEmpty()) continue;
+      for (size_t j = 0; j < r.segments.size(); ++j) {
+        if (j == i || boxes[j].isEmpty()) continue;
+        Eigen::AlignedBox3d grown = boxes[i];
+        grown.min().array() -= 1.0;
+        grown.max().array() += 1.0;
+        if (grown.intersects(boxes[j])) add(i, j);
+      }
+    }
+    for (const auto& [i, j] : pairs) {
+      CaseSegment& a = r.segments[i];
+      CaseSegment& b = r.segments[j];
+      for (CaseSegment* s : {&a, &b})
+        if (!s->collision) s->collision = std::make_shared<const CollisionMesh>(s->mesh);
+      CollisionOptions co;
+      co.figures = true;
+      co.volume_cell_mm = 0.05;  // the overlap volume's error is at most this times its cross-section
+      co.threads = opt.threads;
+      SegmentCollision sc;
+      sc.a = a.name;
+      sc.b = b.name;
+      sc.result = collide(*a.collision, *b.collision, a.T_plan_init.inverse() * b.T_plan_init, co);
+      char line[256];
+      std::snprintf(line, sizeof line, "collision %s / %s: %zu triangle pairs, lines %.1f mm, depth %.2f mm, overlap %.1f mm3",
+                    a.name.c_str(), b.name.c_str(), sc.result.pairs.size(), sc.result.line_length_mm,
+                    sc.result.max_penetration_mm, sc.result.overlap_volume_mm3);
+      r.report.push_back(sc.result.pairs.empty() ? std::string("collision ").append(a.name).append(" / ").append(b.name).append(": none")
+                                                 : std::string(line));
+      r.collisions.push_back(std::move(sc));
+    }
   }
 };
 
 nlohmann::json vec(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
 
-std::string file_name_for(const std::string& segment) {
-  std::string s;
-  for (char c : segment) s += (std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_') ? c : '_';
-  return s.empty() ? "segment" : s;
+
+}  // namespace
+
+std::vector<LandmarkMovement> CaseResult::movements() const {
+  std::vector<LandmarkMovement> out;
+  for (const Landmark& l0 : initial_landmarks.list()) {
+    const Landmark* l = landmarks.find(l0.name);
+    LandmarkMovement m;
+    m.name = l0.name;
+    m.segment = l0.segment;
+    m.initial_ct_mm = l0.p_ct_mm;
+    m.current_ct_mm = l0.p_ct_mm;
+    if (const CaseSegment* s = find_segment(l0.segment)) m.current_ct_mm = s->T_plan_init * l0.p_ct_mm;
+    else if (l) m.current_ct_mm = l->p_ct_mm;
+    m.delta_anat_mm = frame.T_anat_ct.linear() * (m.current_ct_mm - m.initial_ct_mm);
+    m.distance_mm = m.delta_anat_mm.norm();
+    out.push_back(std::move(m));
+  }
+  return out;
+}
+
+const CaseSegment* CaseResult::find_segment(const std::string& name) const {
+  if (name.empty()) return nullptr;
+  for (const auto& s : segments)
+    if (s.name == name) return &s;
+  return nullptr;
+}
+
+namespace {
+
+// Operations that make or change the label volume and the segments (everything but landmarks,
+// moves and checks).
+bool shapes_segments(const Op& op) {
+  return !(std::holds_alternative<OpLandmark>(op) || std::holds_alternative<OpLandmarkRemove>(op) ||
+           std::holds_alternative<OpLandmarkRename>(op) || std::holds_alternative<OpLandmarksImport>(op) ||
+           std::holds_alternative<OpMove>(op) || std::holds_alternative<OpPlanTable>(op) || std::holds_alternative<OpCollide>(op));
+}
+
+// The earlier replay's structure when `ops` begins with exactly its operations and shapes nothing
+// after them; null otherwise.
+std::shared_ptr<const CaseResult> reusable(const std::vector<Operation>& ops, size_t structure_end, const ReplayOptions& o) {
+  if (!o.reuse || !o.reuse->structure) return nullptr;
+  const auto& st = o.reuse->structure;
+  if (st->operations.size() != structure_end) return nullptr;
+  if (o.volume && st->volume != o.volume) return nullptr;
+  if (!o.volume && st->volume_path != o.volume_path) return nullptr;
+  for (size_t i = 0; i < structure_end; ++i)
+    if (to_text(ops[i].op) != to_text(st->operations[i].op)) return nullptr;
+  if (o.surfaces)
+    for (const auto& s : st->segments)
+      if (!s.mesh) return nullptr;
+  // A move (or check) among the structure's operations saw the segments as they were then.
+  for (size_t i = 0; i < structure_end; ++i)
+    if (std::holds_alternative<OpMove>(ops[i].op) || std::holds_alternative<OpPlanTable>(ops[i].op) ||
+        std::holds_alternative<OpCollide>(ops[i].op))
+      return nullptr;
+  return st;
 }
 
 }  // namespace
 
 CaseResult replay(const std::vector<Operation>& ops, const ReplayOptions& options) {
   Replayer rp(options);
-  if (options.volume) {
-    rp.r.volume = options.volume;
-    rp.r.volume_path = options.volume_path;
-  } else if (!options.volume_path.empty()) {
-    rp.r.volume_path = options.volume_path;
-    rp.r.volume = std::make_shared<const Volume>(read_volume(options.volume_path));
+  size_t structure_end = 0;
+  for (size_t i = 0; i < ops.size(); ++i)
+    if (shapes_segments(ops[i].op)) structure_end = i + 1;
+  size_t start = 0;
+  if (auto st = reusable(ops, structure_end, options)) {
+    rp.r = *st;
+    rp.r.structure = st;
+    rp.split_done = st->split_current;
+    start = structure_end;
+    // The landmarks are the landmark lines' doing alone: made again from them (their report lines
+    // are in the structure's report already).
+    rp.r.landmarks = LandmarkSet();
+    const size_t report_lines = rp.r.report.size();
+    for (size_t i = 0; i < structure_end; ++i)
+      if (!shapes_segments(ops[i].op)) {
+        rp.current_index = i;
+        rp.run(ops[i]);
+      }
+    rp.r.report.resize(report_lines);
+  } else {
+    if (options.volume) {
+      rp.r.volume = options.volume;
+      rp.r.volume_path = options.volume_path;
+    } else if (!options.volume_path.empty()) {
+      rp.r.volume_path = options.volume_path;
+      rp.r.volume = std::make_shared<const Volume>(read_volume(options.volume_path));
+    }
   }
   rp.r.operations = ops;
-  for (size_t i = 0; i < ops.size(); ++i) {
+  std::shared_ptr<CaseResult> snapshot;
+  auto take_snapshot = [&] {
+    snapshot = std::make_shared<CaseResult>(rp.r);
+    snapshot->operations.assign(ops.begin(), ops.begin() + long(structure_end));
+    snapshot->split_current = rp.split_done;
+  };
+  for (size_t i = start; i < ops.size(); ++i) {
+    if (i == structure_end && !rp.r.structure) take_snapshot();
     if (options.progress) {
       if (options.progress->cancel) throw Cancelled();
       options.progress->set(0.5f * float(i) / float(ops.size()));
     }
+    rp.current_index = i;
     rp.run(ops[i]);
   }
+  if (structure_end == ops.size() && !rp.r.structure) take_snapshot();
   rp.finish();
+  if (!snapshot && rp.r.structure) {
+    // Reused: keep the collision hierarchies this replay built for the next one.
+    bool built = false;
+    const auto& st = *rp.r.structure;
+    for (size_t i = 0; i < st.segments.size() && i < rp.r.segments.size(); ++i)
+      built |= !st.segments[i].collision && rp.r.segments[i].collision;
+    if (built) snapshot = std::make_shared<CaseResult>(st);
+  }
+  if (snapshot) {
+    // The structure keeps the surfaces (and collision hierarchies) made at the end: the segments
+    // are the same ones, in the same order, as no operation after it reshapes them.
+    for (size_t i = 0; i < snapshot->segments.size() && i < rp.r.segments.size(); ++i) {
+      snapshot->segments[i].mesh = rp.r.segments[i].mesh;
+      snapshot->segments[i].collision = rp.r.segments[i].collision;
+    }
+    rp.r.structure = snapshot;
+  }
+  rp.r.split_current = rp.split_done;
   return std::move(rp.r);
 }
 
@@ -451,7 +757,7 @@ void write_case(const CaseResult& r, const std::string& out_dir) {
                          {"centroid_mm", vec(s.centroid_mm)}, {"color", {s.color.x(), s.color.y(), s.color.z()}},
                          {"imported", s.imported}};
     if (s.mesh) {
-      const std::string rel = "segments/" + file_name_for(s.name) + ".stl";
+      const std::string rel = "segments/" + segment_file_name(s.name) + ".stl";
       write_stl(*s.mesh, (fs::path(out_dir) / rel).string());
       const MeshTopology t = mesh_topology(*s.mesh);
       js["mesh"] = rel;
@@ -461,6 +767,46 @@ void write_case(const CaseResult& r, const std::string& out_dir) {
     }
     j["segments"].push_back(js);
   }
+  auto mat4 = [](const Eigen::Isometry3d& T) {
+    nlohmann::json m = nlohmann::json::array();
+    for (int i = 0; i < 4; ++i) m.push_back({T(i, 0), T(i, 1), T(i, 2), T(i, 3)});
+    return m;
+  };
+  j["anatomical_frame"] = {{"source", r.frame.source}, {"T_anat_ct", mat4(r.frame.T_anat_ct)},
+                           {"axes", "x patient left->right, y posterior->anterior, z inferior->superior"}};
+  for (size_t i = 0; i < r.segments.size(); ++i) j["segments"][i]["T_plan_init"] = mat4(r.segments[i].T_plan_init);
+  auto movement_json = [](const LandmarkMovement& m) {
+    return nlohmann::json{{"name", m.name}, {"segment", m.segment}, {"initial_mm", vec(m.initial_ct_mm)},
+                          {"current_mm", vec(m.current_ct_mm)}, {"delta_anat_mm", vec(m.delta_anat_mm)}, {"distance_mm", m.distance_mm}};
+  };
+  j["steps"] = nlohmann::json::array();
+  for (const auto& st : r.steps) {
+    nlohmann::json js = {{"operation", to_text(r.operations[st.operation].op)}, {"segment", st.segment},
+                         {"description", st.description}, {"T_move_ct", mat4(st.T_move_ct)}};
+    if (st.rotation)
+      js["rotation"] = {{"angle_deg", st.rotation->angle_deg}, {"theta1_deg", st.rotation->theta1_deg},
+                        {"theta2_deg", st.rotation->theta2_deg}, {"radius_mm", st.rotation->radius_mm},
+                        {"compensation_anat_mm", vec(st.rotation->compensation_mm)}};
+    js["movements"] = nlohmann::json::array();
+    for (const auto& m : st.movements) js["movements"].push_back(movement_json(m));
+    j["steps"].push_back(js);
+  }
+  j["movements"] = nlohmann::json::array();
+  for (const auto& m : r.movements()) j["movements"].push_back(movement_json(m));
+  if (!r.plan_table.empty()) {
+    j["plan_table_tolerance_mm"] = r.plan_tolerance_mm;
+    j["deviations"] = nlohmann::json::array();
+    for (const auto& d : r.deviations)
+      j["deviations"].push_back({{"name", d.name}, {"planned", d.planned}, {"present", d.present}, {"actual_mm", vec(d.actual_mm)},
+                                 {"planned_mm", vec(d.planned_mm)}, {"deviation_mm", vec(d.deviation_mm)},
+                                 {"deviation_3d_mm", d.deviation_3d_mm}, {"over_tolerance", d.over_tolerance}});
+  }
+  j["collisions"] = nlohmann::json::array();
+  for (const auto& c : r.collisions)
+    j["collisions"].push_back({{"a", c.a}, {"b", c.b}, {"triangle_pairs", c.result.pairs.size()},
+                               {"line_length_mm", c.result.line_length_mm}, {"polylines", c.result.polylines.size()},
+                               {"max_penetration_mm", c.result.max_penetration_mm},
+                               {"overlap_volume_mm3", c.result.overlap_volume_mm3}});
   j["fragments"] = nlohmann::json::array();
   for (const auto& f : r.fragments) j["fragments"].push_back({{"voxels", f.voxels}, {"volume_mm3", f.volume_mm3}, {"centroid_mm", vec(f.centroid_mm)}});
   write_file_atomic((fs::path(out_dir) / "case.json").string(), j.dump(2) + "\n");
@@ -477,7 +823,47 @@ void write_case(const CaseResult& r, const std::string& out_dir) {
   }
   rep += "\nLandmarks:\n";
   for (const auto& l : r.landmarks.list()) rep += "  " + l.name + " " + fmt3(l.p_ct_mm) + " on " + (l.segment.empty() ? "(no segment)" : l.segment) + "\n";
+  if (!r.initial_landmarks.list().empty() && !r.steps.empty()) {
+    rep += "\nLandmark movements (anatomical frame, mm: x patient right, y anterior, z superior):\n";
+    char b[200];
+    std::snprintf(b, sizeof b, "  %-10s %-10s %8s %8s %8s %8s\n", "landmark", "segment", "dx", "dy", "dz", "3D");
+    rep += b;
+    for (const auto& m : r.movements()) {
+      std::snprintf(b, sizeof b, "  %-10s %-10s %+8.2f %+8.2f %+8.2f %8.2f\n", m.name.c_str(), m.segment.c_str(), m.delta_anat_mm.x(),
+                    m.delta_anat_mm.y(), m.delta_anat_mm.z(), m.distance_mm);
+      rep += b;
+    }
+  }
+  if (!r.plan_table.empty()) {
+    char b[200];
+    std::snprintf(b, sizeof b, "\nAgainst the plan table (tolerance %.2f mm per component; deviation = actual - planned):\n",
+                  r.plan_tolerance_mm);
+    rep += b;
+    for (const auto& d : r.deviations) {
+      if (!d.planned || !d.present) {
+        rep += "  " + d.name + (d.present ? ": not in the plan table\n" : ": in the plan table but not in the case\n");
+        continue;
+      }
+      std::snprintf(b, sizeof b, "  %-10s %+8.2f %+8.2f %+8.2f  |%.2f|%s\n", d.name.c_str(), d.deviation_mm.x(), d.deviation_mm.y(),
+                    d.deviation_mm.z(), d.deviation_3d_mm, d.over_tolerance ? "  OVER TOLERANCE" : "");
+      rep += b;
+    }
+  }
+  if (!r.collisions.empty()) {
+    rep += "\nCollisions in the planned positions:\n";
+    for (const auto& c : r.collisions) {
+      char b[256];
+      std::snprintf(b, sizeof b, "  %s / %s: %zu triangle pairs, %zu lines %.1f mm long, max penetration %.2f mm, overlap %.1f mm3\n",
+                    c.a.c_str(), c.b.c_str(), c.result.pairs.size(), c.result.polylines.size(), c.result.line_length_mm,
+                    c.result.max_penetration_mm, c.result.overlap_volume_mm3);
+      rep += b;
+    }
+  }
   write_file_atomic((fs::path(out_dir) / "report.txt").string(), rep);
+  // The exports for navigation and other tools (plan_export.h); the initial meshes are written above.
+  ExportOptions eo;
+  eo.initial_meshes = false;
+  write_exports(r, out_dir, eo);
 }
 
 }  // namespace og::plan

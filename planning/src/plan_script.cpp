@@ -267,6 +267,60 @@ std::optional<Operation> parse_line(const std::string& line, int n) {
     out.op = col;
   } else if (cmd == "landmarks-import") {
     out.op = OpLandmarksImport{c.word("landmark file (.mrk.json or .csv)")};
+  } else if (cmd == "move") {
+    OpMove m;
+    m.segment = c.word("segment name");
+    const std::string kind = c.word("move kind (translate or rotate)");
+    if (kind == "translate") {
+      m.kind = OpMove::Kind::Translate;
+      m.translation_mm = c.point("translation (mm)");
+    } else if (kind == "rotate") {
+      const std::string rot = c.word("rotation (roll, pitch or yaw)");
+      if (rot == "roll") m.rotation = RotationKind::Roll;
+      else if (rot == "pitch") m.rotation = RotationKind::Pitch;
+      else if (rot == "yaw") m.rotation = RotationKind::Yaw;
+      else c.fail(std::string("unknown rotation '").append(rot).append("' (roll, pitch or yaw)"));
+      if (c.accept("center")) {
+        m.kind = OpMove::Kind::RotateLandmarks;
+        m.center = c.word("rotation centre landmark");
+        c.expect("target");
+        m.target = c.word("rotation target landmark");
+        if (m.target == m.center) c.fail("the rotation target must differ from the rotation centre");
+        c.expect("displace");
+        m.displacement_mm = c.number("displacement (mm)");
+        if (c.accept("along")) {
+          const std::string ax = c.word("displacement axis (x, y or z)");
+          if (ax == "x") m.along = Axis::X;
+          else if (ax == "y") m.along = Axis::Y;
+          else if (ax == "z") m.along = Axis::Z;
+          else c.fail(std::string("unknown axis '").append(ax).append("' (x, y or z)"));
+          if (*m.along == rotation_axis(m.rotation))
+            c.fail(std::string("a ").append(rotation_word(m.rotation)).append(" turns about ").append(axis_word(*m.along)).append(
+                ": it cannot displace its target along that axis"));
+        }
+      } else {
+        m.kind = OpMove::Kind::RotateAngle;
+        m.angle_deg = c.number("rotation angle (degrees)");
+        if (std::abs(m.angle_deg) > 180) c.fail("rotation angle must be within -180..180 degrees, got " + Cursor::fmt(m.angle_deg));
+        if (c.accept("about")) m.center = c.word("rotation centre landmark");
+        else if (c.accept("about-point")) m.center_ct_mm = c.point("rotation centre (mm)");
+        else c.fail("a rotation by an angle needs 'about <landmark>' or 'about-point <x y z>'");
+      }
+    } else {
+      c.fail(std::string("unknown move '").append(kind).append("' (translate or rotate)"));
+    }
+    out.op = m;
+  } else if (cmd == "plan-table") {
+    OpPlanTable t;
+    t.path = c.word("plan table file (.csv)");
+    if (c.accept("tolerance")) t.tolerance_mm = c.positive("tolerance (mm)");
+    out.op = t;
+  } else if (cmd == "collide") {
+    OpCollide k;
+    k.a = c.word("segment name");
+    k.b = c.word("second segment name");
+    if (k.a == k.b) c.fail("collide needs two different segments");
+    out.op = k;
   } else if (cmd == "import") {
     OpImport im;
     im.segment = c.word("segment name");
@@ -354,6 +408,30 @@ std::string to_text(const Op& op) {
     }
     std::string operator()(const OpLandmarksImport& o) const {
       return std::string("landmarks-import ").append(quote(o.path));
+    }
+    std::string operator()(const OpMove& o) const {
+      std::string s = std::string("move ").append(quote(o.segment));
+      switch (o.kind) {
+        case OpMove::Kind::Translate: return s.append(" translate ").append(pt(o.translation_mm));
+        case OpMove::Kind::RotateAngle:
+          s.append(" rotate ").append(rotation_word(o.rotation)).append(" ").append(num(o.angle_deg));
+          if (o.center_ct_mm) return s.append(" about-point ").append(pt(*o.center_ct_mm));
+          return s.append(" about ").append(quote(o.center));
+        case OpMove::Kind::RotateLandmarks:
+          s.append(" rotate ").append(rotation_word(o.rotation)).append(" center ").append(quote(o.center));
+          s.append(" target ").append(quote(o.target)).append(" displace ").append(num(o.displacement_mm));
+          if (o.along) s.append(" along ").append(axis_word(*o.along));
+          return s;
+      }
+      return s;
+    }
+    std::string operator()(const OpPlanTable& o) const {
+      std::string s = std::string("plan-table ").append(quote(o.path));
+      if (o.tolerance_mm) s.append(" tolerance ").append(num(*o.tolerance_mm));
+      return s;
+    }
+    std::string operator()(const OpCollide& o) const {
+      return std::string("collide ").append(quote(o.a)).append(" ").append(quote(o.b));
     }
     std::string operator()(const OpTemplate& o) const {
       std::string s = std::string("template ").append(template_word(o.kind));

@@ -4,7 +4,8 @@
 // user's actions in the same form, so undo/redo walk this list. The language is in
 // docs/plan-script.md.
 //
-// Coordinates are in the CT frame (patient LPS, mm). Lines are "<command> <arguments>", '#' starts
+// Coordinates are in the CT frame (patient LPS, mm), except the amounts of a `move`, which are in the
+// anatomical frame (relocation.h). Lines are "<command> <arguments>", '#' starts
 // a comment, blank lines are ignored.
 #include <Eigen/Core>
 #include <optional>
@@ -12,6 +13,8 @@
 #include <string>
 #include <variant>
 #include <vector>
+
+#include "planning/relocation.h"
 
 namespace og::plan {
 
@@ -80,11 +83,42 @@ struct OpColor { std::string segment; Eigen::Vector3d rgb{1, 1, 1}; };
 /// (read_landmarks); a relative path is taken from the script's folder, as for `load`.
 struct OpLandmarksImport { std::string path; };
 
+/// move <segment> ...: a rigid move of a named segment, in the anatomical frame (relocation.h:
+/// x patient left->right, y posterior->anterior, z inferior->superior; mm and degrees):
+///   move <segment> translate <dx> <dy> <dz>
+///   move <segment> rotate <roll|pitch|yaw> <angle deg> about <landmark>      (plain angle)
+///   move <segment> rotate <roll|pitch|yaw> <angle deg> about-point <x y z>   (centre in CT mm)
+///   move <segment> rotate <roll|pitch|yaw> center <R> target <T> displace <D mm> [along x|y|z]
+/// The last is the thesis's landmark-driven rotation (equations (1)-(5)): the segment turns about
+/// the roll/pitch/yaw axis through landmark R until landmark T has moved D mm along the displacement
+/// axis (default: z for roll and pitch, x for yaw), then translates so that T ends exactly there.
+/// Landmarks are taken at their current (already moved) positions. Moves come after every cut.
+struct OpMove {
+  enum class Kind { Translate, RotateAngle, RotateLandmarks } kind = Kind::Translate;
+  std::string segment;
+  Eigen::Vector3d translation_mm{0, 0, 0};   ///< Translate: anatomical frame
+  RotationKind rotation = RotationKind::Roll;
+  double angle_deg = 0;                      ///< RotateAngle
+  std::string center;                        ///< RotateAngle (landmark, or "" with center_ct_mm) and RotateLandmarks
+  std::optional<Eigen::Vector3d> center_ct_mm;  ///< RotateAngle about a point (CT frame)
+  std::string target;                        ///< RotateLandmarks
+  double displacement_mm = 0;                ///< RotateLandmarks: D
+  std::optional<Axis> along;                 ///< RotateLandmarks: displacement axis (default per rotation)
+};
+/// plan-table <csv> [tolerance <mm>]: the conventional plan's landmark movements (relocation.h's
+/// plan table); every move step is compared with it, deviations over the tolerance (default 0.5 mm,
+/// per component) flagged. A relative path is taken from the script's folder.
+struct OpPlanTable { std::string path; std::optional<double> tolerance_mm; };
+/// collide <segment> <segment>: check this pair for collision in the planned positions (pairs with a
+/// moved segment whose boxes overlap are checked anyway).
+struct OpCollide { std::string a, b; };
+
 /// The script word of a template kind ("lefort1", "mandible-separation", "sagittal-split-L", ...).
 const char* template_word(OpTemplate::Kind kind);
 
 using Op = std::variant<OpLoad, OpThreshold, OpLandmark, OpCutPlane, OpCutCurve, OpSplit, OpName, OpImport, OpJoin,
-                        OpTemplate, OpLandmarkRemove, OpLandmarkRename, OpColor, OpLandmarksImport>;
+                        OpTemplate, OpLandmarkRemove, OpLandmarkRename, OpColor, OpLandmarksImport, OpMove,
+                        OpPlanTable, OpCollide>;
 
 struct Operation {
   Op op;
