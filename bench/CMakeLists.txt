@@ -23,3 +23,33 @@ target_link_libraries(og_bench_frame PRIVATE og_app og_engine og_warnings benchm
 # CT resolution and at 0.5 mm isotropic.
 add_executable(og_bench_osteotomy bench_osteotomy.cpp)
 target_link_libraries(og_bench_osteotomy PRIVATE og_planning og_engine benchmark::benchmark og_warnings)
+
+# Collision of the maxilla against the skull (the sample plan replayed in-process), with the move in
+# every query: og::collide against an exact reference (CGAL's exact predicates on the same rounded
+# coordinates; the run fails on any difference), FCL and VTK's vtkCollisionDetectionFilter, each
+# when found. CGAL (GPL/LGPL) and FCL are used here only, never linked into orthoguide.
+add_executable(og_bench_collision bench_collision.cpp)
+target_link_libraries(og_bench_collision PRIVATE og_planning og_engine og_warnings benchmark::benchmark)
+target_compile_definitions(og_bench_collision PRIVATE
+  OG_COLLISION_PLAN="${PROJECT_SOURCE_DIR}/assets/plans/lefort1_sample.ogplan")
+find_package(CGAL QUIET)
+if(CGAL_FOUND)
+  message(STATUS "CGAL ${CGAL_VERSION} found: the collision benchmark checks og::collide against its exact predicates")
+  target_link_libraries(og_bench_collision PRIVATE CGAL::CGAL)
+  target_compile_definitions(og_bench_collision PRIVATE OG_HAVE_CGAL=1)
+endif()
+find_package(fcl QUIET)
+if(fcl_FOUND)
+  message(STATUS "FCL ${fcl_VERSION} found: the collision benchmark compares against it")
+  target_link_libraries(og_bench_collision PRIVATE fcl)
+  target_compile_definitions(og_bench_collision PRIVATE OG_HAVE_FCL=1)
+endif()
+if(VTK_FOUND AND TARGET VTK::FiltersModeling)
+  # VTK's headers do not compile as C++20: its part is a C++17 object library with a plain interface.
+  add_library(og_bench_collision_vtk OBJECT bench_collision_vtk.cpp)
+  set_target_properties(og_bench_collision_vtk PROPERTIES CXX_STANDARD 17)
+  target_link_libraries(og_bench_collision_vtk PRIVATE og_warnings VTK::FiltersModeling VTK::CommonTransforms)
+  target_link_libraries(og_bench_collision PRIVATE og_bench_collision_vtk VTK::FiltersModeling VTK::CommonTransforms)
+  target_compile_definitions(og_bench_collision PRIVATE OG_HAVE_VTK=1)
+  message(STATUS "VTK: the collision benchmark compares against vtkCollisionDetectionFilter")
+endif()

@@ -2,7 +2,7 @@
 # Installs the Debian 12 packages OrthoGuide needs to build, test and run.
 # Idempotent: packages already present are left alone. Run as root.
 #   tools/install-deps.sh          build + test dependencies
-#   tools/install-deps.sh --bench  also the reference libraries the benchmarks compare against (VTK)
+#   tools/install-deps.sh --bench  also the reference libraries the benchmarks compare against (VTK, FCL, CGAL)
 set -euo pipefail
 
 packages=(
@@ -21,7 +21,7 @@ packages=(
   xvfb x11-utils xdotool imagemagick
 )
 if [[ "${1:-}" == "--bench" ]]; then
-  packages+=(libvtk9-dev)
+  packages+=(libvtk9-dev libfcl-dev libcgal-dev)
 fi
 
 missing=()
