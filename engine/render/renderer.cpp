@@ -90,6 +90,10 @@ void main() {
   const float eps = 1e-4;
   if (p0.w < eps) p0 = mix(p0, p1, (eps - p0.w) / (p1.w - p0.w));
   if (p1.w < eps) p1 = mix(p1, p0, (eps - p1.w) / (p0.w - p1.w));
+  // Depth-tested lines mostly lie on surfaces (cut outlines, collision lines): pull them toward the
+  // eye by a small depth offset so that the surface under them does not hide half their pixels.
+  p0.z -= 2e-4 * p0.w;
+  p1.z -= 2e-4 * p1.w;
   vec2 s0 = p0.xy / p0.w * u_viewport_px, s1 = p1.xy / p1.w * u_viewport_px;
   vec2 d = s1 - s0;
   float len = length(d);
@@ -528,11 +532,15 @@ std::vector<ProjectedLabel> Renderer::render_3d(RenderTarget& target, const Scen
   auto draw_lines = [&](const DrawPolyline& l) {
     if (l.points_mm.size() < 2) return;
     std::vector<Eigen::Vector3f> seg;
-    const size_t n = l.points_mm.size(), segs = l.closed ? n : n - 1;
-    seg.reserve(2 * segs);
-    for (size_t i = 0; i < segs; ++i) {
-      seg.push_back(l.points_mm[i]);
-      seg.push_back(l.points_mm[(i + 1) % n]);
+    if (l.segments) {
+      seg.assign(l.points_mm.begin(), l.points_mm.begin() + long(l.points_mm.size() & ~size_t(1)));
+    } else {
+      const size_t n = l.points_mm.size(), segs = l.closed ? n : n - 1;
+      seg.reserve(2 * segs);
+      for (size_t i = 0; i < segs; ++i) {
+        seg.push_back(l.points_mm[i]);
+        seg.push_back(l.points_mm[(i + 1) % n]);
+      }
     }
     glBufferData(GL_ARRAY_BUFFER, GLsizeiptr(seg.size() * sizeof(Eigen::Vector3f)), seg.data(), GL_STREAM_DRAW);
     set_vec4(d.line_prog, "u_color", l.color);

@@ -76,6 +76,7 @@ struct DrawPolyline {
   float width_px = 2.0f;
   bool closed = false;
   bool on_top = false;  ///< drawn over everything (no depth test)
+  bool segments = false;  ///< points are taken in pairs, each pair one segment (closed ignored)
 };
 struct DrawPlane {
   Eigen::Vector3f center_mm;
