@@ -98,10 +98,26 @@ struct PlanState {
   float min_fragment_mm3 = 50.0f;
   bool merge_fragments = true;
   std::string script_path = "plan.ogplan";
+  std::string base_dir;               ///< the loaded script's folder: its relative paths start there
   std::map<std::string, std::string> landmark_rename_fields;  ///< typed new name, per landmark row
   std::string landmarks_path = "landmarks.mrk.json";        ///< landmark file to import or export (.mrk.json or .csv)
   std::array<float, 3> segment_color{1, 1, 1};               ///< the colour picker's value while it is edited
   int segment_color_for = -1;                                ///< the segment that value is for; -1 = follow the case
+  // Move panel (the selected segment; amounts in the anatomical frame: x patient left->right,
+  // y posterior->anterior, z inferior->superior).
+  std::array<float, 3> move_mm{0, 0, 0};   ///< typed translation
+  int rotation_kind = 0;                   ///< 0 roll, 1 pitch, 2 yaw
+  bool rotate_by_landmarks = true;         ///< centre + target + displacement (eq. 1-5), else an angle
+  float rotate_angle_deg = 0;
+  std::string rotate_center, rotate_target;  ///< landmark names
+  float rotate_displacement_mm = 0;
+  int rotate_along = -1;                   ///< displacement axis 0..2; -1 = the rotation's default
+  float nudge_step_mm = 1.0f;              ///< the +/- buttons' and Alt+arrow keys' step
+  size_t nudge_op = size_t(-1);            ///< the translate op the last nudge added (nudges add up into it)
+  std::string plan_table_path = "plan-table.csv";
+  float plan_tolerance_mm = 0.5f;
+  bool show_collision_lines = true;
+  bool scroll_to_move = false;             ///< scroll the side panel to the Move panel once
   std::string message;                ///< the last plan action's outcome or error
 };
 

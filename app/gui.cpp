@@ -3,6 +3,7 @@
 #include <imgui.h>
 #include <imgui_impl_opengl3.h>
 
+#include <algorithm>
 #include <chrono>
 #include <epoxy/gl.h>
 #include <stdexcept>
@@ -147,6 +148,16 @@ void snapshots(const std::vector<SnapshotOptions>& list) {
       ps.cut_normal[size_t(a)] = o.cut[size_t(3 + a)];
     }
     ps.cut_radius_mm = o.cut[6];
+    ps.selected_segment = -1;
+    std::fill(ps.segment_opacity.begin(), ps.segment_opacity.end(), 1.0f);
+    if (!o.select_segment.empty()) {
+      for (size_t i = 0; ps.result && i < ps.result->segments.size(); ++i)
+        if (ps.result->segments[i].name == o.select_segment) {
+          ps.selected_segment = int(i);
+          ps.segment_opacity[i] = std::clamp(o.selected_opacity, 0.1f, 1.0f);
+        }
+      if (ps.selected_segment < 0) throw std::runtime_error("the plan has no segment named '" + o.select_segment + "'");
+    }
     session.state().ui.scale = o.scale;
     session.state().mode = o.mode;
     session.state().ui.show_help = o.show_help;
@@ -155,6 +166,10 @@ void snapshots(const std::vector<SnapshotOptions>& list) {
     ui.frame(session, o.width, o.height);
     ui.frame(session, o.width, o.height);
     session.set_standard_view(o.view);
+    if (!o.select_segment.empty()) {
+      session.focus_selected();
+      ps.scroll_to_move = true;
+    }
     ui.frame(session, o.width, o.height);
     ui.frame(session, o.width, o.height);
     write_png(ui.capture(), o.out);

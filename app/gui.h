@@ -45,6 +45,8 @@ struct SnapshotOptions {
   std::string plan;                 ///< plan script replayed before the capture ("" = none)
   bool preview_cut = false;         ///< show the cutting plane typed in the Plan panel
   std::array<float, 7> cut{0, 0, 0, 0, 0, 1, 40};  ///< that plane: point xyz (mm), normal xyz, radius (mm)
+  std::string select_segment;       ///< plan segment selected in the Plan panel ("" = none)
+  float selected_opacity = 1.0f;    ///< that segment's opacity (to look into an interference)
   std::string out;                  ///< PNG path
 };
 

@@ -181,6 +181,21 @@ void Session::fit_view() {
   state_.view.camera.fit(renderer_.bounds(bone_gpu_), aspect);
 }
 
+void Session::focus_selected() {
+  const PlanState& p = state_.plan;
+  if (!p.result || p.selected_segment < 0 || size_t(p.selected_segment) >= segment_gpu_.size() ||
+      segment_gpu_[size_t(p.selected_segment)] < 0)
+    return;
+  const auto& seg = p.result->segments[size_t(p.selected_segment)];
+  Box3 b = renderer_.bounds(segment_gpu_[size_t(p.selected_segment)], seg.T_plan_init.matrix().cast<float>());
+  // Some room around it: what it meets is in view too.
+  const Eigen::Vector3f c = b.center(), h = 0.5f * (b.max_mm - b.min_mm) * 1.15f;
+  b.min_mm = c - h;
+  b.max_mm = c + h;
+  const float aspect = view3d_.width() > 1 ? float(view3d_.width()) / float(view3d_.height()) : 1.4f;
+  state_.view.camera.fit(b, aspect);
+}
+
 void Session::set_standard_view(StandardView v) {
   state_.view.camera.set_view(v);
   fit_view();

@@ -3,6 +3,7 @@
 // UI thread; jobs run on a worker and hand their results back through a run queue that the UI
 // thread drains at the start of each frame (no UI state is touched from another thread).
 #include <functional>
+#include <map>
 #include <mutex>
 #include <thread>
 #include <vector>
@@ -73,10 +74,18 @@ class Session {
   void plan_export_landmarks();  ///< writes the current result's landmarks to landmarks_path (not an operation)
   void plan_color_selected(const Eigen::Vector3f& rgb);  ///< OpColor for the selected segment
   void plan_select_segment(int step);  ///< selects the next (step 1) or previous (-1) segment
+  /// Moves the selected segment: `translate` from move_mm, or the rotation typed in the Move panel.
+  void plan_move_selected(bool translate);
+  /// Moves the selected segment by step along an anatomical axis (0 x, 1 y, 2 z); consecutive nudges
+  /// of one segment add up into one translate operation (one undo step).
+  void plan_nudge(int axis, float step_mm);
+  void plan_load_table();      ///< OpPlanTable of plan_table_path (made absolute) with plan_tolerance_mm
 
   /// Camera: a standard view fitted to the bone, or a fit keeping the direction.
   void set_standard_view(StandardView v);
   void fit_view();
+  /// Fits the view to the selected plan segment (in its planned position) and its surroundings.
+  void focus_selected();
   /// Frames built so far (the UI-responsiveness test counts them while a job runs).
   int frames() const { return state_.frame; }
 
@@ -99,6 +108,10 @@ class Session {
   gfx::MeshId bone_lod_gpu_ = -1;  // the surface simplified to ~20 %, drawn while the camera moves
   int bone_pick_ = -1;
   std::vector<gfx::MeshId> segment_gpu_;  // per plan result segment
+  std::vector<int> segment_pick_;          // picker object per plan result segment (-1: none)
+  // Uploads kept while the plan's segment surfaces stay the same (moves only change transforms).
+  std::map<const Mesh*, gfx::MeshId> segment_gpu_cache_;
+  std::map<const Mesh*, int> segment_pick_cache_;
   gfx::RenderTarget view3d_;
   std::array<gfx::RenderTarget, 3> slice_targets_;
   // What each target last showed: it is redrawn only when this changes (an idle cart should not
@@ -126,6 +139,9 @@ class Session {
   void draw_selected_segment(bool can_edit);
   void draw_import_section(bool can_edit);
   void draw_history_section(bool can_edit);
+  void draw_move_section(bool can_edit);       // ui_move.cpp
+  void draw_movement_table();                  // ui_move.cpp
+  void draw_collision_section();               // ui_move.cpp
   void draw_nhp_panel();
   void draw_navigate_panel();
   void draw_view3d(float x, float y, float w, float h);

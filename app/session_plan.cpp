@@ -312,6 +312,103 @@ void Session::plan_select_segment(int step) {
   p.segment_name_field = p.result->segments[size_t(p.selected_segment)].name;
 }
 
+void Session::plan_move_selected(bool translate) {
+  PlanState& p = state_.plan;
+  const plan::CaseSegment* s = selected(p);
+  if (!s) {
+    p.message = "Select the segment to move first (a row in Segments, or G).";
+    return;
+  }
+  plan::OpMove m;
+  m.segment = s->name;
+  if (translate) {
+    m.kind = plan::OpMove::Kind::Translate;
+    m.translation_mm = Eigen::Vector3f(p.move_mm.data()).cast<double>();
+    if (m.translation_mm.isZero()) {
+      p.message = "Type the translation (mm) first.";
+      return;
+    }
+  } else {
+    m.rotation = plan::RotationKind(std::clamp(p.rotation_kind, 0, 2));
+    if (p.rotate_by_landmarks) {
+      m.kind = plan::OpMove::Kind::RotateLandmarks;
+      m.center = p.rotate_center;
+      m.target = p.rotate_target;
+      m.displacement_mm = double(p.rotate_displacement_mm);
+      if (p.rotate_along >= 0) m.along = plan::Axis(p.rotate_along);
+      if (m.center.empty() || m.target.empty() || m.center == m.target) {
+        p.message = "Choose the rotation centre R and a different target T.";
+        return;
+      }
+      if (m.displacement_mm == 0) {
+        p.message = "Type the target's displacement D (mm) first.";
+        return;
+      }
+      if (m.along && *m.along == plan::rotation_axis(m.rotation)) {
+        p.message = std::string("A ").append(plan::rotation_word(m.rotation)).append(" cannot displace along its own axis.");
+        return;
+      }
+    } else {
+      m.kind = plan::OpMove::Kind::RotateAngle;
+      m.angle_deg = double(p.rotate_angle_deg);
+      m.center = p.rotate_center;
+      if (m.center.empty()) {
+        p.message = "Choose the rotation centre R first.";
+        return;
+      }
+      if (m.angle_deg == 0 || std::abs(m.angle_deg) > 180) {
+        p.message = "Type an angle between -180 and 180 degrees first.";
+        return;
+      }
+    }
+  }
+  p.nudge_op = size_t(-1);
+  plan_push(m);
+}
+
+void Session::plan_nudge(int axis, float step_mm) {
+  PlanState& p = state_.plan;
+  const plan::CaseSegment* s = selected(p);
+  if (!s) {
+    p.message = "Select the segment to move first (a row in Segments, or G).";
+    return;
+  }
+  Eigen::Vector3d t = Eigen::Vector3d::Zero();
+  t[std::clamp(axis, 0, 2)] = double(step_mm);
+  // The nudges of one segment in a row add up into the translate they started (one undo step).
+  if (p.nudge_op + 1 == p.applied && p.applied == p.ops.size()) {
+    if (auto* m = std::get_if<plan::OpMove>(&p.ops[p.nudge_op].op);
+        m && m->kind == plan::OpMove::Kind::Translate && m->segment == s->name) {
+      m->translation_mm += t;
+      for (int a = 0; a < 3; ++a) m->translation_mm[a] = std::round(m->translation_mm[a] * 1e6) / 1e6;
+      if (m->translation_mm.isZero()) {
+        p.ops.pop_back();
+        p.applied = p.ops.size();
+        p.nudge_op = size_t(-1);
+      }
+      replay_plan();
+      return;
+    }
+  }
+  plan::OpMove m;
+  m.segment = s->name;
+  m.translation_mm = t;
+  plan_push(m);
+  p.nudge_op = p.applied - 1;
+}
+
+void Session::plan_load_table() {
+  PlanState& p = state_.plan;
+  if (p.plan_table_path.empty()) {
+    p.message = "Type the plan table's file (CSV: landmark,dx,dy,dz) first.";
+    return;
+  }
+  plan::OpPlanTable t;
+  t.path = std::filesystem::absolute(p.plan_table_path).lexically_normal().string();
+  t.tolerance_mm = std::clamp(double(p.plan_tolerance_mm), 0.01, 10.0);
+  plan_push(t);
+}
+
 void Session::plan_push(plan::Op op) { plan_push_all({std::move(op)}); }
 
 void Session::plan_push_all(std::vector<plan::Op> ops) {
@@ -380,6 +477,8 @@ void Session::plan_load(const std::string& path) {
     auto ops = plan::parse_script(read_whole_file(path));
     state_.plan.ops = std::move(ops);
     state_.plan.applied = state_.plan.ops.size();
+    // Relative files in the script (plan tables, meshes, landmark files) are the script's neighbours.
+    state_.plan.base_dir = std::filesystem::absolute(path).parent_path().lexically_normal().string();
     state_.plan.message = "Loaded " + path;
     replay_plan();
   } catch (const std::exception& e) {
@@ -403,11 +502,15 @@ void Session::replay_plan() {
   const size_t applied = state_.plan.applied;
   std::vector<plan::Operation> ops(state_.plan.ops.begin(), state_.plan.ops.begin() + long(applied));
   const std::string path = state_.case_data.path;
-  start_job("Replaying the plan", [this, volume, ops, applied, path](Progress& progress) {
+  std::shared_ptr<const plan::CaseResult> previous = state_.plan.result;
+  const std::string base_dir = state_.plan.base_dir;
+  start_job("Replaying the plan", [this, volume, ops, applied, path, previous, base_dir](Progress& progress) {
     plan::ReplayOptions opt;
     opt.volume = volume;
     opt.volume_path = path;
     opt.progress = &progress;
+    opt.reuse = previous;  // moves and landmarks replay without redoing the cuts and surfaces
+    opt.base_dir = base_dir;
     try {
       auto r = std::make_shared<const plan::CaseResult>(plan::replay(ops, opt));
       post([this, r, applied] { apply_plan_result(r, applied); });
@@ -420,14 +523,46 @@ void Session::replay_plan() {
 
 void Session::apply_plan_result(std::shared_ptr<const plan::CaseResult> r, size_t applied) {
   if (applied != state_.plan.applied) return;  // a newer replay is on its way
-  for (gfx::MeshId id : segment_gpu_) renderer_.release(id);
-  segment_gpu_.clear();
   PlanState& p = state_.plan;
+  // The same segments as before (a move, a landmark): keep their visibility, opacity and uploads.
+  const bool same_segments = p.result && p.result->segments.size() == r->segments.size() &&
+                             std::equal(r->segments.begin(), r->segments.end(), p.result->segments.begin(),
+                                        [](const plan::CaseSegment& a, const plan::CaseSegment& b) { return a.mesh == b.mesh && a.name == b.name; });
+  std::map<const Mesh*, gfx::MeshId> gpu;
+  std::map<const Mesh*, int> pick;
+  segment_gpu_.clear();
+  segment_pick_.clear();
+  for (const auto& s : r->segments) {
+    const Mesh* m = s.mesh.get();
+    gfx::MeshId id = -1;
+    int pk = -1;
+    if (m) {
+      if (auto it = segment_gpu_cache_.find(m); it != segment_gpu_cache_.end()) id = it->second;
+      else id = renderer_.upload(*m);
+      if (auto it = segment_pick_cache_.find(m); it != segment_pick_cache_.end()) pk = it->second;
+      else pk = picker_.add_mesh(*m);
+      gpu[m] = id;
+      pick[m] = pk;
+      picker_.set_transform(pk, s.T_plan_init.matrix().cast<float>());
+      picker_.set_visible(pk, true);
+    }
+    segment_gpu_.push_back(id);
+    segment_pick_.push_back(pk);
+  }
+  for (const auto& [m, id] : segment_gpu_cache_)
+    if (!gpu.count(m)) renderer_.release(id);
+  for (const auto& [m, id] : segment_pick_cache_)
+    if (!pick.count(m)) picker_.remove(id);
+  segment_gpu_cache_ = std::move(gpu);
+  segment_pick_cache_ = std::move(pick);
   p.result = r;
-  p.segment_visible.assign(r->segments.size(), true);
-  p.segment_opacity.assign(r->segments.size(), 1.0f);
+  if (!same_segments) {
+    p.segment_visible.assign(r->segments.size(), true);
+    p.segment_opacity.assign(r->segments.size(), 1.0f);
+  }
+  // Picks go to the segments when there are any (the whole-bone surface is hidden then).
+  if (bone_pick_ >= 0) picker_.set_visible(bone_pick_, segment_pick_.empty() || std::all_of(segment_pick_.begin(), segment_pick_.end(), [](int k) { return k < 0; }));
   if (p.selected_segment >= int(r->segments.size())) p.selected_segment = -1;
-  for (const auto& s : r->segments) segment_gpu_.push_back(s.mesh ? renderer_.upload(*s.mesh) : -1);
   p.message = r->report.empty() ? "Plan replayed" : r->report.back();
 }
 

@@ -22,6 +22,7 @@ constexpr Shortcut kShortcuts[] = {
     {"T / B", "top / bottom view"},
     {"P", "posterior view"},
     {"Home or 0", "fit the skull in the view"},
+    {"V", "fit the view to the selected segment (where it is planned to be)"},
     {"+ / -", "zoom in / out"},
     {"arrows", "orbit; with Shift: pan"},
     {"W", "next slice window (bone, soft tissue, brain, wide)"},
@@ -36,6 +37,9 @@ constexpr Shortcut kShortcuts[] = {
     {"Enter / Backspace", "cut along the curve (view direction) / clear its points"},
     {"G / Shift G", "select the next / previous segment"},
     {"Shift [ / ]", "selected segment less / more opaque"},
+    {"Alt + arrows", "move the selected segment 1 mm: Left/Right along x (patient right), Up/Down along z"},
+    {"Alt + Page Up / Down", "move the selected segment 1 mm along y (anterior / posterior); with Shift: 0.5 mm"},
+    {"K", "show / hide the red collision lines"},
     {"Enter in a field", "name the selected segment, join it into the typed one, import the mesh or the landmark "
                          "file, rename the landmark, cut with the typed plane"},
     {"I", "import the mesh file typed in the Plan panel as a segment"},
@@ -82,7 +86,21 @@ void Session::handle_shortcuts() {
       s.level_hu = wl.level_hu;
     }
   }
+  if (io.KeyAlt) {
+    // Alt: the selected segment's nudges (anatomical axes; Shift for half steps).
+    const float step = shift ? 0.5f : 1.0f;
+    if (!state_.job.running()) {
+      if (pressed_repeat(keys::kRight)) plan_nudge(0, step);
+      if (pressed_repeat(keys::kLeft)) plan_nudge(0, -step);
+      if (pressed_repeat(keys::kPageUp)) plan_nudge(1, step);
+      if (pressed_repeat(keys::kPageDown)) plan_nudge(1, -step);
+      if (pressed_repeat(keys::kUp)) plan_nudge(2, step);
+      if (pressed_repeat(keys::kDown)) plan_nudge(2, -step);
+    }
+    return;
+  }
   if (pressed('C') && !shift) state_.plan.preview_cut = !state_.plan.preview_cut;
+  if (pressed('K')) state_.plan.show_collision_lines = !state_.plan.show_collision_lines;
   if (pressed_repeat(keys::kPageUp)) nudge_plane(1.0f, 0, 0, true);
   if (pressed_repeat(keys::kPageDown)) nudge_plane(-1.0f, 0, 0, true);
   plan_shortcuts(shift);
@@ -98,6 +116,7 @@ void Session::handle_shortcuts() {
   if (pressed('B')) set_standard_view(StandardView::Bottom);
   if (pressed('P')) set_standard_view(StandardView::Posterior);
   if (pressed(keys::kHome) || pressed('0')) fit_view();
+  if (pressed('V')) focus_selected();
   if (pressed_repeat(keys::kEqual) || pressed_repeat(keys::kKpAdd)) state_.view.camera.zoom(0.85f);
   if (pressed_repeat(keys::kMinus) || pressed_repeat(keys::kKpSubtract)) state_.view.camera.zoom(1.0f / 0.85f);
   const float step = 30.0f;

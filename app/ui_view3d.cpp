@@ -67,6 +67,7 @@ void add_tool_points(gfx::Scene3D& scene, const PlanState& plan) {
 void append_plan_key(std::string& key, const PlanState& plan) {
   auto put = [&key](const void* p, size_t n) { key.append(static_cast<const char*>(p), n); };
   key += std::to_string(reinterpret_cast<uintptr_t>(plan.result.get()));
+  key += plan.show_collision_lines ? 'L' : 'l';
   for (size_t i = 0; i < plan.segment_visible.size(); ++i) key += plan.segment_visible[i] ? '1' : '0';
   if (!plan.segment_opacity.empty()) put(plan.segment_opacity.data(), plan.segment_opacity.size() * sizeof(float));
   key += '|';
@@ -110,8 +111,25 @@ void Session::draw_view3d(float x, float y, float w, float h) {
       for (size_t i = 0; i < segment_gpu_.size(); ++i) {
         if (segment_gpu_[i] < 0 || !plan.segment_visible[i]) continue;
         const Eigen::Vector3f& c = plan.result->segments[i].color;
-        scene.meshes.push_back({segment_gpu_[i], Eigen::Matrix4f::Identity(),
+        scene.meshes.push_back({segment_gpu_[i], plan.result->segments[i].T_plan_init.matrix().cast<float>(),
                                 Eigen::Vector4f(c.x(), c.y(), c.z(), plan.segment_opacity[i] * state_.view.bone_opacity)});
+      }
+      // Where segments interfere in their planned positions: red lines on both surfaces (Figure 17).
+      if (plan.show_collision_lines) {
+        for (const auto& col : plan.result->collisions) {
+          const plan::CaseSegment* a = plan.result->find_segment(col.a);
+          if (!a || col.result.segments.empty()) continue;
+          gfx::DrawPolyline line;
+          line.segments = true;
+          line.color = Eigen::Vector4f(1.0f, 0.12f, 0.10f, 1.0f);
+          line.width_px = 2.5f * state_.ui.scale;
+          line.points_mm.reserve(2 * col.result.segments.size());
+          for (const auto& sg : col.result.segments) {
+            line.points_mm.push_back((a->T_plan_init * sg.p0_mm).cast<float>());
+            line.points_mm.push_back((a->T_plan_init * sg.p1_mm).cast<float>());
+          }
+          scene.polylines.push_back(std::move(line));
+        }
       }
     } else if (bone_mesh >= 0) {
       gfx::DrawMesh m;
@@ -164,10 +182,20 @@ void Session::draw_view3d(float x, float y, float w, float h) {
     if (hovered && io.MouseWheel != 0.0f) cam.zoom(std::pow(0.88f, io.MouseWheel));
     if (hovered && ImGui::IsMouseReleased(ImGuiMouseButton_Left) && io.MouseDragMaxDistanceSqr[0] < 16.0f && bone_pick_ >= 0) {
       const Ray ray = cam.screen_ray(io.MousePos.x - p0.x, io.MousePos.y - p0.y, size.x, size.y);
+      // Picks land on the segments (where they are planned to be) when there are any; hidden ones
+      // let the ray through.
+      for (size_t i = 0; i < segment_pick_.size() && i < plan.segment_visible.size(); ++i)
+        if (segment_pick_[i] >= 0) picker_.set_visible(segment_pick_[i], plan.segment_visible[i]);
       if (auto hit = picker_.pick(ray)) {
         state_.view.last_pick = hit;
-        set_cursor(hit->point_mm);
-        plan_click(hit->point_mm, true);
+        // Tools and slices work on the CT as scanned: a point on a moved segment goes back to
+        // where that bone is in the CT.
+        Eigen::Vector3f p_ct = hit->point_mm;
+        for (size_t i = 0; i < segment_pick_.size(); ++i)
+          if (segment_pick_[i] == hit->object && plan.result)
+            p_ct = (plan.result->segments[i].T_plan_init.inverse() * hit->point_mm.cast<double>()).cast<float>();
+        set_cursor(p_ct);
+        plan_click(p_ct, true);
       }
     }
 

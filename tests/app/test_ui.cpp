@@ -29,13 +29,17 @@ struct Golden {
   og::app::Mode mode;
   og::StandardView view;
   const char* name;
-  bool lefort = false;  ///< with the Le Fort I example plan replayed and a cut previewed
+  bool lefort = false;  ///< with the Le Fort I example plan replayed (moves and collision lines included)
+  bool preview = false;  ///< and a second cut previewed
+  const char* select = nullptr;  ///< a segment selected (its Move panel shown) and faded
+  float opacity = 1.0f;
 };
 const Golden kGoldens[] = {
     {og::app::Mode::Plan, og::StandardView::Frontal, "plan_frontal"},
     {og::app::Mode::Nhp, og::StandardView::LateralLeft, "nhp_lateral-left"},
     {og::app::Mode::Navigate, og::StandardView::Top, "navigate_top"},
-    {og::app::Mode::Plan, og::StandardView::LateralRight, "plan_lefort1_lateral-right", true},
+    {og::app::Mode::Plan, og::StandardView::LateralRight, "plan_lefort1_lateral-right", true, true},
+    {og::app::Mode::Plan, og::StandardView::Frontal, "plan_lefort1_moved_frontal", true, false, "maxilla", 0.4f},
 };
 
 }  // namespace
@@ -54,10 +58,14 @@ TEST(UiSnapshots, EveryModeMatchesItsGoldenImage) {
     o.width = 1280;
     o.height = 800;
     o.out = (out_dir / (std::string(g.name) + ".png")).string();
-    if (g.lefort) {
-      o.plan = std::string(OG_SOURCE_DIR) + "/assets/plans/lefort1_sample.ogplan";
+    if (g.lefort) o.plan = std::string(OG_SOURCE_DIR) + "/assets/plans/lefort1_sample.ogplan";
+    if (g.preview) {
       o.preview_cut = true;
       o.cut = {125, -175, 40, 0, 0.15f, 1, 45};  // a second, higher cut being considered
+    }
+    if (g.select) {
+      o.select_segment = g.select;
+      o.selected_opacity = g.opacity;
     }
     list.push_back(o);
   }
@@ -302,4 +310,90 @@ TEST(UiPlanTools, ATemplateButtonAddsItsCutsAsOrdinaryOperations) {
   session.plan_undo();
   settle();
   EXPECT_EQ(session.state().plan.applied, 5u) << "each cut undoes on its own";
+}
+
+TEST(UiPlanMoves, NudgesAddUpIntoOneTranslateTypedMovesAndRotationsArePlanOperations) {
+  const std::string sample = og::sample_case_path();
+  ASSERT_TRUE(fs::exists(sample)) << "run tools/fetch-sample.sh";
+  og::app::HeadlessUi ui;
+  og::app::Session session;
+  session.open_case(sample);
+  settle(ui, session);
+  session.plan_load(std::string(OG_SOURCE_DIR) + "/assets/plans/lefort1_sample.ogplan");
+  settle(ui, session);
+  og::app::PlanState& p = session.state().plan;
+  ASSERT_TRUE(p.result) << p.message;
+  int maxilla = -1;
+  for (size_t i = 0; i < p.result->segments.size(); ++i)
+    if (p.result->segments[i].name == "maxilla") maxilla = int(i);
+  ASSERT_GE(maxilla, 0);
+  auto u1 = [&] {
+    for (const auto& m : p.result->movements())
+      if (m.name == "U1") return m.delta_anat_mm;
+    return Eigen::Vector3d(NAN, NAN, NAN);
+  };
+  const Eigen::Vector3d u1_before = u1();
+  const auto mesh_before = p.result->segments[size_t(maxilla)].mesh;
+  ASSERT_FALSE(p.result->collisions.empty());
+
+  // Without a selection a nudge only says what to do.
+  p.selected_segment = -1;
+  const size_t n0 = p.ops.size();
+  session.plan_nudge(2, 1.0f);
+  EXPECT_EQ(p.ops.size(), n0);
+  EXPECT_NE(p.message.find("Select the segment"), std::string::npos);
+
+  // Two nudges up: one operation, +2 mm along z; the surfaces are not made again.
+  p.selected_segment = maxilla;
+  session.plan_nudge(2, 1.0f);
+  settle(ui, session);
+  session.plan_nudge(2, 1.0f);
+  settle(ui, session);
+  ASSERT_EQ(p.ops.size(), n0 + 1);
+  const auto* nudge = last_op<og::plan::OpMove>(p);
+  ASSERT_NE(nudge, nullptr);
+  EXPECT_EQ(nudge->segment, "maxilla");
+  EXPECT_EQ(nudge->translation_mm, Eigen::Vector3d(0, 0, 2));
+  EXPECT_NEAR(u1().z() - u1_before.z(), 2.0, 1e-9);
+  EXPECT_NEAR(u1().y() - u1_before.y(), 0.0, 1e-9);
+  EXPECT_EQ(p.result->segments[size_t(maxilla)].mesh, mesh_before);
+  // Nudged back to where it was: the operation goes away.
+  session.plan_nudge(2, -2.0f);
+  settle(ui, session);
+  EXPECT_EQ(p.ops.size(), n0);
+  EXPECT_NEAR(u1().z(), u1_before.z(), 1e-9);
+
+  // A typed translation and a landmark-driven roll, each one operation, undone one at a time.
+  p.move_mm = {0, 1.5f, 0};
+  session.plan_move_selected(true);
+  settle(ui, session);
+  EXPECT_NEAR(u1().y() - u1_before.y(), 1.5, 1e-6);
+  p.rotation_kind = 0;
+  p.rotate_by_landmarks = true;
+  p.rotate_center = "U6-L";
+  p.rotate_target = "U6-R";
+  p.rotate_displacement_mm = 1.0f;
+  session.plan_move_selected(false);
+  const auto* roll = last_op<og::plan::OpMove>(p);
+  ASSERT_NE(roll, nullptr);
+  EXPECT_EQ(roll->kind, og::plan::OpMove::Kind::RotateLandmarks);
+  settle(ui, session);
+  ASSERT_EQ(p.ops.size(), n0 + 2);
+  for (const auto& m : p.result->movements()) {
+    if (m.name == "U6-R") {
+      EXPECT_NEAR(m.delta_anat_mm.z(), 6.0, 1e-6);  // 3 + 2 (the plan) + 1
+    }
+  }
+  session.plan_undo();
+  settle(ui, session);
+  session.plan_undo();
+  settle(ui, session);
+  EXPECT_NEAR((u1() - u1_before).norm(), 0.0, 1e-9);
+
+  // A rotation without its landmarks says so and adds nothing.
+  p.rotate_target = "";
+  const size_t n1 = p.ops.size();
+  session.plan_move_selected(false);
+  EXPECT_EQ(p.ops.size(), n1);
+  EXPECT_NE(p.message.find("target"), std::string::npos);
 }
