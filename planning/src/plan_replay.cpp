@@ -823,16 +823,24 @@ void write_case(const CaseResult& r, const std::string& out_dir) {
   }
   rep += "\nLandmarks:\n";
   for (const auto& l : r.landmarks.list()) rep += "  " + l.name + " " + fmt3(l.p_ct_mm) + " on " + (l.segment.empty() ? "(no segment)" : l.segment) + "\n";
-  if (!r.initial_landmarks.list().empty() && !r.steps.empty()) {
-    rep += "\nLandmark movements (anatomical frame, mm: x patient right, y anterior, z superior):\n";
+  auto movement_table = [&rep](const std::vector<LandmarkMovement>& moves) {
     char b[200];
     std::snprintf(b, sizeof b, "  %-10s %-10s %8s %8s %8s %8s\n", "landmark", "segment", "dx", "dy", "dz", "3D");
     rep += b;
-    for (const auto& m : r.movements()) {
+    for (const auto& m : moves) {
       std::snprintf(b, sizeof b, "  %-10s %-10s %+8.2f %+8.2f %+8.2f %8.2f\n", m.name.c_str(), m.segment.c_str(), m.delta_anat_mm.x(),
                     m.delta_anat_mm.y(), m.delta_anat_mm.z(), m.distance_mm);
       rep += b;
     }
+  };
+  if (!r.initial_landmarks.list().empty() && !r.steps.empty()) {
+    rep += "\nLandmark movements from the initial positions (anatomical frame, mm: x patient right, y anterior, z superior)\n";
+    for (size_t i = 0; i < r.steps.size(); ++i) {
+      rep += "\nafter step " + std::to_string(i + 1) + ", " + r.steps[i].segment + ": " + r.steps[i].description + "\n";
+      movement_table(r.steps[i].movements);
+    }
+    rep += "\nfinal:\n";
+    movement_table(r.movements());
   }
   if (!r.plan_table.empty()) {
     char b[200];

@@ -12,6 +12,7 @@
 #include <string>
 
 #include "engine/mesh_io.h"
+#include "planning/plan_export.h"
 #include "engine/mesh_ops.h"
 #include "engine/paths.h"
 
@@ -182,6 +183,36 @@ TEST(CliPlan, TheLeFortIExamplePlanSeparatesTheMaxillaAndReplaysIdentically) {
   for (const char* n : {"skull", "maxilla", "ramus-L", "ramus-R"}) labels.insert(label_of[n]);
   EXPECT_EQ(labels.size(), 4u);
   EXPECT_TRUE(fs::exists(a + "/landmarks.mrk.json") && fs::exists(a + "/landmarks.csv") && fs::exists(a + "/report.txt"));
+
+  // The moves and their exports: the plan file navigation reads, planned meshes, the glTF scene,
+  // the movement table and the ITK transforms.
+  const og::plan::NavigationPlan nav = og::plan::read_navigation_plan(a + "/navigation-plan.json");
+  const auto* max_nav = nav.find_segment("maxilla");
+  ASSERT_NE(max_nav, nullptr);
+  EXPECT_FALSE(max_nav->T_plan_init.isApprox(Eigen::Isometry3d::Identity()));
+  const og::Mesh initial = og::read_stl(a + "/segments/maxilla.stl"), planned = og::read_stl(a + "/planned/maxilla.stl");
+  ASSERT_EQ(initial.vertex_count(), planned.vertex_count());
+  for (size_t i = 0; i < initial.vertex_count(); i += 997)
+    EXPECT_LT((max_nav->T_plan_init * initial.positions_mm[i].cast<double>() - planned.positions_mm[i].cast<double>()).norm(), 1e-3);
+  for (const char* f : {"/case.glb", "/transforms/maxilla.tfm", "/transforms/skull.tfm", "/landmark-movements.csv"})
+    EXPECT_TRUE(fs::exists(a + f)) << f;
+  std::ifstream na(a + "/navigation-plan.json"), nb(b + "/navigation-plan.json");
+  EXPECT_EQ(std::string((std::istreambuf_iterator<char>(na)), {}), std::string((std::istreambuf_iterator<char>(nb)), {}));
+  // U6-R: advanced 5, impacted 3 and raised 2 more by the cant correction (anatomical frame).
+  bool u6r = false;
+  for (const auto& m : j["movements"])
+    if (m["name"] == "U6-R") {
+      u6r = true;
+      EXPECT_NEAR(m["delta_anat_mm"][0].get<double>(), 0.0, 1e-6);
+      EXPECT_NEAR(m["delta_anat_mm"][1].get<double>(), 5.0, 1e-6);
+      EXPECT_NEAR(m["delta_anat_mm"][2].get<double>(), 5.0, 1e-6);
+    }
+  EXPECT_TRUE(u6r);
+  bool collision = false;
+  for (const auto& c : j["collisions"])
+    if (c["a"] == "maxilla" && c["b"] == "skull") collision = c["triangle_pairs"].get<size_t>() > 0;
+  EXPECT_TRUE(collision) << "the impacted maxilla must meet the skull at the Le Fort I cut";
+  for (const auto& d : j["deviations"]) EXPECT_FALSE(d["over_tolerance"].get<bool>()) << d["name"];
 }
 
 TEST(CliPlan, AScriptErrorNamesTheFileAndLine) {
