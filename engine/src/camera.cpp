@@ -98,6 +98,26 @@ Eigen::Matrix4f Camera::view() const {
   return v;
 }
 
+void Camera::set_pinhole(const PinholeIntrinsics& k, const Eigen::Matrix3d& R_cam_world,
+                         const Eigen::Vector3d& t_cam_world_mm) {
+  if (!(k.f_px > 0.0) || !std::isfinite(k.f_px) || k.width_px < 1 || k.height_px < 1 || !std::isfinite(k.cx_px) ||
+      !std::isfinite(k.cy_px))
+    throw ArgumentError("camera: pinhole needs f_px > 0 and a positive image size");
+  if (!R_cam_world.allFinite() || !t_cam_world_mm.allFinite() ||
+      (R_cam_world * R_cam_world.transpose() - Eigen::Matrix3d::Identity()).norm() > 1e-6 ||
+      R_cam_world.determinant() < 0)
+    throw ArgumentError("camera: pinhole pose must be a finite rotation and translation");
+  // OpenGL camera axes = vision axes with y and z negated: R_world_gl = R_cam_world^T diag(1, -1, -1).
+  Eigen::Matrix3d r_wg = R_cam_world.transpose();
+  r_wg.col(1) = -r_wg.col(1);
+  r_wg.col(2) = -r_wg.col(2);
+  rotation = Eigen::Quaternionf(Eigen::Quaterniond(r_wg).normalized().cast<float>());
+  const Eigen::Vector3d eye = -(R_cam_world.transpose() * t_cam_world_mm);
+  target_mm = (eye + double(distance_mm) * R_cam_world.row(2).transpose()).cast<float>();
+  orthographic = false;
+  pinhole = k;
+}
+
 Eigen::Matrix4f Camera::projection(float aspect, float scene_radius_mm) const {
   if (!(aspect > 0.0f) || !std::isfinite(aspect))
     throw ArgumentError("camera: aspect must be positive, got " + std::to_string(aspect));
@@ -107,6 +127,20 @@ Eigen::Matrix4f Camera::projection(float aspect, float scene_radius_mm) const {
   // The scene is taken as a sphere of radius r around the target; twice that is the depth margin.
   const float far_mm = d + 2.0f * r;
   Eigen::Matrix4f p = Eigen::Matrix4f::Zero();
+  if (pinhole) {
+    // x_ndc = 2 u / W - 1 with u = cx + f x / z (z = -z_gl); y_ndc = 1 - 2 v / H (rows go down).
+    const PinholeIntrinsics& k = *pinhole;
+    const double w = k.width_px, h = k.height_px;
+    const float near_mm = std::max({d - 2.0f * r, 0.1f, far_mm * 1e-4f});
+    p(0, 0) = float(2.0 * k.f_px / w);
+    p(0, 2) = float(1.0 - 2.0 * k.cx_px / w);
+    p(1, 1) = float(2.0 * k.f_px / h);
+    p(1, 2) = float(2.0 * k.cy_px / h - 1.0);
+    p(2, 2) = -(far_mm + near_mm) / (far_mm - near_mm);
+    p(2, 3) = -2.0f * far_mm * near_mm / (far_mm - near_mm);
+    p(3, 2) = -1.0f;
+    return p;
+  }
   if (orthographic) {
     // Near plane at the ray stand-off (or further back if the scene is larger); may lie behind the eye.
     const float near_mm = d - std::max({d, kOrthoStandoffMm, 2.0f * r});
@@ -157,7 +191,7 @@ void Camera::zoom(float factor) {
 }
 
 void Camera::set_view(StandardView v) {
-  const Eigen::Vector3f x = Eigen::Vector3f::UnitX(), y = Eigen::Vector3f::UnitY(), z = Eigen::Vector3f::UnitZ();
+  const Eigen::Vector3f x = view_frame.col(0), y = view_frame.col(1), z = view_frame.col(2);
   // (screen right, screen up) in the world frame; forward = up x right.
   switch (v) {
     case StandardView::Frontal:      rotation = rotation_from_axes(x, z); break;    // looks +y
@@ -197,6 +231,14 @@ Ray Camera::screen_ray(float x_px, float y_px, float width_px, float height_px) 
   const float t = tan_half_fov(fov_y_deg);
   const Eigen::Matrix3f r_wc = rotation.normalized().toRotationMatrix();
   Ray ray;
+  if (pinhole) {
+    const PinholeIntrinsics& k = *pinhole;
+    const double u = double(x_px) * k.width_px / width_px, v = double(y_px) * k.height_px / height_px;
+    const Eigen::Vector3f dir_c(float((u - k.cx_px) / k.f_px), -float((v - k.cy_px) / k.f_px), -1.0f);
+    ray.origin_mm = eye_mm();
+    ray.direction = (r_wc * dir_c).normalized();
+    return ray;
+  }
   if (orthographic) {
     const float half_h = distance_mm * t;
     const float standoff = std::max(distance_mm, kOrthoStandoffMm);
@@ -218,6 +260,14 @@ bool Camera::project(const Eigen::Vector3f& p_mm, float width_px, float height_p
   const Eigen::Matrix3f r_wc = rotation.normalized().toRotationMatrix();
   const Eigen::Vector3f p_c = r_wc.transpose() * (p_mm - eye_mm());  // camera frame, looks along -z
   float ndc_x, ndc_y;
+  if (pinhole) {
+    const PinholeIntrinsics& k = *pinhole;
+    const double depth = -double(p_c.z());
+    if (!(depth > 0.0)) return false;
+    const double u = k.cx_px + k.f_px * double(p_c.x()) / depth, v = k.cy_px - k.f_px * double(p_c.y()) / depth;
+    out_px = Eigen::Vector2f(float(u * width_px / k.width_px), float(v * height_px / k.height_px));
+    return out_px.allFinite();
+  }
   if (orthographic) {
     // Behind the stand-off plane where orthographic rays start.
     const float standoff = std::max(distance_mm, kOrthoStandoffMm);

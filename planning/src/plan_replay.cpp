@@ -182,6 +182,34 @@ struct Replayer {
         " planned landmark movements").append(b));
   }
 
+  void apply(const Operation&, const OpFrame& o) {
+    if (o.nhp) {
+      r.frame.T_anat_ct = Eigen::Isometry3d::Identity();
+      r.frame.T_anat_ct.linear() = o.R_anat_ct;
+      r.frame.source = "nhp";
+      const Eigen::Vector3d rpy = nhp_angles_deg(o.R_anat_ct);
+      char b[160];
+      std::snprintf(b, sizeof b, "frame nhp: roll %+.2f, pitch %+.2f, yaw %+.2f deg from the CT's axes", rpy.x(), rpy.y(), rpy.z());
+      r.report.push_back(b);
+    } else {
+      r.frame = ct_anatomical_frame();
+      r.report.push_back("frame ct: the CT's own axes");
+    }
+  }
+
+  // Roll, pitch, yaw (deg) of an NHP frame relative to the CT's own anatomical axes:
+  // R_anat_ct * R_ctanat^T = Rz(yaw) Rx(pitch) Ry(roll) (anatomical axes).
+  static Eigen::Vector3d nhp_angles_deg(const Eigen::Matrix3d& R_anat_ct) {
+    const Eigen::Matrix3d R = R_anat_ct * ct_anatomical_frame().T_anat_ct.linear().transpose();
+    // Rz(c) Rx(a) Ry(b): R(2,1) = sin a; R(2,0) = -cos a sin b, R(2,2) = cos a cos b;
+    // R(0,1) = -sin c cos a, R(1,1) = cos c cos a.
+    const double a = std::asin(std::clamp(R(2, 1), -1.0, 1.0));
+    const double b = std::atan2(-R(2, 0), R(2, 2));
+    const double c = std::atan2(-R(0, 1), R(1, 1));
+    const double k = 180.0 / 3.14159265358979323846;
+    return {b * k, a * k, c * k};
+  }
+
   void apply(const Operation& op, const OpCollide& o) {
     for (const std::string* n : {&o.a, &o.b})
       if (!find_segment(*n)) fail(op, std::string("no segment named '").append(*n).append("' to check for collision"));
@@ -635,7 +663,8 @@ namespace {
 bool shapes_segments(const Op& op) {
   return !(std::holds_alternative<OpLandmark>(op) || std::holds_alternative<OpLandmarkRemove>(op) ||
            std::holds_alternative<OpLandmarkRename>(op) || std::holds_alternative<OpLandmarksImport>(op) ||
-           std::holds_alternative<OpMove>(op) || std::holds_alternative<OpPlanTable>(op) || std::holds_alternative<OpCollide>(op));
+           std::holds_alternative<OpMove>(op) || std::holds_alternative<OpPlanTable>(op) || std::holds_alternative<OpCollide>(op) ||
+           std::holds_alternative<OpFrame>(op));
 }
 
 // The earlier replay's structure when `ops` begins with exactly its operations and shapes nothing
@@ -654,7 +683,7 @@ std::shared_ptr<const CaseResult> reusable(const std::vector<Operation>& ops, si
   // A move (or check) among the structure's operations saw the segments as they were then.
   for (size_t i = 0; i < structure_end; ++i)
     if (std::holds_alternative<OpMove>(ops[i].op) || std::holds_alternative<OpPlanTable>(ops[i].op) ||
-        std::holds_alternative<OpCollide>(ops[i].op))
+        std::holds_alternative<OpCollide>(ops[i].op) || std::holds_alternative<OpFrame>(ops[i].op))
       return nullptr;
   return st;
 }

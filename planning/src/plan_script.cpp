@@ -315,6 +315,20 @@ std::optional<Operation> parse_line(const std::string& line, int n) {
     t.path = c.word("plan table file (.csv)");
     if (c.accept("tolerance")) t.tolerance_mm = c.positive("tolerance (mm)");
     out.op = t;
+  } else if (cmd == "frame") {
+    OpFrame f;
+    const std::string kind = c.word("frame (nhp or ct)");
+    if (kind == "nhp") {
+      f.nhp = true;
+      for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) f.R_anat_ct(i, j) = c.number("rotation element");
+      const double err = (f.R_anat_ct.transpose() * f.R_anat_ct - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
+      if (err > 1e-6) c.fail("the NHP rotation is not orthonormal (|R^T R - I| = " + Cursor::fmt(err) + ")");
+      if (f.R_anat_ct.determinant() < 0) c.fail("the NHP rotation is a reflection (det -1)");
+    } else if (kind != "ct") {
+      c.fail(std::string("unknown frame '").append(kind).append("' (nhp or ct)"));
+    }
+    out.op = f;
   } else if (cmd == "collide") {
     OpCollide k;
     k.a = c.word("segment name");
@@ -428,6 +442,13 @@ std::string to_text(const Op& op) {
     std::string operator()(const OpPlanTable& o) const {
       std::string s = std::string("plan-table ").append(quote(o.path));
       if (o.tolerance_mm) s.append(" tolerance ").append(num(*o.tolerance_mm));
+      return s;
+    }
+    std::string operator()(const OpFrame& o) const {
+      if (!o.nhp) return "frame ct";
+      std::string s = "frame nhp";
+      for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) s.append(" ").append(num(o.R_anat_ct(i, j)));
       return s;
     }
     std::string operator()(const OpCollide& o) const {

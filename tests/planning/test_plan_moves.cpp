@@ -327,3 +327,40 @@ TEST(PlanMoves, SampleLeFortMovesMatchTheRequestedMovementsAndCollideWithTheSkul
   }
   EXPECT_GT(double(near_cut), 0.95 * double(skull->result.segments.size()));
 }
+
+TEST(PlanMoves, AnNhpFrameTurnsTheAxesMovesAreGivenIn) {
+  // NHP = the CT's anatomical axes turned by 10 degrees of yaw (about superior).
+  const double a = 10.0 * M_PI / 180.0;
+  Eigen::Matrix3d Rz;
+  Rz << std::cos(a), -std::sin(a), 0, std::sin(a), std::cos(a), 0, 0, 0, 1;
+  const Eigen::Matrix3d R_anat_ct = Rz * ct_anatomical_frame().T_anat_ct.linear();
+  std::string frame = "frame nhp";
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) frame.append(" ").append(std::to_string(R_anat_ct(i, j)));
+  EXPECT_EQ(error_of(frame), "");  // six decimals are orthonormal to 1e-6
+  EXPECT_NE(error_of("frame nhp 1 0 0 0 1 0 0 0 1.01").find("not orthonormal"), std::string::npos);
+  OpFrame f;
+  f.nhp = true;
+  f.R_anat_ct = R_anat_ct;
+  const std::string text = to_text(f);
+  ASSERT_EQ(parse_script(text).size(), 1u);
+  EXPECT_TRUE(std::get<OpFrame>(parse_script(text)[0].op).R_anat_ct.isApprox(R_anat_ct, 0));
+  EXPECT_NE(error_of("frame nhp -1 0 0 0 1 0 0 0 1").find("reflection"), std::string::npos);
+  EXPECT_NE(error_of("frame sideways").find("unknown frame"), std::string::npos);
+
+  ReplayOptions opt;
+  opt.volume = two_boxes();
+  opt.collisions = false;
+  const CaseResult r = replay(parse_script(std::string(kBoxes) + text + "\nmove right translate 0 2 0\n"), opt);
+  EXPECT_EQ(r.frame.source, "nhp");
+  EXPECT_NE(r.report[r.report.size() - 2].find("yaw +10.00"), std::string::npos) << r.report[r.report.size() - 2];
+  // 2 mm anterior in the NHP is R_anat_ct^T (0, 2, 0) in the CT.
+  const Eigen::Vector3d expected = R_anat_ct.transpose() * Eigen::Vector3d(0, 2, 0);
+  EXPECT_TRUE(r.find_segment("right")->T_plan_init.translation().isApprox(expected, 1e-12));
+  // The movement table is in the NHP axes: B moved 2 mm anterior there.
+  EXPECT_TRUE(movement(r.movements(), "B").delta_anat_mm.isApprox(Eigen::Vector3d(0, 2, 0), 1e-12));
+  // Back to the CT's axes.
+  const CaseResult back = replay(parse_script(std::string(kBoxes) + text + "\nframe ct\nmove right translate 0 2 0\n"), opt);
+  EXPECT_EQ(back.frame.source, "ct");
+  EXPECT_TRUE(back.find_segment("right")->T_plan_init.translation().isApprox(Eigen::Vector3d(0, -2, 0), 1e-12));
+}

@@ -6,6 +6,7 @@
 // The camera looks along its -z axis with +y up (OpenGL convention); NDC depth is [-1, 1].
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <optional>
 
 namespace og {
 
@@ -33,6 +34,15 @@ enum class StandardView { Frontal, Posterior, LateralLeft, LateralRight, Top, Bo
 bool parse_standard_view(const char* name, StandardView& out);
 const char* standard_view_name(StandardView v);
 
+/// Intrinsics of a pinhole camera with square pixels (computer-vision convention): a point at
+/// (x, y, z) in the vision camera frame (x right, y down, z forward, mm) lands on pixel
+/// (cx_px + f_px x / z, cy_px + f_px y / z) of a width_px x height_px image, origin top-left,
+/// pixel (0,0) covering [0,1) x [0,1).
+struct PinholeIntrinsics {
+  double f_px = 0, cx_px = 0, cy_px = 0;
+  int width_px = 0, height_px = 0;
+};
+
 class Camera {
  public:
   Eigen::Vector3f target_mm{0, 0, 0};   ///< orbit centre
@@ -40,6 +50,20 @@ class Camera {
   Eigen::Quaternionf rotation = Eigen::Quaternionf::Identity();  ///< R_world_camera
   float fov_y_deg = 30.0f;               ///< vertical field of view (perspective)
   bool orthographic = false;             ///< orthographic: the view height is the perspective one at the target
+  /// When set, projection(), project() and screen_ray() use these intrinsics (fov_y_deg and
+  /// orthographic are ignored) and map onto the intrinsics' image whatever the viewport's size.
+  std::optional<PinholeIntrinsics> pinhole;
+
+  /// Sets an explicit pinhole camera: intrinsics and the pose (R_cam_world, t_cam_world_mm) that
+  /// maps a world point p to the vision camera frame, p_cam = R p + t (x right, y down, z forward).
+  /// Keeps distance_mm (the target is placed that far along the optical axis). Throws
+  /// og::ArgumentError on non-positive sizes or focal length, or a non-rotation R.
+  void set_pinhole(const PinholeIntrinsics& intrinsics, const Eigen::Matrix3d& R_cam_world,
+                   const Eigen::Vector3d& t_cam_world_mm);
+  /// The axes the standard views are given in, as columns in the world frame (identity: the world
+  /// axes). A case in its natural head position sets the NHP axes here, so "frontal" faces the
+  /// patient as the photograph did.
+  Eigen::Matrix3f view_frame = Eigen::Matrix3f::Identity();
 
   Eigen::Vector3f eye_mm() const;
   Eigen::Vector3f forward() const;  ///< unit, world frame (camera -z)

@@ -113,12 +113,22 @@ struct OpPlanTable { std::string path; std::optional<double> tolerance_mm; };
 /// moved segment whose boxes overlap are checked anyway).
 struct OpCollide { std::string a, b; };
 
+/// frame nhp <r00 r01 r02 r10 r11 r12 r20 r21 r22> | frame ct: the anatomical frame later moves and
+/// the movement tables use. `nhp`: the rotation R_anat_ct (row-major) from the CT frame (LPS) to the
+/// natural head position's anatomical axes (x patient right, y anterior, z superior), as the NHP
+/// mode computes it from the photograph; it must be a rotation (orthonormal to 1e-6, det +1).
+/// `ct`: back to the CT's own axes (x_anat = -x_ct, y_anat = -y_ct, z_anat = z_ct).
+struct OpFrame {
+  bool nhp = false;
+  Eigen::Matrix3d R_anat_ct = Eigen::Matrix3d::Identity();
+};
+
 /// The script word of a template kind ("lefort1", "mandible-separation", "sagittal-split-L", ...).
 const char* template_word(OpTemplate::Kind kind);
 
 using Op = std::variant<OpLoad, OpThreshold, OpLandmark, OpCutPlane, OpCutCurve, OpSplit, OpName, OpImport, OpJoin,
                         OpTemplate, OpLandmarkRemove, OpLandmarkRename, OpColor, OpLandmarksImport, OpMove,
-                        OpPlanTable, OpCollide>;
+                        OpPlanTable, OpCollide, OpFrame>;
 
 struct Operation {
   Op op;
