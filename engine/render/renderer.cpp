@@ -56,10 +56,16 @@ in vec3 v_nrm;
 in vec3 v_pos;
 in vec4 v_color;
 out vec4 o_color;
+uniform float u_flash;
 void main() {
   vec3 n = normalize(v_nrm);
   if (!gl_FrontFacing) n = -n;
   vec3 v = normalize(-v_pos);
+  if (u_flash > 0.5) {
+    // One light at the eye (an on-camera flash): shading symmetric about the view direction.
+    o_color = vec4(v_color.rgb * (0.35 + 0.65 * max(dot(n, v), 0.0)), v_color.a);
+    return;
+  }
   vec3 l1 = normalize(vec3(-0.45, 0.55, 0.70));
   vec3 l2 = normalize(vec3(0.65, -0.15, 0.45));
   float diffuse = 0.62 * max(dot(n, l1), 0.0) + 0.28 * max(dot(n, l2), 0.0) + 0.18 * max(dot(n, v), 0.0);
@@ -432,6 +438,7 @@ std::vector<ProjectedLabel> Renderer::render_3d(RenderTarget& target, const Scen
   set_mat4(d.mesh_prog, "u_view", V);
   set_mat4(d.mesh_prog, "u_proj", P);
   glUniform1i(glGetUniformLocation(d.mesh_prog, "u_instanced"), 0);
+  glUniform1f(glGetUniformLocation(d.mesh_prog, "u_flash"), scene.flash ? 1.0f : 0.0f);
   auto draw_mesh = [&](const DrawMesh& m) {
     const GpuMesh& g = d.meshes.at(m.mesh);
     set_mat4(d.mesh_prog, "u_model", m.T_world_object);

@@ -102,6 +102,9 @@ struct Scene3D {
   std::vector<DrawPlane> planes;
   std::vector<Label3D> labels;
   Eigen::Vector4f background{0.11f, 0.12f, 0.14f, 1.0f};
+  /// Light as from an on-camera flash (one light at the eye, shading symmetric about the view
+  /// direction) instead of the two camera-fixed lights: for simulated photographs.
+  bool flash = false;
 };
 
 /// Frame statistics of the last render_3d call.

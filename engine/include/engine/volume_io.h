@@ -14,6 +14,12 @@ Volume read_inv3(const std::string& path);
 /// from NIfTI's RAS to LPS. Scaling (scl_slope/scl_inter) is applied; values must fit int16.
 Volume read_nifti(const std::string& path);
 
+/// Writes a NIfTI-1 single file (`.nii`, or gzip-compressed when the path ends in `.nii.gz`), int16
+/// voxels, scl_slope 1: the LPS geometry is converted back to RAS and stored as both sform and qform
+/// (codes 1, scanner; a determinant -1 direction sets qfac = pixdim[0] = -1). Written atomically
+/// (temp file, fsync, rename). Throws og::ArgumentError on an invalid volume, og::IoError on I/O.
+void write_nifti(const Volume& volume, const std::string& path);
+
 /// One DICOM series found in a folder (or the series of a single file).
 struct DicomSeriesInfo {
   std::string series_uid;
