@@ -44,3 +44,15 @@ target_link_libraries(og_planning_tests PRIVATE og_planning og_engine og_warning
   nlohmann_json::nlohmann_json)
 target_compile_definitions(og_planning_tests PRIVATE OG_TEST_DATA_DIR="${OG_TEST_DATA_DIR}" OG_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 gtest_discover_tests(og_planning_tests DISCOVERY_TIMEOUT 60)
+
+# Natural head position: camera, markers, POSIT, frames, statistics (OpenCV as the reference).
+file(GLOB OG_NHP_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/nhp/*.cpp)
+if(OG_NHP_TEST_SOURCES)
+  find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc calib3d)
+  add_executable(og_nhp_tests ${OG_NHP_TEST_SOURCES})
+  target_include_directories(og_nhp_tests SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+  target_link_libraries(og_nhp_tests PRIVATE og_nhp og_engine og_warnings GTest::gtest_main ${OpenCV_LIBS}
+    nlohmann_json::nlohmann_json)
+  target_compile_definitions(og_nhp_tests PRIVATE OG_TEST_DATA_DIR="${OG_TEST_DATA_DIR}" OG_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  gtest_discover_tests(og_nhp_tests DISCOVERY_TIMEOUT 60)
+endif()
