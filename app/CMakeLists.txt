@@ -1,9 +1,9 @@
 # app: the orthoguide executable: CLI subcommands and the GUI. Owns no algorithm.
 # og_app: the window's state, modes and panels (one file each), shared by the executable and the UI tests.
-add_library(og_app STATIC session.cpp session_plan.cpp gui.cpp ui_theme.cpp ui_frame.cpp ui_panels.cpp ui_view3d.cpp ui_slices.cpp ui_move.cpp)
+add_library(og_app STATIC session.cpp session_plan.cpp gui.cpp ui_theme.cpp ui_frame.cpp ui_panels.cpp ui_view3d.cpp ui_slices.cpp ui_move.cpp ui_nhp.cpp session_nhp.cpp)
 target_include_directories(og_app PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(og_app PUBLIC og_render og_planning og_imgui PRIVATE og_warnings PkgConfig::EPOXY)
+target_link_libraries(og_app PUBLIC og_render og_planning og_nhp og_imgui PRIVATE og_warnings PkgConfig::EPOXY)
 
-add_executable(orthoguide main.cpp cli.cpp)
-target_link_libraries(orthoguide PRIVATE og_app og_planning og_engine og_warnings nlohmann_json::nlohmann_json)
+add_executable(orthoguide main.cpp cli.cpp cli_nhp.cpp)
+target_link_libraries(orthoguide PRIVATE og_app og_nhp og_planning og_engine og_warnings nlohmann_json::nlohmann_json)
 target_compile_definitions(orthoguide PRIVATE OG_VERSION="${PROJECT_VERSION}")

@@ -17,6 +17,7 @@
 #include "engine/volume.h"
 #include "planning/plan_replay.h"
 #include "planning/plan_script.h"
+#include "nhp/solve.h"
 
 namespace og::app {
 
@@ -121,6 +122,23 @@ struct PlanState {
   std::string message;                ///< the last plan action's outcome or error
 };
 
+/// NHP mode: the photograph, its markers and the CT's, the solution, and the editing fields.
+struct NhpState {
+  std::string photo_path;                       ///< typed in the panel
+  std::shared_ptr<const Image> photo;           ///< the loaded photograph (null until loaded)
+  std::string photo_loaded;                     ///< its path
+  float focal_mm = 105.0f, sensor_mm = 23.6f;   ///< lens (eq. 11); the thesis's camera by default
+  float f_px = 0.0f;                            ///< typed focal length in pixels (0 = from the lens)
+  std::vector<nhp::PhotoMarker> photo_markers;  ///< detected, then edited by the user
+  std::vector<nhp::CtMarker> ct_markers;        ///< detected in the CT
+  std::optional<nhp::NhpSolution> solution;     ///< the last solve
+  int selected_marker = -1;                     ///< photo marker selected in the photo view
+  enum class Tool { None, Add, Move } tool = Tool::None;  ///< what the next click on the photo does
+  bool view_photo = true;                       ///< the centre shows the photograph (else the skull)
+  bool show_after = true;                       ///< skull view: in NHP axes (after) or the CT's (before)
+  std::string message;
+};
+
 struct AppState {
   Mode mode = Mode::Plan;
   CaseData case_data;
@@ -128,6 +146,7 @@ struct AppState {
   UiSettings ui;
   JobStatus job;
   PlanState plan;
+  NhpState nhp;
   std::string status_message;
   int frame = 0;
   bool quit_requested = false;

@@ -12,6 +12,7 @@
 #include <thread>
 
 #include "cli.h"
+#include "cli_nhp.h"
 #include "engine/error.h"
 #include "engine/file_io.h"
 #include "engine/isosurface.h"
@@ -44,6 +45,9 @@ usage:
   orthoguide surface <volume> --out FILE [--iso HU|bone|skin] [--simplify RATIO] [--largest]
                      [--smooth N] [--no-pad] [--threads N] [--series UID] [--json]
   orthoguide plan run <script.ogplan> --out DIR [--volume V] [--no-surfaces] [--json]
+  orthoguide nhp solve --photo P --volume V [--focal-mm F --sensor-mm W | --f-px F] [--json]
+  orthoguide nhp simulate [--volume V] [--markers N] [--pose roll,pitch,yaw] [--seed S] --out DIR
+  orthoguide nhp evaluate --dir DIR [--volume V] [--out DIR]
   orthoguide help
 
 <volume> is a DICOM folder or file, an InVesalius project (.inv3) or NIfTI (.nii, .nii.gz).
@@ -359,6 +363,7 @@ int main(int argc, char** argv) {
   try {
     if (cmd.empty()) return cmd_open(og::sample_case_path());
     if (cmd == "snapshot") return cmd_snapshot(argc, argv);
+    if (cmd == "nhp") return og::app::cmd_nhp(argc, argv);
     if (cmd == "sample-job") return cmd_sample_job();
     if (cmd == "help" || cmd == "--help" || cmd == "-h") {
       std::cout << kUsage;

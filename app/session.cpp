@@ -220,7 +220,10 @@ void Session::frame() {
   handle_shortcuts();
   draw_top_bar(0, 0, W, top_h);
   draw_side_panel(0, top_h, side_w, H - top_h - status_h);
-  draw_view3d(side_w, top_h, W - side_w - slice_w, H - top_h - status_h);
+  if (state_.mode == Mode::Nhp && state_.nhp.photo && state_.nhp.view_photo)
+    draw_photo_view(side_w, top_h, W - side_w - slice_w, H - top_h - status_h);
+  else
+    draw_view3d(side_w, top_h, W - side_w - slice_w, H - top_h - status_h);
   if (slice_w > 0) draw_slices(W - slice_w, top_h, slice_w, H - top_h - status_h);
   draw_status_bar(0, H - status_h, W, status_h);
   if (state_.job.running()) draw_job_overlay(side_w, top_h, W - side_w - slice_w, H - top_h - status_h);

@@ -81,6 +81,16 @@ class Session {
   void plan_nudge(int axis, float step_mm);
   void plan_load_table();      ///< OpPlanTable of plan_table_path (made absolute) with plan_tolerance_mm
 
+  /// NHP mode (session_nhp.cpp): load the photograph, detect both marker sets, solve, apply the
+  /// NHP frame to the case (a `frame nhp` plan operation), edit photo markers.
+  void nhp_load_photo(const std::string& path);
+  void nhp_detect();
+  void nhp_solve();
+  void nhp_apply();
+  void nhp_photo_click(const Eigen::Vector2d& p_px);   ///< the active tool: add or move a marker, else select
+  void nhp_delete_selected();
+  nhp::CameraModel nhp_camera() const;                  ///< from the panel's fields and the photo
+
   /// Camera: a standard view fitted to the bone, or a fit keeping the direction.
   void set_standard_view(StandardView v);
   void fit_view();
@@ -142,6 +152,9 @@ class Session {
   void draw_move_section(bool can_edit);       // ui_move.cpp
   void draw_movement_table();                  // ui_move.cpp
   void draw_collision_section();               // ui_move.cpp
+  void draw_photo_view(float x, float y, float w, float h);  // ui_nhp.cpp
+  gfx::Texture2D photo_texture_;
+  const Image* photo_uploaded_ = nullptr;
   void draw_nhp_panel();
   void draw_navigate_panel();
   void draw_view3d(float x, float y, float w, float h);

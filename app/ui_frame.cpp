@@ -40,6 +40,7 @@ constexpr Shortcut kShortcuts[] = {
     {"Alt + arrows", "move the selected segment 1 mm: Left/Right along x (patient right), Up/Down along z"},
     {"Alt + Page Up / Down", "move the selected segment 1 mm along y (anterior / posterior); with Shift: 0.5 mm"},
     {"K", "show / hide the red collision lines"},
+    {"D / Enter / Delete", "NHP mode: detect the markers / solve / delete the selected photo marker"},
     {"Enter in a field", "name the selected segment, join it into the typed one, import the mesh or the landmark "
                          "file, rename the landmark, cut with the typed plane"},
     {"I", "import the mesh file typed in the Plan panel as a segment"},
@@ -103,7 +104,14 @@ void Session::handle_shortcuts() {
   if (pressed('K')) state_.plan.show_collision_lines = !state_.plan.show_collision_lines;
   if (pressed_repeat(keys::kPageUp)) nudge_plane(1.0f, 0, 0, true);
   if (pressed_repeat(keys::kPageDown)) nudge_plane(-1.0f, 0, 0, true);
-  plan_shortcuts(shift);
+  if (state_.mode == Mode::Nhp) {
+    // NHP mode: detect, solve, delete the selected photo marker.
+    if (pressed('D') && !state_.job.running()) nhp_detect();
+    if ((pressed(keys::kEnter) || pressed(keys::kKpEnter)) && !state_.job.running()) nhp_solve();
+    if (pressed(keys::kDelete)) nhp_delete_selected();
+  } else {
+    plan_shortcuts(shift);
+  }
   if (pressed('E') && state_.case_data.volume && !state_.job.running()) extract_surface(state_.ui.iso_field_hu);
   float& opacity = shift && selected_opacity() ? *selected_opacity() : state_.view.bone_opacity;
   if (pressed_repeat(keys::kLeftBracket)) opacity = std::max(0.1f, opacity - 0.1f);
@@ -204,7 +212,10 @@ void Session::draw_status_bar(float x, float y, float w, float h) {
     ImGui::SameLine(0, 30 * state_.ui.scale);
     ImGui::TextUnformatted("Units: mm");
     ImGui::SameLine(0, 30 * state_.ui.scale);
-    ImGui::TextUnformatted("Frame: CT (patient LPS)");
+    if (state_.plan.result && state_.plan.result->frame.source == "nhp")
+      ImGui::TextUnformatted("Frame: CT (patient LPS); moves in NHP axes");
+    else
+      ImGui::TextUnformatted("Frame: CT (patient LPS)");
     ImGui::SameLine(0, 30 * state_.ui.scale);
     ImGui::TextDisabled("Tracker: not available in this build");
     if (!c.error.empty()) {

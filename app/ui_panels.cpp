@@ -428,19 +428,6 @@ void Session::draw_history_section(bool can_edit) {
   if (!p.message.empty()) ImGui::TextWrapped("%s", p.message.c_str());
 }
 
-void Session::draw_nhp_panel() {
-  section("Natural head position");
-  ImGui::TextWrapped(
-      "Reorients the CT to the patient's natural head position from one photograph with markers (POSIT).");
-  ImGui::Spacing();
-  ImGui::TextDisabled("Photograph: none loaded");
-  ImGui::TextDisabled("NHP frame: not set (the CT frame is used)");
-  ImGui::Spacing();
-  ImGui::TextWrapped("Photograph import, marker detection and the pose solver are not part of this build yet.");
-  section("Camera");
-  ImGui::TextDisabled("Focal length, sensor width: not set");
-}
-
 void Session::draw_navigate_panel() {
   section("Navigation");
   ImGui::TextWrapped("Tracks the maxilla with an optical tracker and shows each landmark's distance to its plan.");

@@ -1,0 +1,223 @@
+// orthoguide nhp ...: the natural head position from the command line (solve; simulate and
+// evaluate when their parts are built). Owns no algorithm: parses, calls og_nhp, prints.
+#include "cli_nhp.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <optional>
+#include <filesystem>
+#include <iostream>
+#include <nlohmann/json.hpp>
+
+#include "cli.h"
+#include "engine/error.h"
+#include "engine/paths.h"
+#include "engine/volume.h"
+#include "nhp/evaluation.h"
+#include "nhp/simulate.h"
+#include "nhp/solve.h"
+#include "engine/file_io.h"
+#include "engine/volume_io.h"
+
+namespace og::app {
+namespace {
+
+using og::cli::UsageError;
+
+nlohmann::json angles_json(const og::nhp::HeadAngles& a) {
+  return {{"roll_deg", a.roll_deg}, {"pitch_deg", a.pitch_deg}, {"yaw_deg", a.yaw_deg}};
+}
+
+int cmd_nhp_solve(int argc, char** argv) {
+  const auto a = og::cli::parse(argc, argv, 3, {"json"}, {"photo", "volume", "focal-mm", "sensor-mm", "f-px"});
+  if (!a.positional.empty()) throw UsageError("unexpected argument '" + a.positional[0] + "'");
+  const auto photo_path = a.value("photo"), volume_path = a.value("volume");
+  if (!photo_path) throw UsageError("needs --photo P (the photograph with the markers)");
+  if (!volume_path) throw UsageError("needs --volume V (the CT with the same markers)");
+  const auto f_px = a.number("f-px", 1, 1e7), focal = a.number("focal-mm", 1, 2000), sensor = a.number("sensor-mm", 1, 200);
+  if (f_px && (focal || sensor)) throw UsageError("give either --f-px or --focal-mm with --sensor-mm, not both");
+  const og::Image photo = og::nhp::read_photo(*photo_path);
+  const og::Volume ct = og::read_volume(*volume_path);
+  og::nhp::NhpSolution s;
+  try {
+    const og::nhp::CameraModel cam = og::nhp::camera_for_photo(*photo_path, photo.width, photo.height, f_px, focal, sensor);
+    s = og::nhp::solve_nhp(photo, ct, cam, {});
+  } catch (const og::ArgumentError& e) {
+    throw og::IoError(*photo_path, e.what());
+  }
+  if (a.flag("json")) {
+    nlohmann::json j;
+    j["photo_markers"] = s.photo_markers.size();
+    j["ct_markers"] = s.ct_markers.size();
+    j["pairs"] = nlohmann::json::array();
+    for (size_t i = 0; i < s.correspondence.pairs.size(); ++i)
+      j["pairs"].push_back({{"ct", s.correspondence.pairs[i].ct}, {"photo", s.correspondence.pairs[i].photo},
+                            {"residual_px", s.refined.residuals_px[i]}});
+    j["ambiguous"] = s.correspondence.ambiguous;
+    j["posit"] = angles_json(s.posit_angles);
+    j["posit"]["iterations"] = s.posit.iterations;
+    j["posit"]["rms_px"] = s.posit_rms_px;
+    j["refined"] = angles_json(s.angles);
+    j["refined"]["rms_px"] = s.refined.rms_px;
+    j["refined"]["sd_deg"] = {s.refined.sd_roll_pitch_yaw_deg.x(), s.refined.sd_roll_pitch_yaw_deg.y(),
+                              s.refined.sd_roll_pitch_yaw_deg.z()};
+    j["R_nhp_ct"] = nlohmann::json::array();
+    for (int r = 0; r < 3; ++r) j["R_nhp_ct"].push_back({s.R_nhp_ct(r, 0), s.R_nhp_ct(r, 1), s.R_nhp_ct(r, 2)});
+    j["message"] = s.message;
+    std::cout << j.dump(2) << "\n";
+    return 0;
+  }
+  auto line = [](const char* what, const og::nhp::HeadAngles& h) {
+    char b[160];
+    std::snprintf(b, sizeof b, "%-9s roll %+7.3f  pitch %+7.3f  yaw %+7.3f deg", what, h.roll_deg, h.pitch_deg, h.yaw_deg);
+    return std::string(b);
+  };
+  std::cout << "markers: " << s.photo_markers.size() << " in the photo, " << s.ct_markers.size() << " in the CT, "
+            << s.correspondence.pairs.size() << " paired" << (s.correspondence.ambiguous ? " (AMBIGUOUS)" : "") << "\n";
+  std::cout << line("POSIT", s.posit_angles) << "   (" << s.posit.iterations << " iterations)\n";
+  std::cout << line("refined", s.angles) << "\n";
+  char b[200];
+  std::snprintf(b, sizeof b, "SD        roll %7.3f  pitch %7.3f  yaw %7.3f deg;  reprojection RMS %.2f px (POSIT %.2f px)\n",
+                s.refined.sd_roll_pitch_yaw_deg.x(), s.refined.sd_roll_pitch_yaw_deg.y(), s.refined.sd_roll_pitch_yaw_deg.z(),
+                s.refined.rms_px, s.posit_rms_px);
+  std::cout << b;
+  for (size_t i = 0; i < s.correspondence.pairs.size(); ++i) {
+    const auto& p = s.correspondence.pairs[i];
+    std::snprintf(b, sizeof b, "  CT marker %2d <-> photo marker %2d: residual %.2f px\n", p.ct, p.photo, s.refined.residuals_px[i]);
+    std::cout << b;
+  }
+  std::cout << s.message << "\n";
+  return 0;
+}
+
+// "r,p,y" in degrees.
+og::nhp::HeadPose parse_pose(const std::string& text) {
+  og::nhp::HeadPose p;
+  double v[3];
+  char tail = 0;
+  if (std::sscanf(text.c_str(), "%lf,%lf,%lf%c", &v[0], &v[1], &v[2], &tail) != 3 || !std::isfinite(v[0]) || !std::isfinite(v[1]) ||
+      !std::isfinite(v[2]) || std::abs(v[0]) > 45 || std::abs(v[1]) > 45 || std::abs(v[2]) > 45)
+    throw UsageError("--pose must be roll,pitch,yaw in degrees, each within -45..45, got '" + text + "'");
+  p.roll_deg = v[0];
+  p.pitch_deg = v[1];
+  p.yaw_deg = v[2];
+  return p;
+}
+
+int cmd_nhp_simulate(int argc, char** argv) {
+  const auto a = og::cli::parse(argc, argv, 3, {}, {"volume", "markers", "pose", "out", "seed", "distance-mm", "noise", "diameter-mm"});
+  if (!a.positional.empty()) throw UsageError("unexpected argument '" + a.positional[0] + "'");
+  const auto out = a.value("out");
+  if (!out || out->empty()) throw UsageError("needs --out DIR");
+  og::nhp::SimulationOptions o;
+  if (auto m = a.number("markers", 4, 64)) {
+    if (*m != std::floor(*m)) throw UsageError("--markers needs a whole number");
+    o.markers.count = int(*m);
+  }
+  if (auto sd = a.number("seed", 0, 4294967295.0)) o.markers.seed = uint32_t(*sd);
+  // 4 mm by default: a 3 mm sphere spans two 1.5 mm slices of the sample CT, too few voxels to
+  // place its centre to a tenth of a millimetre.
+  o.markers.diameter_mm = a.number("diameter-mm", 1, 20).value_or(4.0);
+  if (auto d = a.number("distance-mm", 300, 5000)) o.distance_mm = *d;
+  if (auto nz = a.number("noise", 0, 50)) o.noise_sigma = *nz;
+  if (auto p = a.value("pose")) o.pose = parse_pose(*p);
+  const std::string volume_path = a.value("volume").value_or(og::sample_case_path());
+  const og::Volume ct = og::read_volume(volume_path);
+  const og::nhp::SimulationResult r = og::nhp::simulate_photo(ct, o);
+  og::nhp::write_simulation(*out, ct, o, r);
+  size_t visible = 0;
+  for (bool v : r.visible) visible += v ? 1 : 0;
+  std::printf("simulated: %s  (pose roll %+.2f pitch %+.2f yaw %+.2f deg, %zu markers, %zu visible, f %.2f px, %d x %d px, "
+              "render %.2f s)\n",
+              out->c_str(), o.pose.roll_deg, o.pose.pitch_deg, o.pose.yaw_deg, r.markers_ct_mm.size(), visible, o.camera.f_px,
+              o.camera.width_px, o.camera.height_px, r.render_seconds);
+  std::printf("  %s/photo.png, %s/ct_markers.nii.gz, %s/truth.json\n", out->c_str(), out->c_str(), out->c_str());
+  return 0;
+}
+
+// Each sub-folder of --dir that holds photo.png + truth.json (written by `nhp simulate`) is one
+// photograph: solved against the CT beside it (or --volume), its error is the solved head angles
+// minus the truth's. Folders group into series by the name before the last '-' (e.g. "obs1-07").
+int cmd_nhp_evaluate(int argc, char** argv) {
+  const auto a = og::cli::parse(argc, argv, 3, {"json"}, {"dir", "volume", "out"});
+  if (!a.positional.empty()) throw UsageError("unexpected argument '" + a.positional[0] + "'");
+  const auto dir = a.value("dir");
+  if (!dir) throw UsageError("needs --dir DIR (folders written by 'orthoguide nhp simulate')");
+  namespace fs = std::filesystem;
+  if (!fs::is_directory(*dir)) throw og::IoError(*dir, "not a folder");
+  std::vector<fs::path> photos;
+  for (const auto& e : fs::directory_iterator(*dir))
+    if (e.is_directory() && fs::exists(e.path() / "photo.png") && fs::exists(e.path() / "truth.json")) photos.push_back(e.path());
+  std::sort(photos.begin(), photos.end());
+  if (photos.size() < 2) throw og::IoError(*dir, "needs at least two photographs (sub-folders with photo.png and truth.json)");
+  std::optional<og::Volume> shared;
+  if (auto v = a.value("volume")) shared = og::read_volume(*v);
+  std::map<std::string, og::nhp::ErrorSeries> series;
+  std::vector<std::string> order;
+  for (const auto& p : photos) {
+    const auto truth = nlohmann::json::parse(og::read_whole_file((p / "truth.json").string()));
+    og::nhp::CameraModel cam;
+    try {
+      const auto& c = truth.at("camera");
+      cam.width_px = c.at("width_px").get<int>();
+      cam.height_px = c.at("height_px").get<int>();
+      cam.f_px = c.at("f_px").get<double>();
+      cam.cx_px = c.at("cx_px").get<double>();
+      cam.cy_px = c.at("cy_px").get<double>();
+      cam.validate();
+    } catch (const std::exception& e) {
+      throw og::IoError((p / "truth.json").string(), std::string("camera: ").append(e.what()));
+    }
+    const og::Volume ct = shared ? *shared : og::read_volume((p / "ct_markers.nii.gz").string());
+    og::nhp::NhpSolution s;
+    try {
+      s = og::nhp::solve_nhp(og::nhp::read_photo((p / "photo.png").string()), ct, cam);
+    } catch (const og::ArgumentError& e) {
+      throw og::IoError((p / "photo.png").string(), e.what());
+    }
+    const auto& pose = truth.at("pose");
+    og::nhp::RollPitchYaw err;
+    err.roll_deg = s.angles.roll_deg - pose.at("roll_deg").get<double>();
+    err.pitch_deg = s.angles.pitch_deg - pose.at("pitch_deg").get<double>();
+    err.yaw_deg = s.angles.yaw_deg - pose.at("yaw_deg").get<double>();
+    std::string name = p.filename().string();
+    if (auto dash = name.rfind('-'); dash != std::string::npos && dash > 0) name = name.substr(0, dash);
+    if (!series.count(name)) {
+      order.push_back(name);
+      series[name].name = name;
+    }
+    series[name].errors.push_back(err);
+    std::printf("%-24s error roll %+.3f pitch %+.3f yaw %+.3f deg  (%zu pairs, %.2f px RMS)\n", p.filename().string().c_str(),
+                err.roll_deg, err.pitch_deg, err.yaw_deg, s.correspondence.pairs.size(), s.refined.rms_px);
+  }
+  std::vector<og::nhp::ErrorSeries> list;
+  for (const auto& n : order) list.push_back(series[n]);
+  std::vector<og::nhp::ComparisonRequest> req;
+  if (list.size() == 2) req.push_back({0, 1, list[0].errors.size() == list[1].errors.size() ? og::nhp::Comparison::Paired
+                                                                                              : og::nhp::Comparison::Student});
+  const og::nhp::PhantomEvaluation ev = og::nhp::evaluate_phantom(list, req, 0.05);
+  const std::string out = a.value("out").value_or(*dir);
+  const std::string png = (fs::path(out) / "nhp-errors.png").string(), json = (fs::path(out) / "nhp-evaluation.json").string();
+  fs::create_directories(out);
+  og::nhp::write_error_plot(list, png);
+  og::write_file_atomic(json, og::nhp::evaluation_json(ev));
+  std::cout << "\n" << og::nhp::format_evaluation_table(ev) << "\nplot: " << png << "\ntable: " << json << "\n";
+  return 0;
+}
+
+}  // namespace
+
+int cmd_nhp(int argc, char** argv) {
+  const std::string sub = argc >= 3 ? argv[2] : "";
+  if (sub == "solve") return cmd_nhp_solve(argc, argv);
+  if (sub == "simulate") return cmd_nhp_simulate(argc, argv);
+  if (sub == "evaluate") return cmd_nhp_evaluate(argc, argv);
+  throw UsageError(
+      "usage: orthoguide nhp solve --photo P --volume V [--focal-mm F --sensor-mm W | --f-px F] [--json]\n"
+      "       orthoguide nhp simulate [--volume V] [--markers N] [--diameter-mm D] [--pose roll,pitch,yaw] [--seed S] --out DIR\n"
+      "       orthoguide nhp evaluate --dir DIR [--volume V] [--out DIR]");
+}
+
+}  // namespace og::app

@@ -1,0 +1,157 @@
+// NHP mode in the window: the photograph and the markers, solved on the worker with og_nhp; the
+// result becomes a `frame nhp` plan operation, so planning's axes and the views follow it.
+#include <algorithm>
+#include <cmath>
+
+#include "engine/error.h"
+#include "session.h"
+
+namespace og::app {
+
+nhp::CameraModel Session::nhp_camera() const {
+  const NhpState& n = state_.nhp;
+  if (!n.photo) throw ArgumentError("load the photograph first");
+  std::optional<double> f_px, focal, sensor;
+  if (n.f_px > 0) f_px = double(n.f_px);
+  else {
+    focal = double(n.focal_mm);
+    sensor = double(n.sensor_mm);
+  }
+  return nhp::camera_for_photo(n.photo_loaded, n.photo->width, n.photo->height, f_px, focal, sensor);
+}
+
+void Session::nhp_load_photo(const std::string& path) {
+  NhpState& n = state_.nhp;
+  if (path.empty()) {
+    n.message = "Type the photograph's file first.";
+    return;
+  }
+  start_job("Reading the photograph", [this, path](Progress&) {
+    try {
+      auto img = std::make_shared<const Image>(nhp::read_photo(path));
+      post([this, img, path] {
+        NhpState& s = state_.nhp;
+        s.photo = img;
+        s.photo_loaded = path;
+        s.photo_markers.clear();
+        s.solution.reset();
+        s.selected_marker = -1;
+        char b[160];
+        std::snprintf(b, sizeof b, "Photograph %d x %d px. Detect the markers next.", img->width, img->height);
+        s.message = b;
+      });
+    } catch (const std::exception& e) {
+      const std::string msg = e.what();
+      post([this, msg] { state_.nhp.message = "Not loaded: " + msg; });
+    }
+  });
+}
+
+void Session::nhp_detect() {
+  NhpState& n = state_.nhp;
+  if (!n.photo || !state_.case_data.volume) {
+    n.message = n.photo ? "Open the CT first." : "Load the photograph first.";
+    return;
+  }
+  auto photo = n.photo;
+  auto volume = state_.case_data.volume;
+  start_job("Finding the markers", [this, photo, volume](Progress& progress) {
+    try {
+      auto pm = nhp::detect_photo_markers(*photo);
+      progress.set(0.5f);
+      auto cm = nhp::detect_ct_markers(*volume);
+      post([this, pm, cm] {
+        NhpState& s = state_.nhp;
+        s.photo_markers = pm;
+        s.ct_markers = cm;
+        s.solution.reset();
+        s.message = std::to_string(pm.size()) + " markers in the photograph, " + std::to_string(cm.size()) +
+                    " in the CT. Correct them if needed, then Solve.";
+      });
+    } catch (const std::exception& e) {
+      const std::string msg = e.what();
+      post([this, msg] { state_.nhp.message = "Detection failed: " + msg; });
+    }
+  });
+}
+
+void Session::nhp_solve() {
+  NhpState& n = state_.nhp;
+  nhp::CameraModel cam;
+  try {
+    cam = nhp_camera();
+  } catch (const std::exception& e) {
+    n.message = std::string("Camera: ") + e.what();
+    return;
+  }
+  auto pm = n.photo_markers;
+  auto cm = n.ct_markers;
+  start_job("Solving the head position", [this, pm, cm, cam](Progress&) {
+    try {
+      auto sol = nhp::solve_nhp(pm, cm, cam);
+      post([this, sol] {
+        state_.nhp.solution = sol;
+        state_.nhp.message = sol.message;
+      });
+    } catch (const std::exception& e) {
+      const std::string msg = e.what();
+      post([this, msg] { state_.nhp.message = "Not solved: " + msg; });
+    }
+  });
+}
+
+void Session::nhp_apply() {
+  NhpState& n = state_.nhp;
+  if (!n.solution) {
+    n.message = "Solve first.";
+    return;
+  }
+  plan::OpFrame f;
+  f.nhp = true;
+  // Rounded to 1e-9 (a readable script line); still a rotation to far better than 1e-6.
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) f.R_anat_ct(i, j) = std::round(n.solution->R_nhp_ct(i, j) * 1e9) / 1e9;
+  plan_push(f);
+  n.message = "Applied: the case's axes are the natural head position's (a 'frame nhp' line in the plan).";
+}
+
+void Session::nhp_photo_click(const Eigen::Vector2d& p_px) {
+  NhpState& n = state_.nhp;
+  if (n.tool == NhpState::Tool::Add) {
+    nhp::PhotoMarker m;
+    m.centre_px = p_px;
+    m.radius_px = 6;
+    m.score = 1;  // placed by the user
+    n.photo_markers.push_back(m);
+    n.selected_marker = int(n.photo_markers.size()) - 1;
+    n.tool = NhpState::Tool::None;
+    n.solution.reset();
+    return;
+  }
+  if (n.tool == NhpState::Tool::Move && n.selected_marker >= 0 && size_t(n.selected_marker) < n.photo_markers.size()) {
+    n.photo_markers[size_t(n.selected_marker)].centre_px = p_px;
+    n.tool = NhpState::Tool::None;
+    n.solution.reset();
+    return;
+  }
+  // Select the nearest marker within 30 px.
+  n.selected_marker = -1;
+  double best = 30.0;
+  for (size_t i = 0; i < n.photo_markers.size(); ++i) {
+    const double d = (n.photo_markers[i].centre_px - p_px).norm();
+    if (d < best) {
+      best = d;
+      n.selected_marker = int(i);
+    }
+  }
+}
+
+void Session::nhp_delete_selected() {
+  NhpState& n = state_.nhp;
+  if (n.selected_marker < 0 || size_t(n.selected_marker) >= n.photo_markers.size()) return;
+  n.photo_markers.erase(n.photo_markers.begin() + n.selected_marker);
+  n.selected_marker = -1;
+  n.solution.reset();
+}
+
+}  // namespace og::app

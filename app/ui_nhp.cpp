@@ -1,0 +1,186 @@
+// NHP mode: the panel (photograph, camera, markers, result, apply) and the photo view with the
+// markers numbered and matched.
+#include <imgui.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+#include "session.h"
+#include "ui_theme.h"
+#include "ui_widgets.h"
+
+namespace og::app {
+using namespace ui;
+
+void Session::draw_nhp_panel() {
+  const float s = state_.ui.scale, bh = 52 * s;
+  NhpState& n = state_.nhp;
+  const bool idle = !state_.job.running();
+  section("Natural head position");
+  disabled_wrapped("From one photograph of the patient in NHP with ceramic markers, and the CT with the same markers (POSIT).");
+
+  section("Photograph");
+  bool go = text_field("##photo", "photo file (JPEG, PNG, TIFF)", n.photo_path, button_width(1), bh);
+  if (!idle) ImGui::BeginDisabled();
+  go |= ImGui::Button("Load photograph", ImVec2(button_width(1), bh));
+  if (go) nhp_load_photo(n.photo_path);
+  if (!idle) ImGui::EndDisabled();
+  if (n.photo) ImGui::Text("%d x %d px", n.photo->width, n.photo->height);
+  else ImGui::TextDisabled("none loaded");
+
+  section("Camera (eq. 11)");
+  const float w2 = button_width(2);
+  ImGui::SetNextItemWidth(w2);
+  ImGui::InputFloat("lens mm", &n.focal_mm, 0, 0, "%.1f");
+  ImGui::SetNextItemWidth(w2);
+  ImGui::InputFloat("sensor width mm", &n.sensor_mm, 0, 0, "%.2f");
+  ImGui::SetNextItemWidth(w2);
+  ImGui::InputFloat("or f px", &n.f_px, 0, 0, "%.1f");
+  if (n.photo) {
+    try {
+      const nhp::CameraModel cam = nhp_camera();
+      ImGui::Text("f = %.2f px, centre %.1f, %.1f px", cam.f_px, cam.cx_px, cam.cy_px);
+    } catch (const std::exception& e) {
+      ImGui::PushTextWrapPos(0.0f);
+      ImGui::TextColored(ImVec4(1.0f, 0.45f, 0.40f, 1.0f), "%s", e.what());
+      ImGui::PopTextWrapPos();
+    }
+  }
+
+  section("Markers");
+  if (!idle || !n.photo) ImGui::BeginDisabled();
+  if (ImGui::Button("Detect markers [D]", ImVec2(button_width(1), bh))) nhp_detect();
+  const float w3 = button_width(3);
+  if (tool_button("Add", n.tool == NhpState::Tool::Add, ImVec2(w3, bh)))
+    n.tool = n.tool == NhpState::Tool::Add ? NhpState::Tool::None : NhpState::Tool::Add;
+  ImGui::SameLine();
+  const bool has_sel = n.selected_marker >= 0 && size_t(n.selected_marker) < n.photo_markers.size();
+  if (!has_sel) ImGui::BeginDisabled();
+  if (tool_button("Move", n.tool == NhpState::Tool::Move, ImVec2(w3, bh)))
+    n.tool = n.tool == NhpState::Tool::Move ? NhpState::Tool::None : NhpState::Tool::Move;
+  ImGui::SameLine();
+  if (ImGui::Button("Delete", ImVec2(w3, bh))) nhp_delete_selected();
+  if (!has_sel) ImGui::EndDisabled();
+  if (!idle || !n.photo) ImGui::EndDisabled();
+  ImGui::Text("%zu in the photograph, %zu in the CT", n.photo_markers.size(), n.ct_markers.size());
+  for (size_t i = 0; i < n.ct_markers.size() && i < 16; ++i) {
+    const auto& m = n.ct_markers[i];
+    ImGui::TextDisabled("CT %zu: %.1f, %.1f, %.1f mm  (%.0f mm\xc2\xb3)", i + 1, m.centre_ct_mm.x(), m.centre_ct_mm.y(),
+                        m.centre_ct_mm.z(), m.volume_mm3);
+  }
+
+  section("Result");
+  const bool can_solve = idle && n.photo_markers.size() >= 4 && n.ct_markers.size() >= 4;
+  if (!can_solve) ImGui::BeginDisabled();
+  if (ImGui::Button("Solve [Enter]", ImVec2(button_width(1), bh))) nhp_solve();
+  if (!can_solve) ImGui::EndDisabled();
+  if (n.solution) {
+    const auto& sol = *n.solution;
+    ImGui::SetWindowFontScale(1.6f);
+    ImGui::Text("roll  %+.2f\xc2\xb0", sol.angles.roll_deg);
+    ImGui::Text("pitch %+.2f\xc2\xb0", sol.angles.pitch_deg);
+    ImGui::Text("yaw   %+.2f\xc2\xb0", sol.angles.yaw_deg);
+    ImGui::SetWindowFontScale(1.0f);
+    ImGui::Text("SD %.2f / %.2f / %.2f\xc2\xb0", sol.refined.sd_roll_pitch_yaw_deg.x(), sol.refined.sd_roll_pitch_yaw_deg.y(),
+                sol.refined.sd_roll_pitch_yaw_deg.z());
+    ImGui::Text("reprojection RMS %.2f px (POSIT %.2f px, %d it.)", sol.refined.rms_px, sol.posit_rms_px, sol.posit.iterations);
+    for (size_t i = 0; i < sol.correspondence.pairs.size() && i < 16; ++i)
+      ImGui::TextDisabled("photo %d = CT %d: %.2f px", sol.correspondence.pairs[i].photo + 1, sol.correspondence.pairs[i].ct + 1,
+                          sol.refined.residuals_px[i]);
+    if (sol.correspondence.ambiguous)
+      ImGui::TextColored(ImVec4(1.0f, 0.45f, 0.40f, 1.0f), "Ambiguous pairing: check the numbers.");
+    const float w = button_width(3);
+    if (tool_button("Photo", n.view_photo, ImVec2(w, bh))) n.view_photo = true;
+    ImGui::SameLine();
+    if (tool_button("Before", !n.view_photo && !n.show_after, ImVec2(w, bh))) {
+      n.view_photo = false;
+      n.show_after = false;
+      state_.view.camera.view_frame.setIdentity();
+      set_standard_view(StandardView::Frontal);
+    }
+    ImGui::SameLine();
+    if (tool_button("After", !n.view_photo && n.show_after, ImVec2(w, bh))) {
+      n.view_photo = false;
+      n.show_after = true;
+      const Eigen::Matrix3d vf = sol.R_nhp_ct.transpose() * Eigen::Vector3d(-1, -1, 1).asDiagonal();
+      state_.view.camera.view_frame = vf.cast<float>();
+      set_standard_view(StandardView::Frontal);
+    }
+    if (!idle || !state_.case_data.volume) ImGui::BeginDisabled();
+    if (ImGui::Button("Apply to case", ImVec2(button_width(1), bh))) nhp_apply();
+    if (!idle || !state_.case_data.volume) ImGui::EndDisabled();
+  } else {
+    ImGui::TextDisabled("not solved");
+  }
+  if (state_.plan.result && state_.plan.result->frame.source == "nhp") ImGui::TextWrapped("The case is in its natural head position.");
+  if (!n.message.empty()) ImGui::TextWrapped("%s", n.message.c_str());
+}
+
+void Session::draw_photo_view(float x, float y, float w, float h) {
+  NhpState& n = state_.nhp;
+  ImGui::SetNextWindowPos(ImVec2(x, y));
+  ImGui::SetNextWindowSize(ImVec2(w, h));
+  ImGui::PushStyleVar(ImGuiStyleVar_WindowPadding, ImVec2(0, 0));
+  if (ImGui::Begin("##photo", nullptr, kFixedView)) {
+    if (photo_uploaded_ != n.photo.get()) {
+      photo_texture_.upload(*n.photo);
+      photo_uploaded_ = n.photo.get();
+    }
+    const ImVec2 p0 = ImGui::GetCursorScreenPos(), size = ImGui::GetContentRegionAvail();
+    const float scale = std::min(size.x / float(n.photo->width), size.y / float(n.photo->height));
+    const ImVec2 img(float(n.photo->width) * scale, float(n.photo->height) * scale);
+    const ImVec2 o(p0.x + (size.x - img.x) * 0.5f, p0.y + (size.y - img.y) * 0.5f);
+    ImDrawList* dl = ImGui::GetWindowDrawList();
+    dl->AddImage(reinterpret_cast<ImTextureID>(static_cast<intptr_t>(photo_texture_.id())), o, ImVec2(o.x + img.x, o.y + img.y));
+    auto to_screen = [&](const Eigen::Vector2d& px) { return ImVec2(o.x + float(px.x()) * scale, o.y + float(px.y()) * scale); };
+    // Markers: numbered circles; matched ones green with their CT number and the projected CT
+    // marker (residual drawn 50x so that sub-pixel errors show).
+    const float sc = state_.ui.scale;
+    for (size_t i = 0; i < n.photo_markers.size(); ++i) {
+      const auto& m = n.photo_markers[i];
+      const ImVec2 c = to_screen(m.centre_px);
+      int ct = -1;
+      Eigen::Vector2d proj(0, 0);
+      if (n.solution)
+        for (const auto& pr : n.solution->correspondence.pairs)
+          if (pr.photo == int(i)) {
+            ct = pr.ct;
+            const auto& pose = n.solution->refined.pose;
+            try {
+              proj = nhp::project_distorted(nhp_camera(), pose.apply(n.ct_markers[size_t(pr.ct)].centre_ct_mm));
+            } catch (const std::exception&) {
+            }
+          }
+      const ImU32 col = ct >= 0 ? IM_COL32(80, 230, 120, 255) : IM_COL32(255, 210, 60, 255);
+      const float r = std::max(9.0f * sc, float(m.radius_px) * scale + 4.0f);
+      dl->AddCircle(c, r, col, 24, int(i) == n.selected_marker ? 4.0f : 2.0f);
+      char label[32];
+      if (ct >= 0) std::snprintf(label, sizeof label, "%zu = CT %d", i + 1, ct + 1);
+      else std::snprintf(label, sizeof label, "%zu", i + 1);
+      const ImVec2 at(c.x + r + 3, c.y - r - 3);
+      const ImVec2 ts = ImGui::CalcTextSize(label);
+      dl->AddRectFilled(ImVec2(at.x - 3, at.y - 1), ImVec2(at.x + ts.x + 3, at.y + ts.y + 1), IM_COL32(0, 0, 0, 170), 3.0f);
+      dl->AddText(at, col, label);
+      if (ct >= 0) {
+        const Eigen::Vector2d d = (proj - m.centre_px) * 50.0;
+        dl->AddLine(c, to_screen(m.centre_px + d), IM_COL32(255, 80, 80, 255), 2.0f);
+      }
+    }
+    ImGui::InvisibleButton("##photocanvas", size);
+    if (ImGui::IsItemHovered() && ImGui::IsMouseReleased(ImGuiMouseButton_Left)) {
+      const ImVec2 mp = ImGui::GetIO().MousePos;
+      const Eigen::Vector2d px((mp.x - o.x) / scale, (mp.y - o.y) / scale);
+      if (px.x() >= 0 && px.y() >= 0 && px.x() < n.photo->width && px.y() < n.photo->height) nhp_photo_click(px);
+    }
+    const char* hint = n.tool == NhpState::Tool::Add    ? "Click where the marker is"
+                       : n.tool == NhpState::Tool::Move ? "Click the marker's new place"
+                       : n.solution                     ? "green: matched (photo = CT number); red: reprojection error x50"
+                                                        : "click a marker to select it";
+    dl->AddText(ImVec2(p0.x + 12 * sc, p0.y + size.y - 30 * sc), IM_COL32(230, 230, 230, 255), hint);
+  }
+  ImGui::End();
+  ImGui::PopStyleVar();
+}
+
+}  // namespace og::app
