@@ -134,6 +134,7 @@ struct NhpState {
   std::optional<nhp::NhpSolution> solution;     ///< the last solve
   int selected_marker = -1;                     ///< photo marker selected in the photo view
   enum class Tool { None, Add, Move } tool = Tool::None;  ///< what the next click on the photo does
+  bool scroll_to_result = false;                ///< scroll the panel to the Result section once
   bool view_photo = true;                       ///< the centre shows the photograph (else the skull)
   bool show_after = true;                       ///< skull view: in NHP axes (after) or the CT's (before)
   std::string message;

@@ -123,7 +123,7 @@ void snapshots(const std::vector<SnapshotOptions>& list) {
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
   if (!session.state().case_data.error.empty()) throw std::runtime_error(session.state().case_data.error);
-  std::string plan_loaded;
+  std::string plan_loaded, nhp_loaded;
   for (const SnapshotOptions& o : list) {
     if (o.volume != list.front().volume) throw std::invalid_argument("snapshots of one run must share the volume");
     if (o.plan != plan_loaded) {
@@ -140,6 +140,27 @@ void snapshots(const std::vector<SnapshotOptions>& list) {
         if (!session.state().plan.result) throw std::runtime_error("the plan did not replay: " + msg);
       }
       plan_loaded = o.plan;
+    }
+    if (o.nhp_photo != nhp_loaded) {
+      auto settle = [&](const char* what) {
+        while (session.busy()) {
+          ui.frame(session, o.width, o.height);
+          if (std::chrono::steady_clock::now() > deadline) throw std::runtime_error(std::string("timed out ") + what);
+          std::this_thread::sleep_for(std::chrono::milliseconds(5));
+        }
+      };
+      session.state().nhp = {};
+      if (!o.nhp_photo.empty()) {
+        session.nhp_load_photo(o.nhp_photo);
+        settle("reading the photograph");
+        if (!session.state().nhp.photo) throw std::runtime_error(session.state().nhp.message);
+        session.nhp_detect();
+        settle("finding the markers");
+        session.nhp_solve();
+        settle("solving the head position");
+        if (!session.state().nhp.solution) throw std::runtime_error(session.state().nhp.message);
+      }
+      nhp_loaded = o.nhp_photo;
     }
     PlanState& ps = session.state().plan;
     ps.preview_cut = o.preview_cut;
@@ -165,6 +186,16 @@ void snapshots(const std::vector<SnapshotOptions>& list) {
     // then the frame that is captured.
     ui.frame(session, o.width, o.height);
     ui.frame(session, o.width, o.height);
+    if (!o.nhp_photo.empty()) {
+      NhpState& n = session.state().nhp;
+      n.view_photo = !o.nhp_after;
+      n.scroll_to_result = true;
+      n.show_after = o.nhp_after;
+      session.state().view.camera.view_frame.setIdentity();
+      if (o.nhp_after && n.solution)
+        session.state().view.camera.view_frame =
+            (n.solution->R_nhp_ct.transpose() * Eigen::Vector3d(-1, -1, 1).asDiagonal()).cast<float>();
+    }
     session.set_standard_view(o.view);
     if (!o.select_segment.empty()) {
       session.focus_selected();

@@ -47,6 +47,8 @@ struct SnapshotOptions {
   std::array<float, 7> cut{0, 0, 0, 0, 0, 1, 40};  ///< that plane: point xyz (mm), normal xyz, radius (mm)
   std::string select_segment;       ///< plan segment selected in the Plan panel ("" = none)
   float selected_opacity = 1.0f;    ///< that segment's opacity (to look into an interference)
+  std::string nhp_photo;            ///< NHP mode: a photograph loaded, its markers detected and solved ("" = none)
+  bool nhp_after = false;           ///< with nhp_photo: show the skull in NHP axes instead of the photo
   std::string out;                  ///< PNG path
 };
 

@@ -39,7 +39,7 @@ usage:
                                    with no display, render the three modes to PNG and say where
   orthoguide snapshot [--volume V] --mode plan|nhp|navigate [--view frontal|posterior|lateral-left|
                      lateral-right|top|bottom] [--size WxH] [--scale S] [--help-overlay] [--plan P.ogplan
-                     [--select SEGMENT [--opacity 0.1..1]]] --out FILE.png
+                     [--select SEGMENT [--opacity 0.1..1]]] [--nhp-photo P] --out FILE.png
   orthoguide sample-job            bone surface of the sample case to STL and glTF (no GUI)
   orthoguide info <volume> [--json] [--series UID] [--show-identifiers]
   orthoguide surface <volume> --out FILE [--iso HU|bone|skin] [--simplify RATIO] [--largest]
@@ -219,7 +219,7 @@ bool parse_size(const std::string& s, int& w, int& h) {
 }
 
 int cmd_snapshot(int argc, char** argv) {
-  const Args a = og::cli::parse(argc, argv, 2, {"help-overlay"}, {"volume", "mode", "view", "size", "scale", "out", "plan", "select", "opacity"});
+  const Args a = og::cli::parse(argc, argv, 2, {"help-overlay"}, {"volume", "mode", "view", "size", "scale", "out", "plan", "select", "opacity", "nhp-photo"});
   if (!a.positional.empty()) throw UsageError("unexpected argument '" + a.positional[0] + "'");
   og::app::SnapshotOptions o;
   o.volume = a.value("volume").value_or(og::sample_case_path());
@@ -235,6 +235,8 @@ int cmd_snapshot(int argc, char** argv) {
   o.plan = a.value("plan").value_or("");
   if (!o.plan.empty() && !std::filesystem::exists(o.plan)) throw og::IoError(o.plan, "no such plan script");
   o.select_segment = a.value("select").value_or("");
+  o.nhp_photo = a.value("nhp-photo").value_or("");
+  if (!o.nhp_photo.empty() && !std::filesystem::exists(o.nhp_photo)) throw og::IoError(o.nhp_photo, "no such photograph");
   if (!o.select_segment.empty() && o.plan.empty()) throw UsageError("--select needs --plan (the segments come from the plan)");
   if (auto op = a.number("opacity", 0.1, 1.0)) {
     if (o.select_segment.empty()) throw UsageError("--opacity is the selected segment's: it needs --select SEGMENT");

@@ -40,7 +40,7 @@ void Session::draw_nhp_panel() {
   if (n.photo) {
     try {
       const nhp::CameraModel cam = nhp_camera();
-      ImGui::Text("f = %.2f px, centre %.1f, %.1f px", cam.f_px, cam.cx_px, cam.cy_px);
+      ImGui::TextWrapped("f = %.2f px, principal point %.1f, %.1f px", cam.f_px, cam.cx_px, cam.cy_px);
     } catch (const std::exception& e) {
       ImGui::PushTextWrapPos(0.0f);
       ImGui::TextColored(ImVec4(1.0f, 0.45f, 0.40f, 1.0f), "%s", e.what());
@@ -70,6 +70,10 @@ void Session::draw_nhp_panel() {
                         m.centre_ct_mm.z(), m.volume_mm3);
   }
 
+  if (n.scroll_to_result) {
+    ImGui::SetScrollHereY(0.0f);
+    n.scroll_to_result = false;
+  }
   section("Result");
   const bool can_solve = idle && n.photo_markers.size() >= 4 && n.ct_markers.size() >= 4;
   if (!can_solve) ImGui::BeginDisabled();
@@ -84,7 +88,8 @@ void Session::draw_nhp_panel() {
     ImGui::SetWindowFontScale(1.0f);
     ImGui::Text("SD %.2f / %.2f / %.2f\xc2\xb0", sol.refined.sd_roll_pitch_yaw_deg.x(), sol.refined.sd_roll_pitch_yaw_deg.y(),
                 sol.refined.sd_roll_pitch_yaw_deg.z());
-    ImGui::Text("reprojection RMS %.2f px (POSIT %.2f px, %d it.)", sol.refined.rms_px, sol.posit_rms_px, sol.posit.iterations);
+    ImGui::TextWrapped("reprojection RMS %.2f px (POSIT %.2f px, %d iterations)", sol.refined.rms_px, sol.posit_rms_px,
+                       sol.posit.iterations);
     for (size_t i = 0; i < sol.correspondence.pairs.size() && i < 16; ++i)
       ImGui::TextDisabled("photo %d = CT %d: %.2f px", sol.correspondence.pairs[i].photo + 1, sol.correspondence.pairs[i].ct + 1,
                           sol.refined.residuals_px[i]);

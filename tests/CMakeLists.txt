@@ -21,7 +21,7 @@ gtest_discover_tests(og_engine_tests DISCOVERY_TIMEOUT 60
 file(GLOB OG_APP_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/app/*.cpp)
 add_executable(og_app_tests ${OG_APP_TEST_SOURCES})
 target_link_libraries(og_app_tests PRIVATE og_app og_engine og_warnings GTest::gtest_main nlohmann_json::nlohmann_json)
-target_compile_definitions(og_app_tests PRIVATE OG_CLI_PATH="$<TARGET_FILE:orthoguide>"
+target_compile_definitions(og_app_tests PRIVATE OG_CLI_PATH="$<TARGET_FILE:orthoguide>" OG_TEST_DATA_DIR="${OG_TEST_DATA_DIR}"
   OG_SOURCE_DIR="${CMAKE_SOURCE_DIR}" OG_BINARY_DIR="${CMAKE_BINARY_DIR}")
 add_dependencies(og_app_tests orthoguide)
 gtest_discover_tests(og_app_tests DISCOVERY_TIMEOUT 60)

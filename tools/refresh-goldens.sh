@@ -5,5 +5,5 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 [[ -x build/tests/og_app_tests ]] || { echo "refresh-goldens: build first (tools/build.sh)" >&2; exit 1; }
-OG_REFRESH_GOLDENS=1 build/tests/og_app_tests --gtest_filter='UiSnapshots.EveryModeMatchesItsGoldenImage'
+OG_REFRESH_GOLDENS=1 build/tests/og_app_tests --gtest_filter='UiSnapshots.*'
 echo "refresh-goldens: now look at every picture in tests/golden/"

@@ -11,7 +11,10 @@
 #include "engine/image.h"
 #include "engine/mesh_io.h"
 #include "engine/paths.h"
+#include "../engine/test_support.h"
+#include "engine/volume.h"
 #include "gui.h"
+#include "nhp/simulate.h"
 #include "session.h"
 
 namespace fs = std::filesystem;
@@ -41,6 +44,29 @@ const Golden kGoldens[] = {
     {og::app::Mode::Plan, og::StandardView::LateralRight, "plan_lefort1_lateral-right", true, true},
     {og::app::Mode::Plan, og::StandardView::Frontal, "plan_lefort1_moved_frontal", true, false, "maxilla", 0.4f},
 };
+
+// Compares a snapshot with tests/golden/<name>.png (or, with OG_REFRESH_GOLDENS=1, replaces it).
+void check_golden(const std::string& name, const std::string& actual_path, const fs::path& out_dir) {
+  const std::string golden = std::string(OG_SOURCE_DIR) + "/tests/golden/" + name + ".png";
+  const char* refresh = std::getenv("OG_REFRESH_GOLDENS");
+  if (refresh && std::string(refresh) == "1") {
+    fs::copy_file(actual_path, golden, fs::copy_options::overwrite_existing);
+    std::printf("refreshed %s\n", golden.c_str());
+    return;
+  }
+  ASSERT_TRUE(fs::exists(golden)) << golden << " is missing: refresh with tools/refresh-goldens.sh and look at it";
+  const og::Image ref = og::read_png(golden), actual = og::read_png(actual_path);
+  const og::ImageDiff d = og::compare_images(ref, actual, kPixelTolerance);
+  const bool ok = d.same_size && d.fraction_pixels_over <= kMaxFractionOver;
+  if (!ok && !d.diff.empty()) {
+    const std::string diff_path = (out_dir / (name + "_diff.png")).string();
+    og::write_png(d.diff, diff_path);
+    ADD_FAILURE() << name << ": " << d.fraction_pixels_over * 100 << "% of pixels differ by more than " << kPixelTolerance
+                  << " (allowed " << kMaxFractionOver * 100 << "%); actual " << actual_path << ", diff " << diff_path;
+  } else {
+    EXPECT_TRUE(ok) << name << ": size differs from the golden";
+  }
+}
 
 }  // namespace
 
@@ -72,28 +98,35 @@ TEST(UiSnapshots, EveryModeMatchesItsGoldenImage) {
   og::app::snapshots(list);
   // Guards the comparison below against comparing one picture with itself.
   EXPECT_GT(og::compare_images(og::read_png(list[0].out), og::read_png(list[2].out), kPixelTolerance).fraction_pixels_over, 0.05);
-  const char* refresh = std::getenv("OG_REFRESH_GOLDENS");
-  for (size_t i = 0; i < list.size(); ++i) {
-    const std::string golden = std::string(OG_SOURCE_DIR) + "/tests/golden/" + kGoldens[i].name + ".png";
-    if (refresh && std::string(refresh) == "1") {
-      fs::copy_file(list[i].out, golden, fs::copy_options::overwrite_existing);
-      std::printf("refreshed %s\n", golden.c_str());
-      continue;
-    }
-    ASSERT_TRUE(fs::exists(golden)) << golden << " is missing: refresh with tools/refresh-goldens.sh and look at it";
-    const og::Image ref = og::read_png(golden), actual = og::read_png(list[i].out);
-    const og::ImageDiff d = og::compare_images(ref, actual, kPixelTolerance);
-    const bool ok = d.same_size && d.fraction_pixels_over <= kMaxFractionOver;
-    if (!ok && !d.diff.empty()) {
-      const std::string diff_path = (out_dir / (std::string(kGoldens[i].name) + "_diff.png")).string();
-      og::write_png(d.diff, diff_path);
-      ADD_FAILURE() << kGoldens[i].name << ": " << d.fraction_pixels_over * 100 << "% of pixels differ by more than "
-                    << kPixelTolerance << " (allowed " << kMaxFractionOver * 100 << "%); actual " << list[i].out << ", diff "
-                    << diff_path;
-    } else {
-      EXPECT_TRUE(ok) << kGoldens[i].name << ": size differs from the golden";
-    }
+  for (size_t i = 0; i < list.size(); ++i) check_golden(kGoldens[i].name, list[i].out, out_dir);
+}
+
+TEST(UiSnapshots, NhpModeWithASimulatedPhotographMatchesItsGoldenImages) {
+  OG_REQUIRE_SAMPLE(sample);
+  const fs::path out_dir = fs::path(OG_BINARY_DIR) / "snapshots";
+  fs::create_directories(out_dir);
+  // A photograph of the sample through the thesis's camera, head turned (roll 4, pitch -6, yaw 5).
+  const fs::path sim = out_dir / "nhp-simulation";
+  og::nhp::SimulationOptions so;
+  so.markers.count = 10;
+  so.markers.diameter_mm = 4.0;
+  so.markers.seed = 7;
+  so.pose = {4.0, -6.0, 5.0};
+  const og::Volume ct = og::read_volume(sample);
+  og::nhp::write_simulation(sim.string(), ct, so, og::nhp::simulate_photo(ct, so));
+  std::vector<og::app::SnapshotOptions> list(2);
+  for (int i = 0; i < 2; ++i) {
+    list[size_t(i)].volume = (sim / "ct_markers.nii.gz").string();
+    list[size_t(i)].mode = og::app::Mode::Nhp;
+    list[size_t(i)].width = 1280;
+    list[size_t(i)].height = 800;
+    list[size_t(i)].nhp_photo = (sim / "photo.png").string();
+    list[size_t(i)].nhp_after = i == 1;
+    list[size_t(i)].out = (out_dir / (i == 0 ? "nhp_photo.png" : "nhp_after_frontal.png")).string();
   }
+  og::app::snapshots(list);
+  check_golden("nhp_photo", list[0].out, out_dir);
+  check_golden("nhp_after_frontal", list[1].out, out_dir);
 }
 
 TEST(UiResponsiveness, FramesKeepComingWhileTheCaseLoadsAndTheSurfaceIsExtracted) {
