@@ -53,3 +53,10 @@ if(VTK_FOUND AND TARGET VTK::FiltersModeling)
   target_compile_definitions(og_bench_collision PRIVATE OG_HAVE_VTK=1)
   message(STATUS "VTK: the collision benchmark compares against vtkCollisionDetectionFilter")
 endif()
+
+# NHP per photograph: marker detection (photo, CT), matching, the whole solve, on a simulated
+# photograph of the sample through the thesis's camera.
+if(TARGET og_nhp)
+  add_executable(og_bench_nhp bench_nhp.cpp)
+  target_link_libraries(og_bench_nhp PRIVATE og_nhp og_engine og_warnings benchmark::benchmark)
+endif()

@@ -57,7 +57,9 @@ std::vector<PhotoMarker> detect_photo_markers(const og::Image& photo, const Phot
   // large bright areas, which therefore vanish from the top-hat).
   const int k = 2 * int(std::ceil(p.max_radius_px)) + 3;
   cv::Mat tophat;
-  cv::morphologyEx(gray, tophat, cv::MORPH_TOPHAT, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(k, k)));
+  // A square (separable, fast at any size: 3216 x 2136 px in tens of ms) wider than the marker's
+  // diameter removes it as surely as a disc would.
+  cv::morphologyEx(gray, tophat, cv::MORPH_TOPHAT, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(k, k)));
   cv::Mat binary = tophat > p.min_contrast_gray;
   cv::Mat labels, stats, centroids;
   const int n = cv::connectedComponentsWithStats(binary, labels, stats, centroids, 8, CV_32S);
