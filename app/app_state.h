@@ -133,6 +133,8 @@ struct NhpState {
   std::vector<nhp::CtMarker> ct_markers;        ///< detected in the CT
   std::optional<nhp::NhpSolution> solution;     ///< the last solve
   int selected_marker = -1;                     ///< photo marker selected in the photo view
+  std::vector<nhp::MarkerPair> manual_pairs;    ///< the user's pairing (photo marker = CT marker)
+  bool use_manual_pairs = false;                ///< solve with manual_pairs instead of the search
   enum class Tool { None, Add, Move } tool = Tool::None;  ///< what the next click on the photo does
   bool scroll_to_result = false;                ///< scroll the panel to the Result section once
   bool view_photo = true;                       ///< the centre shows the photograph (else the skull)

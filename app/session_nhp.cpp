@@ -86,9 +86,17 @@ void Session::nhp_solve() {
   }
   auto pm = n.photo_markers;
   auto cm = n.ct_markers;
-  start_job("Solving the head position", [this, pm, cm, cam](Progress&) {
+  nhp::NhpSolveOptions opt;
+  if (n.use_manual_pairs) {
+    if (n.manual_pairs.size() < 4) {
+      n.message = "Pair at least 4 markers by hand (select a photo marker, choose its CT marker), or untick 'my pairing'.";
+      return;
+    }
+    opt.manual_pairs = n.manual_pairs;
+  }
+  start_job("Solving the head position", [this, pm, cm, cam, opt](Progress&) {
     try {
-      auto sol = nhp::solve_nhp(pm, cm, cam);
+      auto sol = nhp::solve_nhp(pm, cm, cam, opt);
       post([this, sol] {
         state_.nhp.solution = sol;
         state_.nhp.message = sol.message;
@@ -149,8 +157,50 @@ void Session::nhp_photo_click(const Eigen::Vector2d& p_px) {
 void Session::nhp_delete_selected() {
   NhpState& n = state_.nhp;
   if (n.selected_marker < 0 || size_t(n.selected_marker) >= n.photo_markers.size()) return;
-  n.photo_markers.erase(n.photo_markers.begin() + n.selected_marker);
+  const int gone = n.selected_marker;
+  n.photo_markers.erase(n.photo_markers.begin() + gone);
+  // The pairing follows the renumbering.
+  std::vector<nhp::MarkerPair> kept;
+  for (auto pr : n.manual_pairs) {
+    if (pr.photo == gone) continue;
+    if (pr.photo > gone) --pr.photo;
+    kept.push_back(pr);
+  }
+  n.manual_pairs = kept;
   n.selected_marker = -1;
+  n.solution.reset();
+}
+
+void Session::nhp_delete_ct_marker(int index) {
+  NhpState& n = state_.nhp;
+  if (index < 0 || size_t(index) >= n.ct_markers.size()) return;
+  n.ct_markers.erase(n.ct_markers.begin() + index);
+  std::vector<nhp::MarkerPair> kept;
+  for (auto pr : n.manual_pairs) {
+    if (pr.ct == index) continue;
+    if (pr.ct > index) --pr.ct;
+    kept.push_back(pr);
+  }
+  n.manual_pairs = kept;
+  n.solution.reset();
+  n.message = "CT marker " + std::to_string(index + 1) + " removed.";
+}
+
+void Session::nhp_pair_selected(int ct_index) {
+  NhpState& n = state_.nhp;
+  if (n.selected_marker < 0 || size_t(n.selected_marker) >= n.photo_markers.size() || ct_index < 0 ||
+      size_t(ct_index) >= n.ct_markers.size())
+    return;
+  // One partner each way: a new pair replaces any that used either marker.
+  std::vector<nhp::MarkerPair> kept;
+  for (const auto& pr : n.manual_pairs)
+    if (pr.photo != n.selected_marker && pr.ct != ct_index) kept.push_back(pr);
+  nhp::MarkerPair pr;
+  pr.photo = n.selected_marker;
+  pr.ct = ct_index;
+  kept.push_back(pr);
+  n.manual_pairs = kept;
+  n.use_manual_pairs = true;
   n.solution.reset();
 }
 

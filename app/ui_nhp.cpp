@@ -64,10 +64,40 @@ void Session::draw_nhp_panel() {
   if (!has_sel) ImGui::EndDisabled();
   if (!idle || !n.photo) ImGui::EndDisabled();
   ImGui::Text("%zu in the photograph, %zu in the CT", n.photo_markers.size(), n.ct_markers.size());
-  for (size_t i = 0; i < n.ct_markers.size() && i < 16; ++i) {
+  int remove_ct = -1;
+  for (size_t i = 0; i < n.ct_markers.size() && i < 24; ++i) {
     const auto& m = n.ct_markers[i];
+    ImGui::PushID(int(i));
+    if (ImGui::SmallButton("x")) remove_ct = int(i);
+    ImGui::SameLine();
     ImGui::TextDisabled("CT %zu: %.1f, %.1f, %.1f mm  (%.0f mm\xc2\xb3)", i + 1, m.centre_ct_mm.x(), m.centre_ct_mm.y(),
                         m.centre_ct_mm.z(), m.volume_mm3);
+    ImGui::PopID();
+  }
+  if (remove_ct >= 0) nhp_delete_ct_marker(remove_ct);
+  // Manual pairing: the selected photo marker is which CT marker.
+  if (has_sel && !n.ct_markers.empty()) {
+    int partner = -1;
+    for (const auto& pr : n.manual_pairs)
+      if (pr.photo == n.selected_marker) partner = pr.ct;
+    char cur[48];
+    if (partner >= 0) std::snprintf(cur, sizeof cur, "photo %d = CT %d", n.selected_marker + 1, partner + 1);
+    else std::snprintf(cur, sizeof cur, "photo %d = CT ?", n.selected_marker + 1);
+    ImGui::SetNextItemWidth(button_width(1));
+    if (ImGui::BeginCombo("##pair", cur)) {
+      for (size_t i = 0; i < n.ct_markers.size(); ++i) {
+        char b[24];
+        std::snprintf(b, sizeof b, "CT %zu", i + 1);
+        if (ImGui::Selectable(b, int(i) == partner)) nhp_pair_selected(int(i));
+      }
+      ImGui::EndCombo();
+    }
+  }
+  ImGui::Checkbox("my pairing (instead of the automatic one)", &n.use_manual_pairs);
+  if (!n.manual_pairs.empty()) {
+    ImGui::SameLine();
+    if (ImGui::SmallButton("clear")) n.manual_pairs.clear();
+    ImGui::TextDisabled("%zu pairs set by hand", n.manual_pairs.size());
   }
 
   if (n.scroll_to_result) {

@@ -430,3 +430,65 @@ TEST(UiPlanMoves, NudgesAddUpIntoOneTranslateTypedMovesAndRotationsArePlanOperat
   EXPECT_EQ(p.ops.size(), n1);
   EXPECT_NE(p.message.find("target"), std::string::npos);
 }
+
+TEST(UiNhp, LoadDetectSolveAndApplyPutTheCaseInItsNaturalHeadPosition) {
+  OG_REQUIRE_SAMPLE(sample);
+  const fs::path sim = fs::path(OG_BINARY_DIR) / "ui-nhp-simulation";
+  og::nhp::SimulationOptions so;
+  so.markers.count = 10;
+  so.markers.diameter_mm = 4.0;
+  so.markers.seed = 7;
+  so.pose = {-3.0, 5.0, -4.0};
+  {
+    const og::Volume ct = og::read_volume(sample);
+    og::nhp::write_simulation(sim.string(), ct, so, og::nhp::simulate_photo(ct, so));
+  }
+  og::app::HeadlessUi ui;
+  og::app::Session session;
+  session.open_case((sim / "ct_markers.nii.gz").string());
+  settle(ui, session);
+  session.state().mode = og::app::Mode::Nhp;
+  og::app::NhpState& n = session.state().nhp;
+  session.nhp_solve();  // nothing loaded yet: says so
+  EXPECT_NE(n.message.find("photograph"), std::string::npos) << n.message;
+  session.nhp_load_photo((sim / "photo.png").string());
+  settle(ui, session);
+  ASSERT_TRUE(n.photo) << n.message;
+  session.nhp_detect();
+  settle(ui, session);
+  ASSERT_GE(n.photo_markers.size(), 8u);
+  ASSERT_GE(n.ct_markers.size(), 8u);
+  session.nhp_solve();
+  settle(ui, session);
+  ASSERT_TRUE(n.solution) << n.message;
+  EXPECT_NEAR(n.solution->angles.roll_deg, so.pose.roll_deg, 0.3);
+  EXPECT_NEAR(n.solution->angles.pitch_deg, so.pose.pitch_deg, 0.3);
+  EXPECT_NEAR(n.solution->angles.yaw_deg, so.pose.yaw_deg, 0.3);
+  const auto automatic = *n.solution;
+
+  // The same pairing given by hand gives the same pose.
+  for (const auto& pr : automatic.correspondence.pairs) {
+    n.selected_marker = pr.photo;
+    session.nhp_pair_selected(pr.ct);
+  }
+  EXPECT_TRUE(n.use_manual_pairs);
+  EXPECT_FALSE(n.solution) << "a changed pairing invalidates the solution";
+  session.nhp_solve();
+  settle(ui, session);
+  ASSERT_TRUE(n.solution) << n.message;
+  EXPECT_NEAR(n.solution->angles.pitch_deg, automatic.angles.pitch_deg, 0.05);
+
+  // Apply: one `frame nhp` operation; the case's frame and the movement axes are the NHP's.
+  const size_t ops = session.state().plan.ops.size();
+  session.nhp_apply();
+  settle(ui, session);
+  const auto& plan = session.state().plan;
+  ASSERT_EQ(plan.ops.size(), ops + 1);
+  ASSERT_TRUE(std::holds_alternative<og::plan::OpFrame>(plan.ops.back().op));
+  ASSERT_TRUE(plan.result) << plan.message;
+  EXPECT_EQ(plan.result->frame.source, "nhp");
+  EXPECT_TRUE(plan.result->frame.T_anat_ct.linear().isApprox(n.solution->R_nhp_ct, 1e-8));
+  session.plan_undo();
+  settle(ui, session);
+  EXPECT_EQ(plan.result->frame.source, "ct");
+}
