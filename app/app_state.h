@@ -129,6 +129,7 @@ struct NhpState {
   std::string photo_loaded;                     ///< its path
   float focal_mm = 105.0f, sensor_mm = 23.6f;   ///< lens (eq. 11); the thesis's camera by default
   float f_px = 0.0f;                            ///< typed focal length in pixels (0 = from the lens)
+  std::string camera_file;                      ///< a calibration (camera.json from `nhp calibrate`); overrides the fields
   std::vector<nhp::PhotoMarker> photo_markers;  ///< detected, then edited by the user
   std::vector<nhp::CtMarker> ct_markers;        ///< detected in the CT
   std::optional<nhp::NhpSolution> solution;     ///< the last solve

@@ -3,6 +3,7 @@
 #include "cli_nhp.h"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <map>
@@ -15,10 +16,12 @@
 #include "engine/error.h"
 #include "engine/paths.h"
 #include "engine/volume.h"
+#include "nhp/calibration.h"
 #include "nhp/evaluation.h"
 #include "nhp/simulate.h"
 #include "nhp/solve.h"
 #include "engine/file_io.h"
+#include "engine/resample.h"
 #include "engine/volume_io.h"
 
 namespace og::app {
@@ -31,21 +34,45 @@ nlohmann::json angles_json(const og::nhp::HeadAngles& a) {
 }
 
 int cmd_nhp_solve(int argc, char** argv) {
-  const auto a = og::cli::parse(argc, argv, 3, {"json"}, {"photo", "volume", "focal-mm", "sensor-mm", "f-px"});
+  const auto a = og::cli::parse(argc, argv, 3, {"json"}, {"photo", "volume", "focal-mm", "sensor-mm", "f-px", "camera", "save-ct", "spacing-mm"});
   if (!a.positional.empty()) throw UsageError("unexpected argument '" + a.positional[0] + "'");
   const auto photo_path = a.value("photo"), volume_path = a.value("volume");
   if (!photo_path) throw UsageError("needs --photo P (the photograph with the markers)");
   if (!volume_path) throw UsageError("needs --volume V (the CT with the same markers)");
   const auto f_px = a.number("f-px", 1, 1e7), focal = a.number("focal-mm", 1, 2000), sensor = a.number("sensor-mm", 1, 200);
   if (f_px && (focal || sensor)) throw UsageError("give either --f-px or --focal-mm with --sensor-mm, not both");
+  const auto camera_file = a.value("camera");
+  if (camera_file && (f_px || focal || sensor)) throw UsageError("--camera (a calibration) replaces --f-px, --focal-mm and --sensor-mm");
   const og::Image photo = og::nhp::read_photo(*photo_path);
   const og::Volume ct = og::read_volume(*volume_path);
   og::nhp::NhpSolution s;
   try {
-    const og::nhp::CameraModel cam = og::nhp::camera_for_photo(*photo_path, photo.width, photo.height, f_px, focal, sensor);
+    og::nhp::CameraModel cam;
+    if (camera_file) {
+      cam = og::nhp::read_camera_json(*camera_file);
+      if (cam.width_px != photo.width || cam.height_px != photo.height)
+        throw og::IoError(*camera_file, "the calibration is for " + std::to_string(cam.width_px) + " x " + std::to_string(cam.height_px) +
+                                            " px photographs; this one is " + std::to_string(photo.width) + " x " +
+                                            std::to_string(photo.height));
+    } else {
+      cam = og::nhp::camera_for_photo(*photo_path, photo.width, photo.height, f_px, focal, sensor);
+    }
     s = og::nhp::solve_nhp(photo, ct, cam, {});
   } catch (const og::ArgumentError& e) {
     throw og::IoError(*photo_path, e.what());
+  }
+  if (auto save = a.value("save-ct")) {
+    // The CT resampled on a grid aligned with the NHP axes (x patient right, y anterior, z superior).
+    const double spacing = a.number("spacing-mm", 0.1, 10).value_or(ct.spacing_mm.minCoeff());
+    og::Volume out = og::resample_rotated(ct, s.R_nhp_ct, spacing);
+    // Written in the NHP frame itself, with the LPS convention (x patient left, y posterior, z
+    // superior of the head in its natural position): any viewer shows the head as the photograph
+    // did. p_file = L * R_nhp_ct * p_ct with L = diag(-1, -1, 1).
+    const Eigen::Matrix3d L = Eigen::Vector3d(-1, -1, 1).asDiagonal();
+    out.origin_mm = L * s.R_nhp_ct * out.origin_mm;
+    out.direction = L * s.R_nhp_ct * out.direction;
+    og::write_nifti(out, *save);
+    std::cerr << "reoriented CT: " << *save << " (" << spacing << " mm isotropic, axes along the natural head position)\n";
   }
   if (a.flag("json")) {
     nlohmann::json j;
@@ -207,6 +234,46 @@ int cmd_nhp_evaluate(int argc, char** argv) {
   return 0;
 }
 
+// Calibrates the photo camera from chessboard photographs (OpenCV), writes the camera file that
+// `nhp solve --camera` reads.
+int cmd_nhp_calibrate(int argc, char** argv) {
+  const auto a = og::cli::parse(argc, argv, 3, {}, {"images", "board", "square-mm", "out"});
+  if (!a.positional.empty()) throw UsageError("unexpected argument '" + a.positional[0] + "'");
+  const auto dir = a.value("images"), board = a.value("board"), out = a.value("out");
+  if (!dir) throw UsageError("needs --images DIR (photographs of a chessboard)");
+  if (!out) throw UsageError("needs --out camera.json");
+  int cols = 0, rows = 0;
+  char tail = 0;
+  if (!board || std::sscanf(board->c_str(), "%dx%d%c", &cols, &rows, &tail) != 2 || cols < 3 || rows < 3 || cols > 100 || rows > 100)
+    throw UsageError("--board must be the inner corners as COLSxROWS (e.g. 9x6), got '" + board.value_or("") + "'");
+  const auto square = a.number("square-mm", 0.1, 1000);
+  if (!square) throw UsageError("needs --square-mm S (the printed squares' side)");
+  namespace fs = std::filesystem;
+  if (!fs::is_directory(*dir)) throw og::IoError(*dir, "not a folder");
+  std::vector<fs::path> files;
+  for (const auto& e : fs::directory_iterator(*dir)) {
+    std::string ext = e.path().extension().string();
+    for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
+    if (e.is_regular_file() && (ext == ".jpg" || ext == ".jpeg" || ext == ".png" || ext == ".tif" || ext == ".tiff"))
+      files.push_back(e.path());
+  }
+  std::sort(files.begin(), files.end());
+  std::vector<og::Image> views;
+  for (const auto& f : files) views.push_back(og::nhp::read_photo(f.string()));
+  og::nhp::CalibrationResult r;
+  try {
+    r = og::nhp::calibrate_chessboard(views, cols, rows, *square);
+  } catch (const og::ArgumentError& e) {
+    throw og::IoError(*dir, e.what());
+  }
+  og::nhp::write_camera_json(r.camera, *out);
+  std::printf("calibrated from %d of %zu photographs: f %.2f px, principal point %.2f, %.2f px, k1 %+.4f k2 %+.4f p1 %+.5f p2 %+.5f "
+              "k3 %+.4f; RMS %.3f px\n%s\n",
+              r.views_used, views.size(), r.camera.f_px, r.camera.cx_px, r.camera.cy_px, r.camera.distortion[0], r.camera.distortion[1],
+              r.camera.distortion[2], r.camera.distortion[3], r.camera.distortion[4], r.rms_px, out->c_str());
+  return 0;
+}
+
 }  // namespace
 
 int cmd_nhp(int argc, char** argv) {
@@ -214,10 +281,13 @@ int cmd_nhp(int argc, char** argv) {
   if (sub == "solve") return cmd_nhp_solve(argc, argv);
   if (sub == "simulate") return cmd_nhp_simulate(argc, argv);
   if (sub == "evaluate") return cmd_nhp_evaluate(argc, argv);
+  if (sub == "calibrate") return cmd_nhp_calibrate(argc, argv);
   throw UsageError(
-      "usage: orthoguide nhp solve --photo P --volume V [--focal-mm F --sensor-mm W | --f-px F] [--json]\n"
+      "usage: orthoguide nhp solve --photo P --volume V [--focal-mm F --sensor-mm W | --f-px F | --camera C.json] [--json]\n"
+      "                            [--save-ct OUT.nii.gz [--spacing-mm S]]\n"
       "       orthoguide nhp simulate [--volume V] [--markers N] [--diameter-mm D] [--pose roll,pitch,yaw] [--seed S] --out DIR\n"
-      "       orthoguide nhp evaluate --dir DIR [--volume V] [--out DIR]");
+      "       orthoguide nhp evaluate --dir DIR [--volume V] [--out DIR]\n"
+      "       orthoguide nhp calibrate --images DIR --board COLSxROWS --square-mm S --out camera.json");
 }
 
 }  // namespace og::app

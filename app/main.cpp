@@ -45,9 +45,11 @@ usage:
   orthoguide surface <volume> --out FILE [--iso HU|bone|skin] [--simplify RATIO] [--largest]
                      [--smooth N] [--no-pad] [--threads N] [--series UID] [--json]
   orthoguide plan run <script.ogplan> --out DIR [--volume V] [--no-surfaces] [--json]
-  orthoguide nhp solve --photo P --volume V [--focal-mm F --sensor-mm W | --f-px F] [--json]
+  orthoguide nhp solve --photo P --volume V [--focal-mm F --sensor-mm W | --f-px F | --camera C.json] [--json]
+                     [--save-ct OUT.nii.gz [--spacing-mm S]]
   orthoguide nhp simulate [--volume V] [--markers N] [--pose roll,pitch,yaw] [--seed S] --out DIR
   orthoguide nhp evaluate --dir DIR [--volume V] [--out DIR]
+  orthoguide nhp calibrate --images DIR --board COLSxROWS --square-mm S --out camera.json
   orthoguide help
 
 <volume> is a DICOM folder or file, an InVesalius project (.inv3) or NIfTI (.nii, .nii.gz).

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "engine/error.h"
+#include "nhp/calibration.h"
 #include "session.h"
 
 namespace og::app {
@@ -11,6 +12,12 @@ namespace og::app {
 nhp::CameraModel Session::nhp_camera() const {
   const NhpState& n = state_.nhp;
   if (!n.photo) throw ArgumentError("load the photograph first");
+  if (!n.camera_file.empty()) {
+    nhp::CameraModel c = nhp::read_camera_json(n.camera_file);
+    if (c.width_px != n.photo->width || c.height_px != n.photo->height)
+      throw ArgumentError("the calibration is for photographs of another size");
+    return c;
+  }
   std::optional<double> f_px, focal, sensor;
   if (n.f_px > 0) f_px = double(n.f_px);
   else {

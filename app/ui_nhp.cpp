@@ -37,6 +37,7 @@ void Session::draw_nhp_panel() {
   ImGui::InputFloat("sensor width mm", &n.sensor_mm, 0, 0, "%.2f");
   ImGui::SetNextItemWidth(w2);
   ImGui::InputFloat("or f px", &n.f_px, 0, 0, "%.1f");
+  text_field("##camfile", "or a calibration: camera.json", n.camera_file, button_width(1), bh * 0.8f);
   if (n.photo) {
     try {
       const nhp::CameraModel cam = nhp_camera();

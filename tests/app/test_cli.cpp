@@ -223,3 +223,44 @@ TEST(CliPlan, AScriptErrorNamesTheFileAndLine) {
   EXPECT_NE(r.out.find(bad + ": line 3: a cutting plane needs a bound"), std::string::npos) << r.out;
   EXPECT_EQ(line_count(r.out), 1u) << r.out;
 }
+
+TEST(CliNhp, SimulateThenSolveRecoversThePoseAndBadArgumentsAreNamed) {
+  ASSERT_TRUE(fs::exists(og::sample_case_path())) << "run tools/fetch-sample.sh";
+  const std::string dir = tmp("nhp_sim");
+  fs::remove_all(dir);
+  Result r = run("nhp simulate --markers 10 --pose=2,-3,4 --seed 7 --out " + dir);
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_TRUE(fs::exists(dir + "/photo.png") && fs::exists(dir + "/ct_markers.nii.gz") && fs::exists(dir + "/truth.json"));
+  r = run("nhp solve --photo " + dir + "/photo.png --volume " + dir + "/ct_markers.nii.gz --f-px 14308.474576271186 --json --save-ct " +
+          dir + "/nhp_ct.nii.gz");
+  ASSERT_EQ(r.code, 0) << r.out;
+  const auto j = nlohmann::json::parse(r.out.substr(r.out.find('{')));
+  EXPECT_NEAR(j["refined"]["roll_deg"].get<double>(), 2.0, 0.3);
+  EXPECT_NEAR(j["refined"]["pitch_deg"].get<double>(), -3.0, 0.3);
+  EXPECT_NEAR(j["refined"]["yaw_deg"].get<double>(), 4.0, 0.3);
+  EXPECT_GE(j["pairs"].size(), 7u);
+  EXPECT_TRUE(fs::exists(dir + "/nhp_ct.nii.gz"));
+  // Bad input: each names what was wrong, exit 2 (usage) or 1 (data).
+  struct Case {
+    std::string args;
+    int code;
+    const char* must_contain;
+  } cases[] = {
+      {"nhp", 2, "usage: orthoguide nhp solve"},
+      {"nhp solve --volume " + dir + "/ct_markers.nii.gz", 2, "needs --photo"},
+      {"nhp solve --photo " + dir + "/photo.png --volume " + dir + "/ct_markers.nii.gz --f-px 1000 --focal-mm 50", 2, "either --f-px"},
+      {"nhp solve --photo /nonexistent.jpg --volume " + dir + "/ct_markers.nii.gz --f-px 1000", 1, "/nonexistent.jpg"},
+      {"nhp solve --photo " + dir + "/truth.json --volume " + dir + "/ct_markers.nii.gz --f-px 1000", 1, "cannot read the photograph"},
+      {"nhp solve --photo " + dir + "/photo.png --volume " + dir + "/ct_markers.nii.gz", 1, "focal length is unknown"},
+      {"nhp solve --photo " + dir + "/photo.png --volume " + dir + "/ct_markers.nii.gz --focal-mm 105", 1, "sensor width is unknown"},
+      {"nhp simulate --pose=1,2 --out " + dir + "/x", 2, "--pose must be roll,pitch,yaw"},
+      {"nhp simulate --markers 2 --out " + dir + "/x", 2, "--markers"},
+      {"nhp calibrate --images " + dir + " --board 9 --square-mm 20 --out c.json", 2, "--board must be"},
+      {"nhp evaluate --dir /nonexistent", 1, "not a folder"},
+  };
+  for (const Case& c : cases) {
+    const Result e = run(c.args);
+    EXPECT_EQ(e.code, c.code) << c.args << "\n" << e.out;
+    EXPECT_NE(e.out.find(c.must_contain), std::string::npos) << c.args << "\n" << e.out;
+  }
+}
