@@ -90,6 +90,7 @@ class Session {
   void nhp_photo_click(const Eigen::Vector2d& p_px);   ///< the active tool: add or move a marker, else select
   void nhp_delete_selected();
   void nhp_delete_ct_marker(int index);                 ///< a CT marker that is not one (a dense speck)
+  void nhp_add_ct_marker_at_cursor();                   ///< a CT marker the detection missed, at the slice cursor
   void nhp_pair_selected(int ct_index);                 ///< manual pairing: the selected photo marker is CT marker ct_index
   nhp::CameraModel nhp_camera() const;                  ///< from the panel's fields and the photo
 

@@ -96,7 +96,7 @@ void Session::nhp_solve() {
   nhp::NhpSolveOptions opt;
   if (n.use_manual_pairs) {
     if (n.manual_pairs.size() < 4) {
-      n.message = "Pair at least 4 markers by hand (select a photo marker, choose its CT marker), or untick 'my pairing'.";
+      n.message = "Pair at least 4 markers by hand (select a photo marker, choose its CT marker), or untick 'use my pairing'.";
       return;
     }
     opt.manual_pairs = n.manual_pairs;
@@ -191,6 +191,20 @@ void Session::nhp_delete_ct_marker(int index) {
   n.manual_pairs = kept;
   n.solution.reset();
   n.message = "CT marker " + std::to_string(index + 1) + " removed.";
+}
+
+void Session::nhp_add_ct_marker_at_cursor() {
+  NhpState& n = state_.nhp;
+  if (!state_.view.cursor_mm) {
+    n.message = "Click the marker's centre on a slice first (the cursor), then add it.";
+    return;
+  }
+  nhp::CtMarker m;
+  m.centre_ct_mm = state_.view.cursor_mm->cast<double>();
+  m.score = 1;  // placed by the user
+  n.ct_markers.push_back(m);
+  n.solution.reset();
+  n.message = "CT marker " + std::to_string(n.ct_markers.size()) + " added at the cursor.";
 }
 
 void Session::nhp_pair_selected(int ct_index) {

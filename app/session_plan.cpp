@@ -560,6 +560,7 @@ void Session::apply_plan_result(std::shared_ptr<const plan::CaseResult> r, size_
   // convention of Camera::set_view, x patient left, y posterior, z superior, in the world (CT) frame.
   const Eigen::Matrix3d view_frame = r->frame.T_anat_ct.linear().transpose() * Eigen::Vector3d(-1, -1, 1).asDiagonal();
   state_.view.camera.view_frame = view_frame.cast<float>();
+  for (auto& sl : state_.view.slices) sl.frame = view_frame.cast<float>();
   if (!same_segments) {
     p.segment_visible.assign(r->segments.size(), true);
     p.segment_opacity.assign(r->segments.size(), 1.0f);

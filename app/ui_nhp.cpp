@@ -76,6 +76,9 @@ void Session::draw_nhp_panel() {
     ImGui::PopID();
   }
   if (remove_ct >= 0) nhp_delete_ct_marker(remove_ct);
+  if (!idle || !state_.view.cursor_mm) ImGui::BeginDisabled();
+  if (ImGui::Button("Add CT marker at the slice cursor", ImVec2(button_width(1), bh * 0.8f))) nhp_add_ct_marker_at_cursor();
+  if (!idle || !state_.view.cursor_mm) ImGui::EndDisabled();
   // Manual pairing: the selected photo marker is which CT marker.
   if (has_sel && !n.ct_markers.empty()) {
     int partner = -1;
@@ -94,7 +97,7 @@ void Session::draw_nhp_panel() {
       ImGui::EndCombo();
     }
   }
-  ImGui::Checkbox("my pairing (instead of the automatic one)", &n.use_manual_pairs);
+  ImGui::Checkbox("use my pairing", &n.use_manual_pairs);
   if (!n.manual_pairs.empty()) {
     ImGui::SameLine();
     if (ImGui::SmallButton("clear")) n.manual_pairs.clear();

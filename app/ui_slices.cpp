@@ -33,7 +33,8 @@ void Session::draw_slices(float x, float y, float w, float h) {
     for (int v = 0; v < 3; ++v) {
       SliceView& sv = state_.view.slices[size_t(v)];
       const Eigen::Vector3f n = sv.normal();
-      ImGui::Text("%s  %.1f mm", kEdges[v].title, sv.center_mm.dot(n.cwiseAbs()));
+      const bool nhp = !sv.frame.isIdentity(1e-6f);
+      ImGui::Text("%s%s  %.1f mm", kEdges[v].title, nhp ? " (NHP)" : "", sv.center_mm.dot(n.cwiseAbs()));
       const ImVec2 p0 = ImGui::GetCursorScreenPos();
       const ImVec2 size(ImGui::GetContentRegionAvail().x, std::max(10.0f, cell_h - header));
       sv.width_px = size.x;

@@ -7,19 +7,19 @@ namespace og {
 Eigen::Vector3f SliceView::right() const {
   switch (axis) {
     case SliceAxis::Axial:
-    case SliceAxis::Coronal: return {1, 0, 0};
-    case SliceAxis::Sagittal: return {0, -1, 0};
+    case SliceAxis::Coronal: return frame * Eigen::Vector3f(1, 0, 0);
+    case SliceAxis::Sagittal: return frame * Eigen::Vector3f(0, -1, 0);
   }
-  return {1, 0, 0};
+  return frame * Eigen::Vector3f(1, 0, 0);
 }
 
 Eigen::Vector3f SliceView::up() const {
   switch (axis) {
-    case SliceAxis::Axial: return {0, -1, 0};
+    case SliceAxis::Axial: return frame * Eigen::Vector3f(0, -1, 0);
     case SliceAxis::Coronal:
-    case SliceAxis::Sagittal: return {0, 0, 1};
+    case SliceAxis::Sagittal: return frame * Eigen::Vector3f(0, 0, 1);
   }
-  return {0, 0, 1};
+  return frame * Eigen::Vector3f(0, 0, 1);
 }
 
 Eigen::Vector3f SliceView::normal() const { return right().cross(up()); }

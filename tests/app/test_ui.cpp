@@ -465,6 +465,14 @@ TEST(UiNhp, LoadDetectSolveAndApplyPutTheCaseInItsNaturalHeadPosition) {
   EXPECT_NEAR(n.solution->angles.pitch_deg, so.pose.pitch_deg, 0.3);
   EXPECT_NEAR(n.solution->angles.yaw_deg, so.pose.yaw_deg, 0.3);
   const auto automatic = *n.solution;
+  // A CT marker added at the cursor and deleted again leaves the list as it was.
+  const size_t ct_count = n.ct_markers.size();
+  session.state().view.cursor_mm = Eigen::Vector3f(120, -190, 60);
+  session.nhp_add_ct_marker_at_cursor();
+  ASSERT_EQ(n.ct_markers.size(), ct_count + 1);
+  EXPECT_TRUE(n.ct_markers.back().centre_ct_mm.isApprox(Eigen::Vector3d(120, -190, 60)));
+  session.nhp_delete_ct_marker(int(ct_count));
+  EXPECT_EQ(n.ct_markers.size(), ct_count);
 
   // The same pairing given by hand gives the same pose.
   for (const auto& pr : automatic.correspondence.pairs) {
@@ -488,7 +496,13 @@ TEST(UiNhp, LoadDetectSolveAndApplyPutTheCaseInItsNaturalHeadPosition) {
   ASSERT_TRUE(plan.result) << plan.message;
   EXPECT_EQ(plan.result->frame.source, "nhp");
   EXPECT_TRUE(plan.result->frame.T_anat_ct.linear().isApprox(n.solution->R_nhp_ct, 1e-8));
+  // The slices are level in the NHP: the axial plane's normal is the NHP's superior axis (in CT
+  // coordinates: the third row of R_nhp_ct), the coronal's its anterior axis.
+  const Eigen::Vector3d sup = n.solution->R_nhp_ct.row(2).transpose(), ant = n.solution->R_nhp_ct.row(1).transpose();
+  EXPECT_GT(std::abs(session.state().view.slices[0].normal().cast<double>().dot(sup)), 1.0 - 1e-5);
+  EXPECT_GT(std::abs(session.state().view.slices[1].normal().cast<double>().dot(ant)), 1.0 - 1e-5);
   session.plan_undo();
   settle(ui, session);
   EXPECT_EQ(plan.result->frame.source, "ct");
+  EXPECT_TRUE(session.state().view.slices[0].frame.isIdentity(1e-6f));
 }

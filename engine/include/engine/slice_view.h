@@ -19,6 +19,11 @@ struct SliceView {
   float width_px = 256, height_px = 256;
   float window_hu = 2000.0f;             ///< window width
   float level_hu = 400.0f;               ///< window centre
+  /// The axes the planes are given in, as columns in the CT frame (identity: the CT's own axes, as
+  /// the display conventions above say). A case in its natural head position sets the NHP's axes
+  /// here (CT-axis convention: x patient left, y posterior, z superior), so the slices are oblique
+  /// in the CT and level in the NHP.
+  Eigen::Matrix3f frame = Eigen::Matrix3f::Identity();
 
   /// Unit vectors of screen right and screen up, and the plane normal (right x up), in LPS.
   Eigen::Vector3f right() const;
