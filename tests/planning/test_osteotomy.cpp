@@ -3,6 +3,8 @@
 // and one bounded Le Fort I plane on the sample CT.
 #include <gtest/gtest.h>
 
+#include "../engine/test_support.h"
+
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <array>
@@ -104,19 +106,7 @@ void expect_surface_matches(const LabelVolume& lv, const og::plan::Segment& seg)
   EXPECT_NEAR(v, seg.volume_mm3, 0.25 * layer) << "label " << seg.label;
 }
 
-template <class F>
-std::string argument_error_of(F&& f) {
-  try {
-    f();
-  } catch (const og::ArgumentError& e) {
-    return e.what();
-  } catch (const std::exception& e) {
-    ADD_FAILURE() << "threw something other than og::ArgumentError: " << e.what();
-    return "";
-  }
-  ADD_FAILURE() << "did not throw";
-  return "";
-}
+using og::test::argument_error_of;
 
 }  // namespace
 

@@ -9,19 +9,13 @@
 #include "engine/volume.h"
 #include "planning/plan_replay.h"
 #include "planning/plan_script.h"
+#include "plan_test_support.h"
 
 using namespace og::plan;
 
 namespace {
 
-std::string error_of(const std::string& text) {
-  try {
-    parse_script(text);
-  } catch (const ScriptError& e) {
-    return e.what();
-  }
-  return "";
-}
+std::string error_of(const std::string& text) { return og::plan::test::script_error_of(text); }
 
 std::string replay_error(const std::string& text, const std::shared_ptr<const og::Volume>& v) {
   try {

@@ -6,6 +6,7 @@
 #include "engine/mesh_ops.h"
 #include "planning/plan_replay.h"
 #include "planning/plan_script.h"
+#include "plan_test_support.h"
 
 using namespace og::plan;
 
@@ -27,14 +28,7 @@ import guide "guide.stl"
 join maxilla at-landmark U1
 )";
 
-std::string error_of(const std::string& text) {
-  try {
-    parse_script(text);
-  } catch (const ScriptError& e) {
-    return e.what();
-  }
-  return "";
-}
+std::string error_of(const std::string& text) { return og::plan::test::script_error_of(text); }
 
 }  // namespace
 
