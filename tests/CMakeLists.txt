@@ -56,3 +56,12 @@ if(OG_NHP_TEST_SOURCES)
   target_compile_definitions(og_nhp_tests PRIVATE OG_TEST_DATA_DIR="${OG_TEST_DATA_DIR}" OG_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   gtest_discover_tests(og_nhp_tests DISCOVERY_TIMEOUT 60)
 endif()
+
+# Navigation: ring buffer, registration, transform chain, tracker protocols.
+file(GLOB OG_NAV_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/navigation/*.cpp)
+if(OG_NAV_TEST_SOURCES AND TARGET og_navigation)
+  add_executable(og_navigation_tests ${OG_NAV_TEST_SOURCES})
+  target_link_libraries(og_navigation_tests PRIVATE og_navigation og_engine og_warnings GTest::gtest_main nlohmann_json::nlohmann_json)
+  target_compile_definitions(og_navigation_tests PRIVATE OG_TEST_DATA_DIR="${OG_TEST_DATA_DIR}" OG_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  gtest_discover_tests(og_navigation_tests DISCOVERY_TIMEOUT 60)
+endif()
