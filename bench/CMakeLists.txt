@@ -60,3 +60,9 @@ if(TARGET og_nhp)
   add_executable(og_bench_nhp bench_nhp.cpp)
   target_link_libraries(og_bench_nhp PRIVATE og_nhp og_engine og_warnings benchmark::benchmark)
 endif()
+
+# Tracker-sample ring: SPSC throughput and push->pop latency, against a mutex + deque queue.
+if(TARGET og_navigation)
+  add_executable(og_bench_ring bench_ring.cpp)
+  target_link_libraries(og_bench_ring PRIVATE og_navigation og_warnings Threads::Threads)
+endif()
