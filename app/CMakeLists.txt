@@ -4,6 +4,6 @@ add_library(og_app STATIC session.cpp session_plan.cpp gui.cpp ui_theme.cpp ui_f
 target_include_directories(og_app PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(og_app PUBLIC og_render og_planning og_nhp og_imgui PRIVATE og_warnings PkgConfig::EPOXY)
 
-add_executable(orthoguide main.cpp cli.cpp cli_nhp.cpp)
-target_link_libraries(orthoguide PRIVATE og_app og_nhp og_planning og_engine og_warnings nlohmann_json::nlohmann_json)
+add_executable(orthoguide main.cpp cli.cpp cli_nhp.cpp cli_nav.cpp)
+target_link_libraries(orthoguide PRIVATE og_app og_nhp og_navigation og_planning og_engine og_warnings nlohmann_json::nlohmann_json)
 target_compile_definitions(orthoguide PRIVATE OG_VERSION="${PROJECT_VERSION}")

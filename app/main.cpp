@@ -12,6 +12,7 @@
 #include <thread>
 
 #include "cli.h"
+#include "cli_nav.h"
 #include "cli_nhp.h"
 #include "engine/error.h"
 #include "engine/file_io.h"
@@ -50,6 +51,7 @@ usage:
   orthoguide nhp simulate [--volume V] [--markers N] [--pose roll,pitch,yaw] [--seed S] --out DIR
   orthoguide nhp evaluate --dir DIR [--volume V] [--out DIR]
   orthoguide nhp calibrate --images DIR --board COLSxROWS --square-mm S --out camera.json
+  orthoguide register --ct FID_CT.csv --tracker FID_TRK.csv [--exclude NAME] [--targets T.csv] [--json] [--out REG.json]
   orthoguide help
 
 <volume> is a DICOM folder or file, an InVesalius project (.inv3) or NIfTI (.nii, .nii.gz).
@@ -368,6 +370,7 @@ int main(int argc, char** argv) {
     if (cmd.empty()) return cmd_open(og::sample_case_path());
     if (cmd == "snapshot") return cmd_snapshot(argc, argv);
     if (cmd == "nhp") return og::app::cmd_nhp(argc, argv);
+    if (cmd == "register") return og::app::cmd_register(argc, argv);
     if (cmd == "sample-job") return cmd_sample_job();
     if (cmd == "help" || cmd == "--help" || cmd == "-h") {
       std::cout << kUsage;
