@@ -1,0 +1,87 @@
+#pragma once
+// A simulated NDI Polaris for tests: answers the Combined API on a pseudo-terminal (the client
+// opens slave_path()) or on a TCP socket on 127.0.0.1, on its own thread. Tools follow a scripted
+// motion (a sine translation along x, fixed rotation) plus seeded Gaussian noise; switches inject
+// faults (bad CRCs, dropped replies, out-of-volume tools, an unplugged cable). Replies are built
+// with the codec's crc16 in exactly the layout navigation/ndi_capi.h parses.
+#include <Eigen/Geometry>
+
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace og::nav {
+
+/// One simulated tool: its port handle and motion
+/// t_tracker_tool_mm(frame) = center_mm + amplitude_mm * sin(2 pi frame / period_frames) * x,
+/// rotation fixed at q_tracker_tool.
+struct SimTool {
+  std::uint8_t handle = 0x0A;                                      ///< port handle (non-zero)
+  Eigen::Vector3d center_mm = Eigen::Vector3d(0, 0, -1500);        ///< motion centre, tracker frame
+  double amplitude_mm = 20.0;                                      ///< sine amplitude along x
+  double period_frames = 120.0;                                    ///< sine period, in device frames
+  Eigen::Quaterniond q_tracker_tool = Eigen::Quaterniond::Identity();  ///< fixed rotation
+};
+
+/// What the simulator simulates.
+struct NdiSimulatorConfig {
+  std::vector<SimTool> tools{SimTool{}};  ///< tools, listed by PHSR 02 in this order
+  double noise_rms_mm = 0.25;             ///< 3-D RMS of the Gaussian translation noise
+  std::uint32_t seed = 1;                 ///< noise seed
+  double rms_error_mm = 0.12;             ///< marker RMS reported in every BX record
+};
+
+/// The fake tracker. The device frame number advances by one per BX reply (first reply: 1).
+class NdiSimulator {
+ public:
+  /// A simulator on a new pseudo-terminal; throws IoError when none can be created.
+  static std::unique_ptr<NdiSimulator> open_pty(NdiSimulatorConfig config);
+  /// A simulator listening on 127.0.0.1:port (0: the system picks; see tcp_port()).
+  static std::unique_ptr<NdiSimulator> listen_tcp(NdiSimulatorConfig config, std::uint16_t port = 0);
+  ~NdiSimulator();
+  NdiSimulator(const NdiSimulator&) = delete;
+  NdiSimulator& operator=(const NdiSimulator&) = delete;
+
+  /// The pty slave path (pty mode; empty for TCP).
+  const std::string& slave_path() const { return slave_path_; }
+  /// The listening port (TCP mode; 0 for pty).
+  std::uint16_t tcp_port() const { return port_; }
+
+  /// Corrupts the CRC of the next n replies.
+  void corrupt_next_crcs(int n) { corrupt_.store(n); }
+  /// Swallows the next n commands without replying (a stalled device).
+  void drop_next_replies(int n) { drop_.store(n); }
+  /// Reports `handle` out of the volume (port status bit 0x40, pose still sent) or back in.
+  void set_out_of_volume(std::uint8_t handle, bool out);
+  /// Closes the connection (pty: closes the master, the slave reads EIO; TCP: closes the client
+  /// socket and stops listening) until replug().
+  void unplug();
+  /// TCP: listens on the same port again (IoError if it cannot). pty: ArgumentError (not supported).
+  void replug();
+
+  /// Commands received so far (any connection).
+  std::uint64_t commands_received() const { return commands_.load(); }
+  /// BX replies sent so far.
+  std::uint64_t bx_replies() const { return bx_.load(); }
+  /// The last device frame number sent in a BX reply.
+  std::uint32_t frame_number() const { return frame_.load(); }
+
+ private:
+  struct Impl;
+  explicit NdiSimulator(NdiSimulatorConfig config);
+  void run();
+
+  std::unique_ptr<Impl> impl_;
+  std::string slave_path_;
+  std::uint16_t port_ = 0;
+  std::atomic<int> corrupt_{0}, drop_{0};
+  std::atomic<std::uint64_t> commands_{0}, bx_{0};
+  std::atomic<std::uint32_t> frame_{0};
+  std::thread thread_;
+};
+
+}  // namespace og::nav
