@@ -15,34 +15,15 @@
 #include "planning/plan_export.h"
 #include "engine/mesh_ops.h"
 #include "engine/paths.h"
+#include "cli_test_support.h"
 
 namespace fs = std::filesystem;
 
 namespace {
 
-struct Result {
-  int code = -1;
-  std::string out;  // stdout and stderr together
-};
-
-Result run(const std::string& args) {
-  const std::string cmd = std::string(OG_CLI_PATH) + " " + args + " 2>&1";
-  Result r;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return r;
-  std::array<char, 4096> buf{};
-  size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), n);
-  const int status = pclose(p);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-  return r;
-}
-
-std::string tmp(const std::string& name) {
-  const fs::path d = fs::path(::testing::TempDir()) / "og_cli";
-  fs::create_directories(d);
-  return (d / name).string();
-}
+using Result = og::test::CliResult;
+Result run(const std::string& args) { return og::test::run_cli(args); }
+std::string tmp(const std::string& name) { return og::test::cli_tmp("og_cli", name); }
 
 size_t line_count(const std::string& s) {
   size_t n = 0;

@@ -15,33 +15,15 @@
 #include <string>
 #include <vector>
 
+#include "cli_test_support.h"
+
 namespace fs = std::filesystem;
 
 namespace {
 
-struct RegRun {
-  int code = -1;
-  std::string out;  // stdout and stderr together
-};
-
-RegRun run_cli(const std::string& args) {
-  const std::string cmd = std::string(OG_CLI_PATH) + " " + args + " 2>&1";
-  RegRun r;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return r;
-  std::array<char, 4096> buf{};
-  size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), n);
-  const int status = pclose(p);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-  return r;
-}
-
-std::string scratch(const std::string& name) {
-  const fs::path d = fs::path(::testing::TempDir()) / "og_cli_nav";
-  fs::create_directories(d);
-  return (d / name).string();
-}
+using RegRun = og::test::CliResult;
+RegRun run_cli(const std::string& args) { return og::test::run_cli(args); }
+std::string scratch(const std::string& name) { return og::test::cli_tmp("og_cli_nav", name); }
 
 struct Named {
   std::string name;
