@@ -15,6 +15,7 @@
 
 namespace og::plan {
 
+using text::in_quotes;
 using text::lower;
 using text::parse_finite_double;
 using text::split;
@@ -24,17 +25,6 @@ namespace {
 
 // ---- small text helpers ----------------------------------------------------------------------------
 
-/// `s` in single quotes for a message, control and non-ASCII bytes shown as '?', long ones cut.
-std::string in_quotes(std::string_view s) {
-  constexpr size_t kMax = 72;
-  std::string q = "'";
-  for (char c : s.substr(0, kMax)) {
-    const auto u = static_cast<unsigned char>(c);
-    q += (u < 0x20 || u >= 0x7f) ? '?' : c;
-  }
-  if (s.size() > kMax) q += "...";
-  return q + "'";
-}
 
 /// Shortest text that reads back as exactly `v`.
 std::string format_double(double v) {

@@ -10,6 +10,18 @@
 
 namespace og::plan::text {
 
+/// `s` in single quotes for a message, control and non-ASCII bytes shown as '?', long ones cut.
+inline std::string in_quotes(std::string_view s) {
+  constexpr size_t kMax = 72;
+  std::string q = "'";
+  for (char c : s.substr(0, kMax)) {
+    const auto u = static_cast<unsigned char>(c);
+    q += (u < 0x20 || u >= 0x7f) ? '?' : c;
+  }
+  if (s.size() > kMax) q += "...";
+  return q + "'";
+}
+
 /// `s` without leading and trailing spaces and tabs.
 inline std::string_view trim(std::string_view s) {
   while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);

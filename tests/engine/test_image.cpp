@@ -514,35 +514,8 @@ TEST(AtomicFile, ReadOnlyFolderThrowsNamingTheProblemAndLeavesThePreviousContent
     EXPECT_EQ(overwrite_in_read_only_folder(path), "");
   } else {
     // Root ignores folder permissions: try it in a child that has become nobody (65534).
-    int fds[2];
-    ASSERT_EQ(::pipe(fds), 0);
-    const pid_t child = ::fork();
-    ASSERT_GE(child, 0);
-    if (child == 0) {
-      ::close(fds[0]);
-      std::string result;
-      if (::setgroups(0, nullptr) != 0 || ::setgid(65534) != 0 || ::setuid(65534) != 0 || ::geteuid() == 0)
-        result = "SKIP: cannot drop to uid 65534 (" + std::string(std::strerror(errno)) + ")";
-      else
-        result = overwrite_in_read_only_folder(path);
-      const char* p = result.data();
-      size_t left = result.size();
-      while (left > 0) {
-        const ssize_t n = ::write(fds[1], p, left);
-        if (n <= 0) break;
-        p += n;
-        left -= size_t(n);
-      }
-      ::_exit(0);
-    }
-    ::close(fds[1]);
-    std::string result;
-    char buf[512];
-    for (ssize_t n; (n = ::read(fds[0], buf, sizeof buf)) > 0;) result.append(buf, size_t(n));
-    ::close(fds[0]);
-    int status = 0;
-    ASSERT_EQ(::waitpid(child, &status, 0), child);
-    ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << "child failed, status " << status;
+    const std::string result = og::test::run_as_nobody([&] { return overwrite_in_read_only_folder(path); });
+    ASSERT_NE(result, "child failed");
     if (result.rfind("SKIP: ", 0) == 0) GTEST_SKIP() << "running as root and " << result.substr(6);
     EXPECT_EQ(result, "");
   }

@@ -3,11 +3,14 @@
 // folders and whole-file reads and writes, the expected values that make_test_data writes, and
 // the message of an og::IoError.
 #include <gtest/gtest.h>
+#include <grp.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <exception>
 #include <filesystem>
 #include <fstream>
@@ -163,6 +166,41 @@ inline std::string argument_error_of(const std::function<void()>& f) {
   }
   ADD_FAILURE() << "did not throw";
   return "";
+}
+
+/// Runs `attempt` in a child process that has dropped root to nobody (uid/gid 65534) and returns
+/// what it returned; "SKIP: ..." when the child cannot drop root, "child failed" when it did not
+/// exit cleanly. For tests of permission errors, which root would not see.
+inline std::string run_as_nobody(const std::function<std::string()>& attempt) {
+  int fds[2];
+  if (::pipe(fds) != 0) return "pipe failed";
+  const pid_t child = ::fork();
+  if (child < 0) return "fork failed";
+  if (child == 0) {
+    ::close(fds[0]);
+    std::string result;
+    if (::setgroups(0, nullptr) != 0 || ::setgid(65534) != 0 || ::setuid(65534) != 0 || ::geteuid() == 0)
+      result = std::string("SKIP: cannot drop to uid 65534 (").append(std::strerror(errno)).append(")");
+    else
+      result = attempt();
+    const char* p = result.data();
+    size_t left = result.size();
+    while (left > 0) {
+      const ssize_t n = ::write(fds[1], p, left);
+      if (n <= 0) break;
+      p += n;
+      left -= size_t(n);
+    }
+    ::_exit(0);
+  }
+  ::close(fds[1]);
+  std::string result;
+  char buf[512];
+  for (ssize_t n; (n = ::read(fds[0], buf, sizeof buf)) > 0;) result.append(buf, size_t(n));
+  ::close(fds[0]);
+  int status = 0;
+  if (::waitpid(child, &status, 0) != child || !WIFEXITED(status) || WEXITSTATUS(status) != 0) return "child failed";
+  return result;
 }
 
 }  // namespace og::test

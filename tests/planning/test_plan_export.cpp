@@ -739,35 +739,7 @@ std::string export_without_permission(const CaseResult& r, const fs::path& out) 
     fs::permissions(out, fs::perms::owner_write, fs::perm_options::remove);
     return attempt();
   }
-  int fds[2];
-  if (::pipe(fds) != 0) return "pipe failed";
-  const pid_t child = ::fork();
-  if (child < 0) return "fork failed";
-  if (child == 0) {
-    ::close(fds[0]);
-    std::string result;
-    if (::setgroups(0, nullptr) != 0 || ::setgid(65534) != 0 || ::setuid(65534) != 0 || ::geteuid() == 0)
-      result = std::string("SKIP: cannot drop to uid 65534 (").append(std::strerror(errno)).append(")");
-    else
-      result = attempt();
-    const char* p = result.data();
-    size_t left = result.size();
-    while (left > 0) {
-      const ssize_t n = ::write(fds[1], p, left);
-      if (n <= 0) break;
-      p += n;
-      left -= size_t(n);
-    }
-    ::_exit(0);
-  }
-  ::close(fds[1]);
-  std::string result;
-  char buf[512];
-  for (ssize_t n; (n = ::read(fds[0], buf, sizeof buf)) > 0;) result.append(buf, size_t(n));
-  ::close(fds[0]);
-  int status = 0;
-  if (::waitpid(child, &status, 0) != child || !WIFEXITED(status) || WEXITSTATUS(status) != 0) return "child failed";
-  return result;
+  return og::test::run_as_nobody(attempt);
 }
 
 TEST(PlanExport, UnwritableFolderThrowsAndLeavesTheEarlierExport) {
