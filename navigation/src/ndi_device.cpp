@@ -259,7 +259,8 @@ std::vector<std::uint8_t> read_bx_reply(ByteStream& stream, int timeout_ms) {
 
 // ---- NdiClient ----
 
-NdiClient::NdiClient(Opener opener, NdiClientConfig config) : opener_(std::move(opener)), config_(std::move(config)) {
+NdiClient::NdiClient(Opener opener, NdiClientConfig config, std::string description)
+    : opener_(std::move(opener)), config_(std::move(config)), description_(std::move(description)) {
   if (!opener_) throw og::ArgumentError("NdiClient: no stream opener");
   if (config_.reply_timeout_ms <= 0 || config_.max_consecutive_errors <= 0) {
     throw og::ArgumentError("NdiClient: reply_timeout_ms and max_consecutive_errors must be positive");

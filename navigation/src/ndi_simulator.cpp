@@ -58,7 +58,7 @@ void close_fd(int& fd) {
 
 struct NdiSimulator::Impl {
   NdiSimulatorConfig config;
-  std::mt19937 rng;
+  std::mt19937_64 rng;
   bool tcp = false;
   int listen_fd = -1;
   int conn_fd = -1;  // TCP connection or pty master
@@ -132,7 +132,6 @@ struct NdiSimulator::Impl {
   std::vector<std::uint8_t> bx(std::uint32_t frame, bool corrupt) {
     std::vector<std::uint8_t> body;
     body.push_back(static_cast<std::uint8_t>(config.tools.size()));
-    std::normal_distribution<double> noise(0.0, config.noise_rms_mm / std::sqrt(3.0));
     std::set<std::uint8_t> oov;
     {
       std::lock_guard<std::mutex> lock(mutex);
@@ -145,10 +144,9 @@ struct NdiSimulator::Impl {
         continue;
       }
       body.push_back(static_cast<std::uint8_t>(ndi::HandleStatus::valid));
-      const double phase = 2.0 * std::numbers::pi * static_cast<double>(frame) / t.period_frames;
-      const Eigen::Vector3d p = t.center_mm + Eigen::Vector3d(t.amplitude_mm * std::sin(phase), 0, 0) +
-                                Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
-      const Eigen::Quaterniond q = t.q_tracker_tool.normalized();
+      const Eigen::Isometry3d T = sim_noisy_pose(t, frame, config.noise_rms_mm, rng);
+      const Eigen::Quaterniond q(T.rotation());
+      const Eigen::Vector3d p = T.translation();
       put_f32(body, q.w());
       put_f32(body, q.x());
       put_f32(body, q.y());

@@ -19,6 +19,7 @@
 #include "engine/error.h"
 #include "navigation/ring_buffer.h"
 #include "navigation/tracker_sample.h"
+#include "navigation/tracker_source.h"
 
 namespace og::nav {
 
@@ -110,47 +111,41 @@ struct NdiClientConfig {
   int poll_interval_ms = 0;
 };
 
-/// Where the session is.
-enum class NdiState : std::uint8_t { Idle, Connecting, Tracking, LostContact, Stopped };
+/// Where the session is (Idle, Connecting, Tracking, LostContact, Stopped).
+using NdiState = SourceState;
 
-/// Counters of a session (snapshot).
-struct NdiClientStats {
-  std::uint64_t frames = 0;           ///< BX replies decoded
-  std::uint64_t samples = 0;          ///< TrackerSamples pushed
-  std::uint64_t dropped = 0;          ///< samples dropped because the ring was full
-  std::uint64_t crc_errors = 0;       ///< replies with a bad CRC
-  std::uint64_t timeouts = 0;         ///< replies that did not (completely) arrive in time
-  std::uint64_t other_errors = 0;     ///< malformed / device-error replies
-  std::uint64_t lost_contact = 0;     ///< times the session declared lost contact
-  std::uint64_t sessions = 0;         ///< successful initialisations (1 + reconnects)
-};
+/// Counters of a session (frames = BX replies decoded).
+using NdiClientStats = SourceStats;
 
 /// The Combined API client. start() spawns the session thread; stop() sends TSTOP and joins.
-class NdiClient {
+class NdiClient final : public TrackerSource {
  public:
   /// Ring of samples to the consumer thread.
-  using Ring = SpscRing<TrackerSample, 1024>;
+  using Ring = SampleRing;
   /// Opens a fresh stream (called for the first session and every reconnect); may throw IoError.
   using Opener = std::function<std::unique_ptr<ByteStream>()>;
 
   /// A client that opens its streams with `opener`.
-  NdiClient(Opener opener, NdiClientConfig config);
-  ~NdiClient();
+  /// `description` names the device in logs and the UI ("ndi-serial:/dev/ttyUSB0").
+  NdiClient(Opener opener, NdiClientConfig config, std::string description = "ndi");
+  ~NdiClient() override;
   NdiClient(const NdiClient&) = delete;
   NdiClient& operator=(const NdiClient&) = delete;
 
   /// Starts the session thread (no-op when running).
-  void start();
+  void start() override;
   /// Sends TSTOP (best effort), stops the thread and closes the stream.
-  void stop();
+  void stop() override;
   /// The sample ring (consumer side: one thread pops).
-  Ring& samples() noexcept { return ring_; }
+  Ring& samples() noexcept override { return ring_; }
   /// Current state.
-  NdiState state() const noexcept { return state_.load(); }
+  NdiState state() const noexcept override { return state_.load(); }
   /// Counter snapshot.
   NdiClientStats stats() const;
+  SourceStats source_stats() const override { return stats(); }
   /// The message of the last error (empty if none).
-  std::string last_error() const;
+  std::string last_error() const override;
+  std::string description() const override { return description_; }
 
  private:
   void run();
@@ -162,6 +157,7 @@ class NdiClient {
 
   Opener opener_;
   NdiClientConfig config_;
+  std::string description_;
   Ring ring_;
   std::vector<std::string> handle_names_;
   std::vector<std::uint8_t> handles_;

@@ -1,10 +1,12 @@
 #pragma once
 // A simulated NDI Polaris for tests: answers the Combined API on a pseudo-terminal (the client
-// opens slave_path()) or on a TCP socket on 127.0.0.1, on its own thread. Tools follow a scripted
-// motion (a sine translation along x, fixed rotation) plus seeded Gaussian noise; switches inject
+// opens slave_path()) or on a TCP socket on 127.0.0.1, on its own thread. Tools follow the scripted
+// motion of navigation/sim_motion.h plus seeded Gaussian noise; switches inject
 // faults (bad CRCs, dropped replies, out-of-volume tools, an unplugged cable). Replies are built
 // with the codec's crc16 in exactly the layout navigation/ndi_capi.h parses.
 #include <Eigen/Geometry>
+
+#include "navigation/sim_motion.h"
 
 #include <atomic>
 #include <cstdint>
@@ -15,17 +17,6 @@
 #include <vector>
 
 namespace og::nav {
-
-/// One simulated tool: its port handle and motion
-/// t_tracker_tool_mm(frame) = center_mm + amplitude_mm * sin(2 pi frame / period_frames) * x,
-/// rotation fixed at q_tracker_tool.
-struct SimTool {
-  std::uint8_t handle = 0x0A;                                      ///< port handle (non-zero)
-  Eigen::Vector3d center_mm = Eigen::Vector3d(0, 0, -1500);        ///< motion centre, tracker frame
-  double amplitude_mm = 20.0;                                      ///< sine amplitude along x
-  double period_frames = 120.0;                                    ///< sine period, in device frames
-  Eigen::Quaterniond q_tracker_tool = Eigen::Quaterniond::Identity();  ///< fixed rotation
-};
 
 /// What the simulator simulates.
 struct NdiSimulatorConfig {
