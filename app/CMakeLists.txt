@@ -4,6 +4,8 @@ add_library(og_app STATIC session.cpp session_plan.cpp gui.cpp ui_theme.cpp ui_f
 target_include_directories(og_app PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(og_app PUBLIC og_render og_planning og_nhp og_imgui PRIVATE og_warnings PkgConfig::EPOXY)
 
-add_executable(orthoguide main.cpp cli.cpp cli_nhp.cpp cli_nav.cpp)
+# Each subcommand family lives in its own cli*.cpp.
+file(GLOB OG_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli*.cpp)
+add_executable(orthoguide main.cpp ${OG_CLI_SOURCES})
 target_link_libraries(orthoguide PRIVATE og_app og_nhp og_navigation og_planning og_engine og_warnings nlohmann_json::nlohmann_json)
 target_compile_definitions(orthoguide PRIVATE OG_VERSION="${PROJECT_VERSION}")

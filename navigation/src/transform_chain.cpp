@@ -37,10 +37,12 @@ void check_sample(const std::optional<PoseSample>& s, const char* tool, std::int
   std::string problem;
   if (!s) {
     problem = "no sample";
-  } else if (s->status == ToolStatus::missing) {
+  } else if (s->status == ToolStatus::Missing) {
     problem = "not visible";
-  } else if (s->status == ToolStatus::out_of_volume) {
+  } else if (s->status == ToolStatus::OutOfVolume) {
     problem = "out of the tracking volume";
+  } else if (s->status == ToolStatus::Disabled) {
+    problem = "not enabled on the tracker";
   } else if (!is_rigid(s->T_tracker_tool)) {
     problem = "pose not rigid or not finite";
   } else {
@@ -67,6 +69,14 @@ double rotation_angle_deg(const Eigen::Matrix3d& R) {
 Eigen::Isometry3d ct_from_registration_marker(const Eigen::Isometry3d& T_ct_tracker,
                                               const Eigen::Isometry3d& T_tracker_maxR) {
   return T_ct_tracker * T_tracker_maxR;
+}
+
+PoseSample pose_sample(const TrackerSample& sample) {
+  PoseSample p;
+  p.T_tracker_tool.matrix() = sample.T_tracker_tool_matrix();
+  p.host_time_ns = sample.host_time_ns;
+  p.status = sample.status;
+  return p;
 }
 
 Eigen::Isometry3d relative_pose(const Eigen::Isometry3d& T_tracker_a, const Eigen::Isometry3d& T_tracker_b) {

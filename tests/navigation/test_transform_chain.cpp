@@ -114,7 +114,7 @@ World make_world(std::uint32_t seed, bool tilted_frame) {
   return w;
 }
 
-PoseSample sample(const Isometry3d& T, std::int64_t t_ns, ToolStatus status = ToolStatus::ok) {
+PoseSample sample(const Isometry3d& T, std::int64_t t_ns, ToolStatus status = ToolStatus::Ok) {
   return PoseSample{T, t_ns, status};
 }
 
@@ -273,7 +273,7 @@ TEST(TransformChain, StaleMissingAndBadSamplesAreInvalid) {
   EXPECT_FALSE(r.valid());
   EXPECT_EQ(r.reason, "maxilla marker: no sample");
 
-  r = chain.evaluate(sample(head, now, ToolStatus::out_of_volume), sample(max, now, ToolStatus::missing), now);
+  r = chain.evaluate(sample(head, now, ToolStatus::OutOfVolume), sample(max, now, ToolStatus::Missing), now);
   EXPECT_FALSE(r.valid());
   EXPECT_EQ(r.reason, "head marker: out of the tracking volume; maxilla marker: not visible");
 
@@ -307,6 +307,20 @@ TEST(TransformChain, BadConfigurationThrows) {
   EXPECT_THROW(calibrate_chain(scaled, Isometry3d::Identity(), Isometry3d::Identity(), Isometry3d::Identity(),
                                Isometry3d::Identity()),
                ArgumentError);
+}
+
+TEST(TransformChain, PoseSampleCarriesTheTrackerSample) {
+  TrackerSample s;
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  T.translation() = Eigen::Vector3d(10, -20, -1500);
+  s.set_T_tracker_tool(T.matrix());
+  s.host_time_ns = 123456789;
+  s.status = ToolStatus::PartiallyOutOfVolume;
+  const PoseSample p = pose_sample(s);
+  EXPECT_TRUE(p.T_tracker_tool.matrix().isApprox(T.matrix(), 1e-15));
+  EXPECT_EQ(p.host_time_ns, 123456789);
+  EXPECT_EQ(p.status, ToolStatus::PartiallyOutOfVolume);
 }
 
 }  // namespace

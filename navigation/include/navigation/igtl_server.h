@@ -40,6 +40,9 @@ class IgtlServer {
   void disconnect_client();
   /// Stops sending for `ms` milliseconds (a stalled server).
   void stall_for_ms(int ms);
+  /// Leaves tool `name` out of the messages (a marker hidden from the camera) or puts it back;
+  /// ArgumentError for a name the config does not have.
+  void set_missing(const std::string& name, bool missing);
   /// Frames (messages carrying every tool) sent so far, and the current frame number.
   std::uint64_t frames_sent() const { return frames_.load(); }
 

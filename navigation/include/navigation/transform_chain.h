@@ -44,6 +44,7 @@
 #include <string>
 #include <vector>
 
+#include "navigation/tracker_sample.h"
 #include "planning/plan_export.h"
 
 namespace og::nav {
@@ -85,15 +86,16 @@ Eigen::Isometry3d ct_from_current_marker(const ChainCalibration& c, const Eigen:
 Eigen::Isometry3d segment_move_now(const ChainCalibration& c, const Eigen::Isometry3d& T_tracker_head,
                                    const Eigen::Isometry3d& T_tracker_maxP);
 
-/// What the tracker says about one tool.
-enum class ToolStatus { ok, missing, out_of_volume };
-
-/// One tool's latest sample: its pose in the tracker frame, the host time it was received, its status.
+/// One tool's latest sample: its pose in the tracker frame, the host time it was received, its
+/// status (Ok and PartiallyOutOfVolume poses are used; Missing, OutOfVolume, Disabled are not).
 struct PoseSample {
   Eigen::Isometry3d T_tracker_tool = Eigen::Isometry3d::Identity();
   std::int64_t host_time_ns = 0;  ///< host clock (the clock `now_ns` is read from)
-  ToolStatus status = ToolStatus::ok;
+  ToolStatus status = ToolStatus::Ok;
 };
+
+/// The PoseSample of a tracker sample.
+PoseSample pose_sample(const TrackerSample& sample);
 
 /// Limits on the live samples.
 struct ChainOptions {
