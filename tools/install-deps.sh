@@ -12,7 +12,9 @@ packages=(
   zlib1g-dev libgdcm-dev libgdcm-tools libeigen3-dev libmeshoptimizer-dev libtinygltf-dev libstb-dev
   nlohmann-json3-dev libembree-dev
   # natural head position: OpenCV (marker detection, calibration, the solvePnP reference), EXIF
-  libopencv-dev libexif-dev libopenigtlink-dev openigtlink-examples libusb-1.0-0-dev
+  libopencv-dev libexif-dev
+  # navigation: OpenIGTLink (the client; its example servers are built for the tests), libusb (USB devices)
+  libopenigtlink-dev openigtlink-examples libusb-1.0-0-dev
   # renderer and window: GL through libepoxy, EGL/Mesa (llvmpipe) for headless, GLFW, Dear ImGui, fonts
   libepoxy-dev libglfw3-dev libimgui-dev libegl1 libegl-mesa0 libgl1 libopengl0 libgl1-mesa-dri fonts-dejavu-core
   # tests and benchmarks
