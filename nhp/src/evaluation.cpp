@@ -87,9 +87,9 @@ SeriesSummary summarize(const ErrorSeries& series) {
   for (int a = 0; a < 3; ++a) {
     const auto v = axis_values(series, a);
     auto& ax = s.axes[static_cast<size_t>(a)];
-    ax.mean_deg = mean(v);
-    ax.sd_deg = standard_deviation(v);
-    ax.vs_zero = one_sample_t_test(v, 0.0);
+    ax.mean_deg = stats::mean(v);
+    ax.sd_deg = stats::standard_deviation(v);
+    ax.vs_zero = stats::one_sample_t_test(v, 0.0);
   }
   return s;
 }
@@ -103,9 +103,9 @@ SeriesComparison compare(const ErrorSeries& a, const ErrorSeries& b, Comparison 
     const auto va = axis_values(a, i), vb = axis_values(b, i);
     auto& r = c.axes[static_cast<size_t>(i)];
     switch (test) {
-      case Comparison::Paired: r = paired_t_test(va, vb); break;
-      case Comparison::Student: r = student_t_test(va, vb); break;
-      case Comparison::Welch: r = welch_t_test(va, vb); break;
+      case Comparison::Paired: r = stats::paired_t_test(va, vb); break;
+      case Comparison::Student: r = stats::student_t_test(va, vb); break;
+      case Comparison::Welch: r = stats::welch_t_test(va, vb); break;
     }
   }
   return c;

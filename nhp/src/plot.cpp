@@ -195,7 +195,7 @@ void write_error_plot(const std::vector<ErrorSeries>& series, const std::string&
     for (const auto& s : series) {
       const auto v = axis_values(s, panel);
       for (double e : v) extent = std::max(extent, std::fabs(e));
-      if (v.size() >= 2) extent = std::max(extent, std::fabs(mean(v)) + standard_deviation(v));
+      if (v.size() >= 2) extent = std::max(extent, std::fabs(stats::mean(v)) + stats::standard_deviation(v));
     }
     if (!(extent > 0) || !std::isfinite(extent)) extent = 1;
     const double step = nice_step(2 * extent, 6);
@@ -218,7 +218,7 @@ void write_error_plot(const std::vector<ErrorSeries>& series, const std::string&
       const auto v = axis_values(series[si], panel);
       const double xs = x0 + slot * slot_px, xe = x0 + (slot + static_cast<double>(v.size())) * slot_px;
       if (v.size() >= 2) {
-        const double m = mean(v), sd = standard_deviation(v);
+        const double m = stats::mean(v), sd = stats::standard_deviation(v);
         const Rgba band{colour.r, colour.g, colour.b, 50};
         canvas.fill_rect(static_cast<int>(xs), static_cast<int>(std::lround(y_px(m + sd))), static_cast<int>(xe),
                          static_cast<int>(std::lround(y_px(m - sd))), band);

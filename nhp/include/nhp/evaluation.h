@@ -16,7 +16,7 @@
 #include <string>
 #include <vector>
 
-#include "nhp/stats.h"
+#include "engine/stats.h"
 
 namespace og::nhp {
 
@@ -62,7 +62,7 @@ std::vector<double> axis_values(const ErrorSeries& series, int axis);
 /// Summary of one axis of a series.
 struct AxisSummary {
   double mean_deg = 0, sd_deg = 0;  ///< mean and sample SD (n - 1)
-  TTest vs_zero;                     ///< one-sample t-test against 0
+  stats::TTest vs_zero;                     ///< one-sample t-test against 0
 };
 
 /// Summary of a series: roll, pitch, yaw.
@@ -79,7 +79,7 @@ enum class Comparison { Paired, Student, Welch };
 struct SeriesComparison {
   std::string a, b;               ///< the series' names
   Comparison test = Comparison::Paired;
-  std::array<TTest, 3> axes;      ///< roll, pitch, yaw (mean_difference = a - b)
+  std::array<stats::TTest, 3> axes;      ///< roll, pitch, yaw (mean_difference = a - b)
 };
 
 /// The whole evaluation.

@@ -1,11 +1,12 @@
 #pragma once
-// Descriptive statistics and Student t-tests for the phantom evaluation (thesis §2.6: one-sample
-// t-test against 0, paired t-test between sessions, independent t-test between observers).
+// Descriptive statistics, Student t-tests and one-way ANOVA (thesis §2.6: one-sample t-test
+// against 0, paired t-test between sessions, independent t-test between observers; §3.9: t-test
+// between methods, one-way ANOVA across surgeries).
 // The t distribution is computed from the regularised incomplete beta function (continued
 // fraction, Numerical Recipes' betacf), no external library.
 #include <vector>
 
-namespace og::nhp {
+namespace og::stats {
 
 /// Arithmetic mean. Throws og::ArgumentError when `x` is empty.
 double mean(const std::vector<double>& x);
@@ -40,4 +41,24 @@ TTest student_t_test(const std::vector<double>& a, const std::vector<double>& b)
 /// Independent two-sample Welch t-test (unequal variances; Welch-Satterthwaite df).
 TTest welch_t_test(const std::vector<double>& a, const std::vector<double>& b);
 
-}  // namespace og::nhp
+/// Upper tail P(F >= f) of the F distribution with (df1, df2) > 0 degrees of freedom, through
+/// I_{df2/(df2+df1 f)}(df2/2, df1/2). Throws og::ArgumentError for non-positive df or NaN / negative f.
+double f_distribution_upper_p(double f, double df1, double df2);
+
+/// The result of a one-way analysis of variance.
+struct Anova {
+  double ss_between = 0;  ///< sum over groups of n_g (mean_g - grand mean)^2
+  double ss_within = 0;   ///< sum over groups of sum (x - mean_g)^2
+  double df_between = 0;  ///< groups - 1
+  double df_within = 0;   ///< observations - groups
+  double ms_between = 0;  ///< ss_between / df_between
+  double ms_within = 0;   ///< ss_within / df_within
+  double f = 0;           ///< ms_between / ms_within (+infinity when the groups have no spread but differ)
+  double p = 1;           ///< P(F >= f) under the null hypothesis of equal means
+};
+
+/// One-way ANOVA of `groups` (each a sample). Throws og::ArgumentError for fewer than 2 groups, an
+/// empty group, no within-group degrees of freedom, or no spread at all (F = 0/0).
+Anova one_way_anova(const std::vector<std::vector<double>>& groups);
+
+}  // namespace og::stats

@@ -8,11 +8,11 @@
 #include <vector>
 
 #include "engine/error.h"
-#include "nhp/stats.h"
+#include "engine/stats.h"
 
-using namespace og::nhp;
+using namespace og::stats;
 
-TEST(NhpStats, MeanAndSampleSd) {
+TEST(Stats, MeanAndSampleSd) {
   EXPECT_DOUBLE_EQ(mean({1, 2, 3, 4}), 2.5);
   // SD with n - 1 of {2, 4, 4, 4, 5, 5, 7, 9}: sum of squares 32, / 7.
   EXPECT_NEAR(standard_deviation({2, 4, 4, 4, 5, 5, 7, 9}), std::sqrt(32.0 / 7.0), 1e-14);
@@ -20,7 +20,7 @@ TEST(NhpStats, MeanAndSampleSd) {
   EXPECT_THROW(standard_deviation({1.0}), og::ArgumentError);
 }
 
-TEST(NhpStats, IncompleteBetaClosedForms) {
+TEST(Stats, IncompleteBetaClosedForms) {
   for (double x : {0.0, 0.01, 0.3, 0.5, 0.77, 0.999, 1.0}) {
     EXPECT_NEAR(regularized_incomplete_beta(1, 1, x), x, 1e-13) << x;
     EXPECT_NEAR(regularized_incomplete_beta(3.5, 1, x), std::pow(x, 3.5), 1e-13) << x;
@@ -33,7 +33,7 @@ TEST(NhpStats, IncompleteBetaClosedForms) {
   EXPECT_THROW(regularized_incomplete_beta(1, 1, 1.5), og::ArgumentError);
 }
 
-TEST(NhpStats, StudentTCdfKnownValues) {
+TEST(Stats, StudentTCdfKnownValues) {
   // Printed values: t = 2.0, df = 10: two-sided 0.07339; t(0.95, 10) = 1.812 (table).
   EXPECT_NEAR(student_t_two_sided_p(2.0, 10), 0.07339, 5e-6);
   EXPECT_NEAR(1 - student_t_cdf(1.812, 10), 0.05, 1e-4);
@@ -47,7 +47,7 @@ TEST(NhpStats, StudentTCdfKnownValues) {
   EXPECT_NEAR(student_t_cdf(2.5, 0.7), 0.840147818659363105, 1e-13);
 }
 
-TEST(NhpStats, StudentTCdfClosedForms) {
+TEST(Stats, StudentTCdfClosedForms) {
   for (double t : {-30.0, -3.0, -1.0, -0.2, 0.0, 0.4, 1.5, 6.0, 100.0}) {
     // df = 1: Cauchy. df = 2: 1/2 + t / (2 sqrt(2 + t^2)).
     // df = 3: 1/2 + (atan(u) + u / (1 + u^2)) / pi, u = t / sqrt(3).
@@ -66,7 +66,7 @@ TEST(NhpStats, StudentTCdfClosedForms) {
   EXPECT_THROW(student_t_cdf(1.0, std::nan("")), og::ArgumentError);
 }
 
-TEST(NhpStats, StudentTCdfAgainstNumericalIntegration) {
+TEST(Stats, StudentTCdfAgainstNumericalIntegration) {
   // Brute force: Simpson's rule on the density from 0 to t (CDF = 1/2 + integral).
   for (double df : {1.5, 4.0, 9.0, 23.0})
     for (double t : {0.3, 1.0, 2.2, 4.0}) {
@@ -86,7 +86,7 @@ const std::vector<double> kSleep1{0.7, -1.6, -0.2, -1.2, -0.1, 3.4, 3.7, 0.8, 0.
 const std::vector<double> kSleep2{1.9, 0.8, 1.1, 0.1, -0.1, 4.4, 5.5, 1.6, 4.6, 3.4};
 }  // namespace
 
-TEST(NhpStats, PairedTTestSleepData) {
+TEST(Stats, PairedTTestSleepData) {
   // R: t.test(extra ~ group, data = sleep, paired = TRUE) reports t = -4.0621, df = 9, p-value = 0.002833.
   const auto r = paired_t_test(kSleep1, kSleep2);
   EXPECT_NEAR(r.t, -4.0621, 5e-5);
@@ -99,7 +99,7 @@ TEST(NhpStats, PairedTTestSleepData) {
   EXPECT_THROW(paired_t_test(kSleep1, {1.0, 2.0}), og::ArgumentError);
 }
 
-TEST(NhpStats, IndependentTTestsSleepData) {
+TEST(Stats, IndependentTTestsSleepData) {
   // R: t.test(extra ~ group, data = sleep, var.equal = TRUE): t = -1.8608, df = 18, p-value = 0.07919;
   //    t.test(extra ~ group, data = sleep) (Welch): t = -1.8608, df = 17.776, p-value = 0.07939.
   const auto s = student_t_test(kSleep1, kSleep2);
@@ -112,7 +112,7 @@ TEST(NhpStats, IndependentTTestsSleepData) {
   EXPECT_NEAR(w.p_two_sided, 0.07939, 5e-6);
 }
 
-TEST(NhpStats, OneSampleClosedForms) {
+TEST(Stats, OneSampleClosedForms) {
   // {1, 2, 3} vs 0: mean 2, SD 1, t = 2 sqrt(3), df 2, two-sided p = 1 - t / sqrt(2 + t^2).
   const auto r = one_sample_t_test({1, 2, 3}, 0);
   const double t = 2 * std::sqrt(3.0);
@@ -131,7 +131,7 @@ TEST(NhpStats, OneSampleClosedForms) {
   EXPECT_THROW(one_sample_t_test({0.5}, 0), og::ArgumentError);
 }
 
-TEST(NhpStats, WelchEqualsStudentForEqualSizesAndSpreads) {
+TEST(Stats, WelchEqualsStudentForEqualSizesAndSpreads) {
   // Equal n: the Welch statistic equals the pooled one; equal variances too: df = 2n - 2.
   const std::vector<double> a{1, 2, 3, 4}, b{3, 4, 5, 6};
   const auto s = student_t_test(a, b), w = welch_t_test(a, b);

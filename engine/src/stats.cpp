@@ -1,4 +1,4 @@
-#include "nhp/stats.h"
+#include "engine/stats.h"
 
 #include <cmath>
 #include <limits>
@@ -6,7 +6,7 @@
 
 #include "engine/error.h"
 
-namespace og::nhp {
+namespace og::stats {
 namespace {
 
 // Continued fraction for the incomplete beta function (modified Lentz, Numerical Recipes 6.4).
@@ -151,4 +151,44 @@ TTest welch_t_test(const std::vector<double>& a, const std::vector<double>& b) {
   return finish(ma - mb, std::sqrt(se2), df);
 }
 
-}  // namespace og::nhp
+double f_distribution_upper_p(double f, double df1, double df2) {
+  if (!(df1 > 0) || !(df2 > 0) || !std::isfinite(df1) || !std::isfinite(df2))
+    throw ArgumentError("f_distribution: df must be finite and positive");
+  if (std::isnan(f) || f < 0) throw ArgumentError("f_distribution: f must be >= 0");
+  if (std::isinf(f)) return 0;
+  return regularized_incomplete_beta(0.5 * df2, 0.5 * df1, df2 / (df2 + df1 * f));
+}
+
+Anova one_way_anova(const std::vector<std::vector<double>>& groups) {
+  if (groups.size() < 2) throw ArgumentError("one_way_anova: needs at least 2 groups");
+  double n = 0, total = 0;
+  for (size_t g = 0; g < groups.size(); ++g) {
+    if (groups[g].empty()) throw ArgumentError(std::string("one_way_anova: group ").append(std::to_string(g)).append(" is empty"));
+    n += static_cast<double>(groups[g].size());
+    for (double v : groups[g]) total += v;
+  }
+  const double k = static_cast<double>(groups.size());
+  if (!(n > k)) throw ArgumentError("one_way_anova: needs more observations than groups");
+  const double grand = total / n;
+  Anova a;
+  for (const auto& g : groups) {
+    const double m = mean(g);
+    a.ss_between += static_cast<double>(g.size()) * (m - grand) * (m - grand);
+    a.ss_within += sum_squared_deviations(g, m);
+  }
+  a.df_between = k - 1;
+  a.df_within = n - k;
+  a.ms_between = a.ss_between / a.df_between;
+  a.ms_within = a.ss_within / a.df_within;
+  if (a.ms_within == 0) {
+    if (a.ms_between == 0) throw ArgumentError("one_way_anova: the data have no spread (F = 0/0)");
+    a.f = std::numeric_limits<double>::infinity();
+    a.p = 0;
+    return a;
+  }
+  a.f = a.ms_between / a.ms_within;
+  a.p = f_distribution_upper_p(a.f, a.df_between, a.df_within);
+  return a;
+}
+
+}  // namespace og::stats
