@@ -66,3 +66,10 @@ if(TARGET og_navigation)
   add_executable(og_bench_ring bench_ring.cpp)
   target_link_libraries(og_bench_ring PRIVATE og_navigation og_warnings Threads::Threads)
 endif()
+
+# End-to-end guidance: simulated Polaris -> NdiClient (TCP / pty) -> LatestPerTool -> TransformChain,
+# latency from the simulator's write of a BX reply to the discrepancy computed from it.
+if(TARGET og_navigation)
+  add_executable(og_bench_guide bench_guide.cpp)
+  target_link_libraries(og_bench_guide PRIVATE og_navigation og_planning og_warnings Threads::Threads)
+endif()

@@ -223,6 +223,57 @@ std::vector<PortHandle> parse_phsr_reply(std::string_view reply) {
   return out;
 }
 
+std::vector<std::string> format_pvwr_lines(std::uint8_t handle, std::span<const std::uint8_t> rom) {
+  if (handle == 0) throw og::ArgumentError("PVWR: port handle 0 is not a handle");
+  if (rom.empty()) throw og::ArgumentError("PVWR: the tool definition is empty");
+  if (rom.size() > kMaxRomBytes) {
+    throw og::ArgumentError(std::string("PVWR: the tool definition has ")
+                                .append(std::to_string(rom.size()))
+                                .append(" bytes, the device accepts at most ")
+                                .append(std::to_string(kMaxRomBytes)));
+  }
+  std::vector<std::string> lines;
+  for (std::size_t address = 0; address < rom.size(); address += kPvwrChunkBytes) {
+    std::string line = std::string("PVWR:").append(hex(handle, 2)).append(hex(static_cast<unsigned>(address), 4));
+    for (std::size_t i = 0; i < kPvwrChunkBytes; ++i) {
+      const std::size_t k = address + i;
+      line.append(hex(k < rom.size() ? rom[k] : 0U, 2));
+    }
+    lines.push_back(std::move(line));
+  }
+  return lines;
+}
+
+PvwrChunk parse_pvwr_params(std::string_view params) {
+  const std::size_t expected = 2 + 4 + 2 * kPvwrChunkBytes;
+  if (params.size() != expected) {
+    throw ReplyError(ReplyProblem::malformed, std::string("PVWR parameters have ")
+                                                  .append(std::to_string(params.size()))
+                                                  .append(" characters, expected ")
+                                                  .append(std::to_string(expected)));
+  }
+  const long handle = parse_hex(params, 0, 2);
+  const long address = parse_hex(params, 2, 4);
+  if (handle < 0 || address < 0) throw ReplyError(ReplyProblem::malformed, "PVWR handle or address is not hex");
+  PvwrChunk chunk;
+  chunk.handle = static_cast<std::uint8_t>(handle);
+  chunk.address = static_cast<std::uint16_t>(address);
+  chunk.bytes.reserve(kPvwrChunkBytes);
+  for (std::size_t i = 0; i < kPvwrChunkBytes; ++i) {
+    const long b = parse_hex(params, 6 + 2 * i, 2);
+    if (b < 0) throw ReplyError(ReplyProblem::malformed, std::string("PVWR data byte ").append(std::to_string(i)).append(" is not hex"));
+    chunk.bytes.push_back(static_cast<std::uint8_t>(b));
+  }
+  return chunk;
+}
+
+std::uint8_t parse_phrq_reply(std::string_view reply) {
+  const std::string text = check_ascii_reply(reply);
+  const long handle = text.size() == 2 ? parse_hex(text, 0, 2) : -1;
+  if (handle <= 0) throw ReplyError(ReplyProblem::malformed, std::string("PHRQ reply '").append(text).append("' is not a 2-digit hex port handle"));
+  return static_cast<std::uint8_t>(handle);
+}
+
 Eigen::Isometry3d BxToolRecord::T_tracker_tool() const {
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
   T.linear() = q_tracker_tool.normalized().toRotationMatrix();

@@ -11,10 +11,12 @@
 #include <termios.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
 
+#include "engine/file_io.h"
 #include "navigation/ndi_capi.h"
 
 namespace og::nav {
@@ -266,6 +268,11 @@ NdiClient::NdiClient(Opener opener, NdiClientConfig config, std::string descript
     throw og::ArgumentError("NdiClient: reply_timeout_ms and max_consecutive_errors must be positive");
   }
   if (config_.comm_baud != 0) (void)comm_code(config_.comm_baud);
+  if (config_.full_ring_wait_ms < 0) throw og::ArgumentError("NdiClient: full_ring_wait_ms must be >= 0");
+  if (!(config_.nominal_frame_rate_hz > 0.0)) throw og::ArgumentError("NdiClient: nominal_frame_rate_hz must be positive");
+  for (const auto& [tool, path] : config_.rom_files) {
+    if (tool.empty() || path.empty()) throw og::ArgumentError("NdiClient: a passive tool needs a name and a .rom path");
+  }
 }
 
 NdiClient::~NdiClient() { stop(); }
@@ -338,14 +345,47 @@ void NdiClient::initialise(ByteStream& s) {
   }
   handles_.clear();
   handle_names_.clear();
+  for (const auto& [tool, path] : config_.rom_files) load_passive_tool(s, tool, path);
+  const std::size_t passive = handles_.size();
   for (const ndi::PortHandle& h : ndi::parse_phsr_reply(raw_command(s, "PHSR 02"))) handles_.push_back(h.handle);
-  for (std::size_t i = 0; i < handles_.size(); ++i) {
+  for (std::size_t i = passive; i < handles_.size(); ++i) {
     const std::string hx = hex2(handles_[i]);
     if (command(s, std::string("PINIT ").append(hx)) != "OKAY") throw ndi::ReplyError(ndi::ReplyProblem::malformed, "PINIT refused");
     if (command(s, std::string("PENA ").append(hx).append("D")) != "OKAY") throw ndi::ReplyError(ndi::ReplyProblem::malformed, "PENA refused");
-    handle_names_.push_back(i < config_.tool_names.size() ? config_.tool_names[i] : std::string("port_").append(hx));
+    const std::size_t wired = i - passive;
+    handle_names_.push_back(wired < config_.tool_names.size() ? config_.tool_names[wired] : std::string("port_").append(hx));
   }
+  last_frames_.assign(handles_.size(), 0);
   if (command(s, "TSTART ") != "OKAY") throw ndi::ReplyError(ndi::ReplyProblem::malformed, "TSTART not acknowledged");
+}
+
+void NdiClient::load_passive_tool(ByteStream& s, const std::string& tool, const std::string& rom_path) {
+  const std::string rom = og::read_whole_file(rom_path);  // IoError naming the path
+  const std::string what = std::string("passive tool '").append(tool).append("' (").append(rom_path).append(")");
+  if (rom.empty()) throw og::ArgumentError(std::string(what).append(": the .rom file is empty"));
+  if (rom.size() > ndi::kMaxRomBytes) {
+    throw og::ArgumentError(std::string(what).append(": the .rom file has ").append(std::to_string(rom.size()))
+                                .append(" bytes, the device accepts at most ").append(std::to_string(ndi::kMaxRomBytes)));
+  }
+  const auto step = [&](const char* name, auto&& fn) {
+    try {
+      return fn();
+    } catch (const TimeoutError&) {
+      throw;  // the stream's own message; counted as lost contact like any initialisation failure
+    } catch (const ndi::ReplyError& e) {
+      throw ndi::ReplyError(e.problem(), std::string(what).append(": ").append(name).append(": ").append(e.what()), e.device_code());
+    }
+  };
+  const std::uint8_t handle = step("PHRQ", [&] { return ndi::parse_phrq_reply(raw_command(s, std::string(ndi::kPhrqPassiveLine))); });
+  const std::span<const std::uint8_t> bytes(reinterpret_cast<const std::uint8_t*>(rom.data()), rom.size());
+  for (const std::string& line : ndi::format_pvwr_lines(handle, bytes)) {
+    step("PVWR", [&] { ndi::expect_okay(raw_command(s, line)); return 0; });
+  }
+  const std::string hx = hex2(handle);
+  step("PINIT", [&] { ndi::expect_okay(raw_command(s, std::string("PINIT ").append(hx))); return 0; });
+  step("PENA", [&] { ndi::expect_okay(raw_command(s, std::string("PENA ").append(hx).append("D"))); return 0; });
+  handles_.push_back(handle);
+  handle_names_.push_back(tool);
 }
 
 void NdiClient::track_once(ByteStream& s) {
@@ -359,13 +399,21 @@ void NdiClient::track_once(ByteStream& s) {
   for (const ndi::BxToolRecord& rec : reply.tools) {
     TrackerSample sample;
     std::string name = std::string("port_").append(std::to_string(rec.handle));
+    std::size_t index = handles_.size();
     for (std::size_t i = 0; i < handles_.size(); ++i) {
-      if (handles_[i] == rec.handle) name = handle_names_[i];
+      if (handles_[i] == rec.handle) {
+        name = handle_names_[i];
+        index = i;
+      }
+    }
+    if (rec.frame_number != 0 && index < last_frames_.size()) {
+      if (last_frames_[index] == rec.frame_number) continue;  // the camera has no new frame yet
+      last_frames_[index] = rec.frame_number;
     }
     sample.set_tool_name(name);
     sample.host_time_ns = host_ns;
     sample.device_frame = rec.frame_number;
-    sample.device_time_s = static_cast<double>(rec.frame_number) / 60.0;  // Polaris: 60 Hz frames
+    sample.device_time_s = static_cast<double>(rec.frame_number) / config_.nominal_frame_rate_hz;
     switch (rec.status) {
       case ndi::HandleStatus::valid:
         sample.status = ToolStatus::Ok;
@@ -417,6 +465,12 @@ void NdiClient::run() {
         pause(config_.retry_delay_ms);
       }
       continue;
+    }
+    if (config_.full_ring_wait_ms > 0) {  // back off while the consumer catches up
+      const std::size_t room = std::max<std::size_t>(handles_.size(), 1);
+      const auto until = Clock::now() + std::chrono::milliseconds(config_.full_ring_wait_ms);
+      while (!stop_.load() && ring_.size_approx() + room > Ring::capacity() && Clock::now() < until)
+        std::this_thread::sleep_for(std::chrono::microseconds(100));
     }
     try {
       track_once(*stream);

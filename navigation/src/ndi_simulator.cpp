@@ -10,11 +10,14 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <functional>
+#include <map>
 #include <numbers>
 #include <random>
 #include <set>
@@ -22,6 +25,7 @@
 
 #include "engine/error.h"
 #include "navigation/ndi_capi.h"
+#include "navigation/tracker_sample.h"
 
 namespace og::nav {
 namespace {
@@ -56,6 +60,8 @@ void close_fd(int& fd) {
 
 }  // namespace
 
+using ReplyObserverFn = std::function<void(std::uint32_t, std::int64_t)>;
+
 struct NdiSimulator::Impl {
   NdiSimulatorConfig config;
   std::mt19937_64 rng;
@@ -67,8 +73,12 @@ struct NdiSimulator::Impl {
   std::atomic<int> request{0};  // 1 unplug, 2 replug
   std::atomic<int> done{0};     // incremented when a request was carried out
   std::string request_error;
-  std::mutex mutex;             // guards out_of_volume
-  std::set<std::uint8_t> out_of_volume;
+  mutable std::mutex mutex;     // guards out_of_volume, missing, roms, observer
+  std::set<std::uint8_t> out_of_volume, missing;
+  std::map<std::uint8_t, std::vector<std::uint8_t>> roms;  // PVWR bytes per passive handle
+  std::shared_ptr<const ReplyObserverFn> observer;
+  std::size_t passive_allocated = 0;  // PHRQ requests served since RESET
+  std::chrono::steady_clock::time_point tstart{};
   // device state (reset per RESET)
   bool initialised = false, tracking = false;
   std::set<std::uint8_t> inited, enabled;
@@ -113,9 +123,18 @@ struct NdiSimulator::Impl {
     return {s.begin(), s.end()};
   }
 
+  // The wired tools, then the passive tools handed out by PHRQ so far.
+  std::vector<const SimTool*> active() const {
+    std::vector<const SimTool*> list;
+    for (const SimTool& t : config.tools) list.push_back(&t);
+    for (std::size_t i = 0; i < passive_allocated; ++i) list.push_back(&config.passive_tools[i]);
+    return list;
+  }
+
   std::string phsr(unsigned which) const {
     std::vector<const SimTool*> list;
-    for (const SimTool& t : config.tools) {
+    for (const SimTool* tp : active()) {
+      const SimTool& t = *tp;
       const bool i = inited.count(t.handle) != 0, e = enabled.count(t.handle) != 0;
       if (which == 0 || (which == 2 && !i) || (which == 3 && i && !e) || (which == 4 && e)) list.push_back(&t);
     }
@@ -131,16 +150,27 @@ struct NdiSimulator::Impl {
 
   std::vector<std::uint8_t> bx(std::uint32_t frame, bool corrupt) {
     std::vector<std::uint8_t> body;
-    body.push_back(static_cast<std::uint8_t>(config.tools.size()));
-    std::set<std::uint8_t> oov;
+    const std::vector<const SimTool*> tools = active();
+    body.push_back(static_cast<std::uint8_t>(tools.size()));
+    std::set<std::uint8_t> oov, miss;
     {
       std::lock_guard<std::mutex> lock(mutex);
       oov = out_of_volume;
+      miss = missing;
     }
-    for (const SimTool& t : config.tools) {
+    for (const SimTool* tp : tools) {
+      const SimTool& t = *tp;
       body.push_back(t.handle);
       if (!enabled.count(t.handle)) {
         body.push_back(static_cast<std::uint8_t>(ndi::HandleStatus::disabled));
+        continue;
+      }
+      std::uint32_t ps = ndi::port_status::occupied | ndi::port_status::initialized | ndi::port_status::enabled;
+      if (oov.count(t.handle)) ps |= ndi::port_status::out_of_volume;
+      if (miss.count(t.handle)) {
+        body.push_back(static_cast<std::uint8_t>(ndi::HandleStatus::missing));
+        put_u32(body, ps);
+        put_u32(body, frame);
         continue;
       }
       body.push_back(static_cast<std::uint8_t>(ndi::HandleStatus::valid));
@@ -155,8 +185,6 @@ struct NdiSimulator::Impl {
       put_f32(body, p.y());
       put_f32(body, p.z());
       put_f32(body, config.rms_error_mm);
-      std::uint32_t ps = ndi::port_status::occupied | ndi::port_status::initialized | ndi::port_status::enabled;
-      if (oov.count(t.handle)) ps |= ndi::port_status::out_of_volume;
       put_u32(body, ps);
       put_u32(body, frame);
     }
@@ -177,7 +205,16 @@ NdiSimulator::NdiSimulator(NdiSimulatorConfig config) : impl_(std::make_unique<I
   for (const SimTool& t : config.tools) {
     if (t.handle == 0 || t.period_frames <= 0.0) throw og::ArgumentError("NdiSimulator: tool handle must be non-zero and period positive");
   }
-  if (config.tools.size() > 255 || config.noise_rms_mm < 0.0) throw og::ArgumentError("NdiSimulator: at most 255 tools, noise >= 0");
+  std::set<std::uint8_t> seen;
+  for (const SimTool& t : config.tools) seen.insert(t.handle);
+  for (const SimTool& t : config.passive_tools) {
+    if (t.handle == 0 || t.period_frames <= 0.0 || !seen.insert(t.handle).second) {
+      throw og::ArgumentError("NdiSimulator: passive tool handles must be non-zero and unique, periods positive");
+    }
+  }
+  if (config.tools.size() + config.passive_tools.size() > 255 || config.noise_rms_mm < 0.0 || !(config.frame_rate_hz >= 0.0)) {
+    throw og::ArgumentError("NdiSimulator: at most 255 tools, noise >= 0, frame_rate_hz >= 0");
+  }
   impl_->config = std::move(config);
   impl_->rng.seed(impl_->config.seed);
   impl_->wake_fd = ::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
@@ -228,6 +265,29 @@ void NdiSimulator::set_out_of_volume(std::uint8_t handle, bool out) {
   } else {
     impl_->out_of_volume.erase(handle);
   }
+}
+
+void NdiSimulator::set_missing(std::uint8_t handle, bool missing) {
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  if (missing) {
+    impl_->missing.insert(handle);
+  } else {
+    impl_->missing.erase(handle);
+  }
+}
+
+void NdiSimulator::set_reply_observer(std::function<void(std::uint32_t, std::int64_t)> observer) {
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  impl_->observer = observer ? std::make_shared<const ReplyObserverFn>(std::move(observer)) : nullptr;
+}
+
+std::vector<std::uint8_t> NdiSimulator::rom_image(std::uint8_t handle) const {
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  const auto it = impl_->roms.find(handle);
+  if (it == impl_->roms.end()) return {};
+  std::vector<std::uint8_t> out = it->second;
+  while (!out.empty() && out.back() == 0) out.pop_back();
+  return out;
 }
 
 void NdiSimulator::unplug() {
@@ -281,7 +341,16 @@ void NdiSimulator::run() {
       corrupt_.fetch_sub(1);
       corrupt = true;
     }
-    auto reply = [&](const std::string& text) { im.send(im.ascii(text, corrupt)); };
+    bool truncate = false;
+    if (truncate_.load() > 0) {
+      truncate_.fetch_sub(1);
+      truncate = true;
+    }
+    auto send = [&](std::vector<std::uint8_t> bytes) {
+      if (truncate) bytes.resize(bytes.size() / 2);
+      im.send(bytes);
+    };
+    auto reply = [&](const std::string& text) { send(im.ascii(text, corrupt)); };
     if (!crc_ok) return reply("ERROR04");
     auto handle_param = [&]() -> int {
       if (params.size() < 2) return -1;
@@ -289,14 +358,24 @@ void NdiSimulator::run() {
       const std::string h = params.substr(0, 2);
       const long v = std::strtol(h.c_str(), &end, 16);
       if (end != h.c_str() + 2) return -1;
-      for (const SimTool& t : im.config.tools)
-        if (t.handle == v) return static_cast<int>(v);
+      for (const SimTool* t : im.active())
+        if (t->handle == v) return static_cast<int>(v);
       return -1;
+    };
+    auto is_passive = [&](std::uint8_t h) {
+      for (const SimTool& t : im.config.passive_tools)
+        if (t.handle == h) return true;
+      return false;
     };
     if (name == "RESET") {
       im.initialised = im.tracking = false;
       im.inited.clear();
       im.enabled.clear();
+      im.passive_allocated = 0;
+      {
+        std::lock_guard<std::mutex> lock(im.mutex);
+        im.roms.clear();
+      }
       return reply("RESET");
     }
     if (name == "INIT") {
@@ -306,11 +385,36 @@ void NdiSimulator::run() {
     if (!im.initialised) return reply("ERROR0C");
     if (name == "COMM" || name == "PHF") return reply("OKAY");
     if (name == "PHSR") return reply(im.phsr(params.empty() ? 0U : static_cast<unsigned>(std::strtoul(params.c_str(), nullptr, 16))));
+    if (name == "PHRQ") {
+      if (im.passive_allocated >= im.config.passive_tools.size()) return reply("ERROR2E");
+      return reply(hex(im.config.passive_tools[im.passive_allocated++].handle, 2));
+    }
+    if (name == "PVWR") {
+      ndi::PvwrChunk chunk;
+      try {
+        chunk = ndi::parse_pvwr_params(params);
+      } catch (const ndi::ReplyError&) {
+        return reply("ERROR07");
+      }
+      if (handle_param() < 0 || !is_passive(chunk.handle)) return reply("ERROR08");
+      if (chunk.address % ndi::kPvwrChunkBytes != 0 || chunk.address + chunk.bytes.size() > ndi::kMaxRomBytes) return reply("ERROR1F");
+      {
+        std::lock_guard<std::mutex> lock(im.mutex);
+        std::vector<std::uint8_t>& rom = im.roms[chunk.handle];
+        if (rom.size() < chunk.address + chunk.bytes.size()) rom.resize(chunk.address + chunk.bytes.size(), 0);
+        std::copy(chunk.bytes.begin(), chunk.bytes.end(), rom.begin() + chunk.address);
+      }
+      return reply("OKAY");
+    }
     if (name == "PINIT" || name == "PENA") {
       const int h = handle_param();
       if (h < 0) return reply("ERROR01");
       const auto hb = static_cast<std::uint8_t>(h);
       if (name == "PINIT") {
+        if (is_passive(hb)) {
+          std::lock_guard<std::mutex> lock(im.mutex);
+          if (!im.roms.count(hb)) return reply("ERROR0D");
+        }
         im.inited.insert(hb);
       } else {
         if (!im.inited.count(hb)) return reply("ERROR0E");
@@ -320,6 +424,7 @@ void NdiSimulator::run() {
     }
     if (name == "TSTART") {
       im.tracking = true;
+      im.tstart = std::chrono::steady_clock::now();
       return reply("OKAY");
     }
     if (name == "TSTOP") {
@@ -328,10 +433,22 @@ void NdiSimulator::run() {
     }
     if (name == "BX") {
       if (!im.tracking) return reply("ERROR0C");
-      const std::uint32_t frame = frame_.load() + 1;
+      std::uint32_t frame = frame_.load() + 1;
+      if (im.config.frame_rate_hz > 0.0) {
+        const double elapsed_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - im.tstart).count();
+        frame = 1U + static_cast<std::uint32_t>(std::floor(elapsed_s * im.config.frame_rate_hz));
+      }
       frame_.store(frame);
       bx_.fetch_add(1);
-      return im.send(im.bx(frame, corrupt));
+      send(im.bx(frame, corrupt));
+      const std::int64_t written_ns = host_now_ns();
+      std::shared_ptr<const ReplyObserverFn> observer;
+      {
+        std::lock_guard<std::mutex> lock(im.mutex);
+        observer = im.observer;
+      }
+      if (observer) (*observer)(frame, written_ns);
+      return;
     }
     return reply("ERROR01");
   };

@@ -115,6 +115,87 @@ std::vector<EncTool> three_tools() {
           {0x0C, 0x04, {}, 0, 0}};
 }
 
+// ---- passive tools: PHRQ / PVWR (expected strings written out by hand) ----
+
+TEST(NdiCapi, PvwrLinesOfAShortRomAreOneZeroPaddedChunk) {
+  const std::vector<std::uint8_t> rom = {0x4E, 0x44, 0x49, 0x00, 0xFF, 0x01};
+  const std::vector<std::string> lines = ndi::format_pvwr_lines(0x0A, rom);
+  ASSERT_EQ(lines.size(), 1u);
+  const std::string expected = std::string("PVWR:0A0000") + "4E444900FF01" + std::string(128 - 12, '0');
+  EXPECT_EQ(lines[0], expected);
+  EXPECT_EQ(lines[0].size(), 5u + 2u + 4u + 128u);
+}
+
+TEST(NdiCapi, PvwrLinesAddressEvery64BytesAndPadTheLast) {
+  std::vector<std::uint8_t> rom(130);
+  for (std::size_t i = 0; i < rom.size(); ++i) rom[i] = static_cast<std::uint8_t>(i);
+  const std::vector<std::string> lines = ndi::format_pvwr_lines(0xC3, rom);
+  ASSERT_EQ(lines.size(), 3u);
+  EXPECT_EQ(lines[0].substr(0, 11), "PVWR:C30000");
+  EXPECT_EQ(lines[1].substr(0, 11), "PVWR:C30040");
+  EXPECT_EQ(lines[2].substr(0, 11), "PVWR:C30080");
+  EXPECT_EQ(lines[0].substr(11, 8), "00010203");
+  EXPECT_EQ(lines[0].substr(11 + 126, 2), "3F");
+  EXPECT_EQ(lines[1].substr(11, 4), "4041");
+  EXPECT_EQ(lines[2].substr(11), "8081" + std::string(124, '0'));
+  // A full 1024-byte image is exactly 16 chunks, the last at 0x03C0.
+  const std::vector<std::uint8_t> full(1024, 0xAB);
+  const std::vector<std::string> all = ndi::format_pvwr_lines(0x01, full);
+  ASSERT_EQ(all.size(), 16u);
+  EXPECT_EQ(all.back().substr(0, 11), "PVWR:0103C0");
+  std::string ab;
+  for (int i = 0; i < 64; ++i) ab += "AB";
+  EXPECT_EQ(all.back().substr(11), ab);
+  // The whole command line with its CRC, as it goes on the wire.
+  const std::string wire = ndi::format_command_line(lines[0]);
+  EXPECT_EQ(wire.substr(0, lines[0].size()), lines[0]);
+  EXPECT_EQ(wire.size(), lines[0].size() + 5u);
+}
+
+TEST(NdiCapi, PvwrRejectsEmptyOversizedAndHandleZero) {
+  EXPECT_THROW(ndi::format_pvwr_lines(0x0A, std::vector<std::uint8_t>{}), og::ArgumentError);
+  EXPECT_THROW(ndi::format_pvwr_lines(0x0A, std::vector<std::uint8_t>(1025, 1)), og::ArgumentError);
+  EXPECT_THROW(ndi::format_pvwr_lines(0x00, std::vector<std::uint8_t>(10, 1)), og::ArgumentError);
+  EXPECT_NO_THROW(ndi::format_pvwr_lines(0x0A, std::vector<std::uint8_t>(1024, 1)));
+  EXPECT_EQ(ndi::kMaxRomBytes, 1024u);
+}
+
+TEST(NdiCapi, PvwrParamsDecodeWhatTheLinesEncode) {
+  std::string params = "0B0040";
+  for (int i = 0; i < 64; ++i) params += (i % 2 == 0) ? "a5" : "5A";  // lower case is hex too
+  const ndi::PvwrChunk c = ndi::parse_pvwr_params(params);
+  EXPECT_EQ(c.handle, 0x0B);
+  EXPECT_EQ(c.address, 0x0040);
+  ASSERT_EQ(c.bytes.size(), 64u);
+  EXPECT_EQ(c.bytes[0], 0xA5);
+  EXPECT_EQ(c.bytes[1], 0x5A);
+  EXPECT_EQ(c.bytes[63], 0x5A);
+  EXPECT_THROW(ndi::parse_pvwr_params(params.substr(1)), ReplyError);
+  std::string bad = params;
+  bad[20] = 'G';
+  EXPECT_THROW(ndi::parse_pvwr_params(bad), ReplyError);
+}
+
+TEST(NdiCapi, PhrqReplyIsTheHandle) {
+  EXPECT_EQ(ndi::kPhrqPassiveLine, "PHRQ:*********1****");
+  EXPECT_EQ(ndi::parse_phrq_reply("0A30D4\r"), 0x0A);  // CRC-16/ARC of "0A" = 0x30D4 (computed by hand)
+  try {
+    ndi::parse_phrq_reply("0A30D5\r");
+    FAIL() << "bad CRC accepted";
+  } catch (const ReplyError& e) {
+    EXPECT_EQ(e.problem(), ReplyProblem::bad_crc);
+  }
+  try {
+    ndi::parse_phrq_reply("ERROR2E2CC3\r");
+    FAIL() << "device error accepted";
+  } catch (const ReplyError& e) {
+    EXPECT_EQ(e.problem(), ReplyProblem::device_error);
+    EXPECT_EQ(e.device_code(), 0x2E);
+  }
+  const std::string okay = std::string("OKAY") + "A896\r";  // not a handle
+  EXPECT_THROW(ndi::parse_phrq_reply(okay), ReplyError);
+}
+
 }  // namespace
 
 TEST(NdiCapi, Crc16KnownValuesFromNdicapiSources) {

@@ -8,9 +8,12 @@
 #include <functional>
 #include <map>
 #include <numbers>
+#include <random>
 #include <thread>
 #include <vector>
 
+#include "../../bench/guide_pipeline.h"
+#include "../engine/test_support.h"
 #include "navigation/ndi_device.h"
 #include "navigation/ndi_simulator.h"
 
@@ -256,6 +259,204 @@ TEST(NdiDevice, OpenErrorsNameTheDevice) {
   } catch (const og::IoError& e) {
     EXPECT_EQ(e.path(), std::string("127.0.0.1:").append(std::to_string(port)));
   }
+}
+
+// ---- passive tools, frame rate, missing, partial replies ----
+
+// A passive tool on handle 0x0C with its own motion (different from both wired tools).
+SimTool passive_tool() {
+  SimTool p;
+  p.handle = 0x0C;
+  p.center_mm = {40, 60, -1450};
+  p.amplitude_mm = 15;
+  p.period_frames = 70;
+  return p;
+}
+
+// `n` pseudo-random bytes whose last byte is non-zero (so no trailing zero looks like padding).
+std::string rom_bytes(std::size_t n, std::uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::string b(n, '\0');
+  for (char& c : b) c = static_cast<char>(rng() & 0xFF);
+  b.back() = '\x5A';
+  return b;
+}
+
+TEST(NdiDevice, PassiveRomIsWrittenAndTrackedUnderItsNameOverPty) {
+  og::test::TempFolder dir;
+  const std::string rom = rom_bytes(200, 3);  // 4 PVWR chunks, the last one zero-padded
+  const std::string path = dir.file("maxilla.rom");
+  og::test::write_bytes(path, rom);
+  NdiSimulatorConfig cfg = two_tools();
+  cfg.passive_tools = {passive_tool()};
+  auto sim = NdiSimulator::open_pty(cfg);
+  const std::string tty = sim->slave_path();
+  NdiClientConfig cc = client_config();
+  cc.rom_files = {{"maxilla", path}};
+  NdiClient client([tty] { return std::make_unique<SerialPort>(tty); }, cc);
+  client.start();
+  const auto got = collect(client, 50, 3);
+  EXPECT_EQ(sim->rom_image(0x0C), std::vector<std::uint8_t>(rom.begin(), rom.end()));
+  EXPECT_TRUE(sim->rom_image(0x0A).empty());
+  ASSERT_TRUE(got.count("maxilla")) << client.last_error();
+  ASSERT_TRUE(got.count("pointer"));
+  ASSERT_TRUE(got.count("reference"));
+  EXPECT_EQ(got.size(), 3u);
+  const std::vector<TrackerSample>& v = got.at("maxilla");
+  ASSERT_GE(v.size(), 50u);
+  for (std::size_t i = 0; i < 50; ++i) {
+    EXPECT_EQ(v[i].status, ToolStatus::Ok);
+    const Eigen::Vector3d p = v[i].T_tracker_tool_matrix().block<3, 1>(0, 3);
+    EXPECT_LT((p - truth_mm(cfg.passive_tools[0], v[i].device_frame)).norm(), 1.2) << "frame " << v[i].device_frame;
+  }
+  // The wired tools keep their names and motions.
+  const TrackerSample& w = got.at("pointer").front();
+  EXPECT_LT((w.T_tracker_tool_matrix().block<3, 1>(0, 3) - truth_mm(cfg.tools[0], w.device_frame)).norm(), 1.2);
+  EXPECT_EQ(client.stats().sessions, 1u);
+}
+
+TEST(NdiDevice, MissingRomFileIsAnErrorNamingIt) {
+  og::test::TempFolder dir;
+  const std::string path = dir.file("no_such_tool.rom");
+  NdiSimulatorConfig cfg = two_tools();
+  cfg.passive_tools = {passive_tool()};
+  auto sim = NdiSimulator::listen_tcp(cfg);
+  const std::uint16_t port = sim->tcp_port();
+  NdiClientConfig cc = client_config();
+  cc.rom_files = {{"maxilla", path}};
+  NdiClient client([port] { return std::make_unique<TcpStream>("127.0.0.1", port, 200); }, cc);
+  client.start();
+  ASSERT_TRUE(wait_until([&] { return !client.last_error().empty(); }));
+  EXPECT_NE(client.last_error().find(path), std::string::npos) << client.last_error();
+  EXPECT_NE(client.state(), NdiState::Tracking);
+  EXPECT_EQ(client.stats().sessions, 0u);
+  EXPECT_EQ(client.stats().frames, 0u);
+}
+
+TEST(NdiDevice, OversizedRomAndDeviceRefusalNameToolAndFile) {
+  og::test::TempFolder dir;
+  const std::string big = dir.file("big.rom");
+  og::test::write_bytes(big, rom_bytes(1025, 1));
+  {
+    auto sim = NdiSimulator::listen_tcp(two_tools());
+    const std::uint16_t port = sim->tcp_port();
+    NdiClientConfig cc = client_config();
+    cc.rom_files = {{"maxilla", big}};
+    NdiClient client([port] { return std::make_unique<TcpStream>("127.0.0.1", port, 200); }, cc);
+    client.start();
+    ASSERT_TRUE(wait_until([&] { return !client.last_error().empty(); }));
+    const std::string e = client.last_error();
+    EXPECT_NE(e.find(big), std::string::npos) << e;
+    EXPECT_NE(e.find("1024"), std::string::npos) << e;
+    EXPECT_NE(e.find("maxilla"), std::string::npos) << e;
+  }
+  // A device without passive handles refuses PHRQ (ERROR2E): the message names tool and file.
+  const std::string ok = dir.file("ok.rom");
+  og::test::write_bytes(ok, rom_bytes(64, 2));
+  auto sim = NdiSimulator::listen_tcp(two_tools());
+  const std::uint16_t port = sim->tcp_port();
+  NdiClientConfig cc = client_config();
+  cc.rom_files = {{"splint", ok}};
+  NdiClient client([port] { return std::make_unique<TcpStream>("127.0.0.1", port, 200); }, cc);
+  client.start();
+  ASSERT_TRUE(wait_until([&] { return !client.last_error().empty(); }));
+  const std::string e = client.last_error();
+  EXPECT_NE(e.find("splint"), std::string::npos) << e;
+  EXPECT_NE(e.find(ok), std::string::npos) << e;
+  EXPECT_NE(e.find("PHRQ"), std::string::npos) << e;
+  EXPECT_NE(e.find("all port handles have been allocated"), std::string::npos) << e;
+  EXPECT_EQ(client.stats().sessions, 0u);
+}
+
+TEST(NdiDevice, FrameRateRepeatsFramesButTheClientPushesEachOnce) {
+  NdiSimulatorConfig cfg = two_tools();
+  cfg.frame_rate_hz = 100.0;  // polled far faster over loopback TCP: most BX replies repeat a frame
+  auto sim = NdiSimulator::listen_tcp(cfg);
+  const std::uint16_t port = sim->tcp_port();
+  NdiClientConfig cc = client_config();
+  cc.nominal_frame_rate_hz = 100.0;
+  NdiClient client([port] { return std::make_unique<TcpStream>("127.0.0.1", port, 200); }, cc);
+  client.start();
+  const auto got = collect(client, 30);
+  client.stop();
+  for (const char* name : {"pointer", "reference"}) {
+    SCOPED_TRACE(name);
+    ASSERT_TRUE(got.count(name));
+    const std::vector<TrackerSample>& v = got.at(name);
+    ASSERT_GE(v.size(), 30u);
+    for (std::size_t i = 1; i < v.size(); ++i) EXPECT_GT(v[i].device_frame, v[i - 1].device_frame) << i;
+    for (const TrackerSample& s : v) EXPECT_DOUBLE_EQ(s.device_time_s, static_cast<double>(s.device_frame) / 100.0);
+  }
+  const NdiClientStats st = client.stats();
+  // Decoded replies outnumber the distinct frames (duplicates happened) and were not pushed.
+  EXPECT_GT(st.frames, static_cast<std::uint64_t>(sim->frame_number()));
+  EXPECT_LE(st.samples, 2u * static_cast<std::uint64_t>(sim->frame_number()));
+  EXPECT_EQ(st.dropped, 0u);
+}
+
+TEST(NdiDevice, MissingHandleGivesMissingSamples) {
+  auto sim = NdiSimulator::listen_tcp(two_tools());
+  auto client = tcp_client(sim->tcp_port());
+  client->start();
+  ASSERT_TRUE(wait_until([&] { return client->stats().frames >= 3; }));
+  sim->set_missing(0x0A, true);
+  const std::uint32_t after = sim->frame_number() + 1;
+  bool missing_seen = false, reference_ok = false, back_ok = false;
+  wait_until([&] {
+    TrackerSample s;
+    while (client->samples().try_pop(s)) {
+      if (s.device_frame <= after) continue;
+      const std::string name(s.name());
+      if (name == "pointer" && s.status == ToolStatus::Missing) missing_seen = true;
+      if (name == "pointer" && !missing_seen) ADD_FAILURE() << "pointer not missing at frame " << s.device_frame;
+      if (name == "reference" && s.status == ToolStatus::Ok) reference_ok = true;
+    }
+    return missing_seen && reference_ok;
+  });
+  EXPECT_TRUE(missing_seen);
+  EXPECT_TRUE(reference_ok);
+  sim->set_missing(0x0A, false);
+  const std::uint32_t back = sim->frame_number() + 1;
+  wait_until([&] {
+    TrackerSample s;
+    while (client->samples().try_pop(s))
+      if (std::string(s.name()) == "pointer" && s.device_frame > back && s.status == ToolStatus::Ok) back_ok = true;
+    return back_ok;
+  });
+  EXPECT_TRUE(back_ok);
+}
+
+TEST(NdiDevice, PartialReplyIsCountedAndTrackingResumes) {
+  auto sim = NdiSimulator::listen_tcp(two_tools());
+  auto client = tcp_client(sim->tcp_port());
+  client->start();
+  ASSERT_TRUE(wait_until([&] { return client->stats().frames >= 5; }));
+  sim->truncate_next_replies(1);
+  ASSERT_TRUE(wait_until([&] { return client->stats().timeouts + client->stats().other_errors >= 1; }));
+  const std::uint64_t frames = client->stats().frames;
+  ASSERT_TRUE(wait_until([&] { return client->stats().frames >= frames + 10; }));
+  const NdiClientStats st = client->stats();
+  EXPECT_EQ(st.timeouts + st.other_errors, 1u);
+  EXPECT_EQ(st.lost_contact, 0u);
+  EXPECT_EQ(st.sessions, 1u);
+}
+
+// The benchmark's pipeline (bench/guide_pipeline.h), 20000 frames, not timed: nothing dropped and
+// every maxilla frame evaluated exactly once, in order, with a valid reading.
+TEST(NdiGuide, TwentyThousandFramesEndToEndDeliveredOnceInOrder) {
+  og::bench::GuideRunOptions o;
+  o.frames = 20'000;
+  const og::bench::GuideRunResult r = og::bench::run_guide(o);
+  EXPECT_EQ(r.client.dropped, 0u);
+  EXPECT_EQ(r.evaluations, 20'000u);
+  EXPECT_EQ(r.last_frame, 20'000u);
+  EXPECT_EQ(r.out_of_order, 0u);
+  EXPECT_EQ(r.head_out_of_order, 0u);
+  EXPECT_EQ(r.valid_readings, 20'000u) << r.first_invalid_reason;
+  EXPECT_EQ(r.client.crc_errors + r.client.timeouts + r.client.other_errors + r.client.lost_contact, 0u);
+  EXPECT_EQ(r.latency_ns.size(), 20'000u);
+  // The maxilla glides towards a pose that is not the plan: the discrepancy is non-trivial.
+  EXPECT_GT(r.max_discrepancy_mm, 1.0);
 }
 
 }  // namespace

@@ -9,6 +9,7 @@
 // definitions) and NDI's Combined API guide; the code is our own.
 #include <Eigen/Geometry>
 
+#include <cstddef>
 #include <cstdint>
 #include <span>
 #include <string>
@@ -100,6 +101,34 @@ struct PortHandle {
 /// Parses a PHSR reply ("NN" count, then per handle 2 hex handle + 3 hex status); checks CRC and
 /// ERRORxx as check_ascii_reply(). Throws ReplyError (malformed / truncated) on bad text.
 std::vector<PortHandle> parse_phsr_reply(std::string_view reply);
+
+/// The most .rom bytes a port handle accepts: 1024 (16 PVWR chunks; ndicapi's ndiPVWRFromFile
+/// reads at most 1 KiB and writes addresses 0x0000..0x03C0).
+inline constexpr std::size_t kMaxRomBytes = 1024;
+/// Bytes per PVWR chunk (sent as 128 hex characters).
+inline constexpr std::size_t kPvwrChunkBytes = 64;
+/// The PHRQ command line asking for a passive (.rom) tool handle: any hardware, any system type,
+/// tool type 1 (passive), any port / channel.
+inline constexpr std::string_view kPhrqPassiveLine = "PHRQ:*********1****";
+
+/// The PVWR command lines (without CRC, for format_command_line) writing `rom` to `handle`:
+/// "PVWR:<handle 2 hex><address 4 hex><128 hex>" per 64 bytes, the last chunk zero-padded.
+/// Throws ArgumentError when rom is empty, larger than kMaxRomBytes, or handle is 0.
+std::vector<std::string> format_pvwr_lines(std::uint8_t handle, std::span<const std::uint8_t> rom);
+
+/// One decoded PVWR parameter string.
+struct PvwrChunk {
+  std::uint8_t handle = 0;               ///< port handle
+  std::uint16_t address = 0;             ///< byte address in the tool's SROM image
+  std::vector<std::uint8_t> bytes;       ///< the 64 data bytes
+};
+/// Decodes PVWR parameters "<handle 2 hex><address 4 hex><128 hex>" (what the device receives).
+/// Throws ReplyError (malformed) on a wrong length or a non-hex character.
+PvwrChunk parse_pvwr_params(std::string_view params);
+
+/// Parses a PHRQ reply "<handle 2 hex><CRC>"; checks CRC and ERRORxx as check_ascii_reply().
+/// Throws ReplyError (malformed) when the text is not exactly 2 hex digits or the handle is 0.
+std::uint8_t parse_phrq_reply(std::string_view reply);
 
 /// BX reply option bits (ndicapi.h).
 namespace bx_option {

@@ -1,7 +1,9 @@
 #pragma once
 // An NDI Combined API session (Polaris, Vega) over a byte stream: serial (termios) or TCP.
 // The client initialises the device (reset, INIT, COMM, PHSR/PINIT/PENA, TSTART), then tracks
-// on its own thread with BX 0801, pushing one TrackerSample per handle into an SpscRing. Reply
+// on its own thread with BX 0801, pushing one TrackerSample per handle and new device frame
+// (a repeated frame number of a handle is not pushed again) into an SpscRing. Passive tools are
+// loaded from .rom files (PHRQ + PVWR) at every initialisation. Reply
 // errors are counted; a few in a row (or a closed stream) -> "lost contact", then reconnect.
 // Bytes are built and parsed by navigation/ndi_capi.h.
 #include <atomic>
@@ -14,6 +16,7 @@
 #include <span>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include "engine/error.h"
@@ -109,12 +112,23 @@ struct NdiClientConfig {
   int retry_delay_ms = 50;
   /// Pause between BX polls, ms (0: poll as fast as the device answers).
   int poll_interval_ms = 0;
+  /// Passive tools: {tool name, .rom path}, loaded at every initialisation (PHRQ, PVWR, PINIT,
+  /// PENA D) before the wired handles; the handle's samples carry the tool name.
+  std::vector<std::pair<std::string, std::string>> rom_files;
+  /// The device's nominal frame rate: device_time_s = frame / this (Polaris 60, Vega 60-400 Hz).
+  double nominal_frame_rate_hz = 60.0;
+  /// When the ring lacks room for one reply's samples, wait up to this long for the consumer
+  /// before the next BX poll, then poll anyway and count the drops. 0 (the default, and the rule
+  /// for a live camera): never wait - the producer does not block, it drops and counts. Only
+  /// time-compressed simulations (a simulator answering far faster than any camera) set it.
+  int full_ring_wait_ms = 0;
 };
 
 /// Where the session is (Idle, Connecting, Tracking, LostContact, Stopped).
 using NdiState = SourceState;
 
-/// Counters of a session (frames = BX replies decoded).
+/// Counters of a session (frames = BX replies decoded, samples = samples pushed: a repeated
+/// frame of a handle is decoded but not pushed).
 using NdiClientStats = SourceStats;
 
 /// The Combined API client. start() spawns the session thread; stop() sends TSTOP and joins.
@@ -150,6 +164,7 @@ class NdiClient final : public TrackerSource {
  private:
   void run();
   void initialise(ByteStream& s);
+  void load_passive_tool(ByteStream& s, const std::string& tool, const std::string& rom_path);
   void track_once(ByteStream& s);
   std::string raw_command(ByteStream& s, const std::string& line);
   std::string command(ByteStream& s, const std::string& line);
@@ -161,6 +176,7 @@ class NdiClient final : public TrackerSource {
   Ring ring_;
   std::vector<std::string> handle_names_;
   std::vector<std::uint8_t> handles_;
+  std::vector<std::uint32_t> last_frames_;  // per handles_ entry: the last frame pushed (0: none)
   std::atomic<NdiState> state_{NdiState::Idle};
   std::atomic<bool> stop_{false};
   std::thread thread_;
