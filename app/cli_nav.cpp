@@ -1,6 +1,8 @@
-// orthoguide register: paired-fiducial registration of tracker-frame points onto CT points, read
-// from "name,x,y,z" CSV files and paired by name; prints FRE, residuals, T_ct_tracker and the
-// predicted TRE at targets. The algorithms live in og_navigation.
+// orthoguide register: paired-fiducial registration of tracker-frame points (or a registration
+// body's marker-frame fiducials) onto CT points, read from "name,x,y,z" CSV files and paired by
+// name; prints FRE, residuals, T_ct_tracker (or T_ct_maxR) and the predicted TRE at targets.
+// orthoguide pivot / regbody / devices: pivot calibration from a recording, the registration body's
+// preoperative measurement, and the USB-serial adapters. The algorithms live in og_navigation.
 #include "cli_nav.h"
 
 #include <cctype>
@@ -8,8 +10,13 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <algorithm>
+#include <chrono>
+#include <set>
+#include <thread>
 #include <iostream>
 #include <map>
+#include <mutex>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
@@ -18,7 +25,10 @@
 #include "cli.h"
 #include "engine/error.h"
 #include "engine/file_io.h"
+#include "navigation/recording.h"
 #include "navigation/registration.h"
+#include "navigation/registration_body.h"
+#include "navigation/usb_devices.h"
 
 namespace og::app {
 
@@ -105,13 +115,27 @@ std::string fixed(double v, int prec) {
 }  // namespace
 
 int cmd_register(int argc, char** argv) {
-  const auto a = og::cli::parse(argc, argv, 2, {"json"}, {"ct", "tracker", "exclude", "targets", "out"});
+  const auto a = og::cli::parse(argc, argv, 2, {"json"}, {"ct", "tracker", "body", "exclude", "targets", "out"});
   if (!a.positional.empty()) throw UsageError("unexpected argument '" + a.positional[0] + "'");
-  const auto ct_path = a.value("ct"), trk_path = a.value("tracker");
+  const auto ct_path = a.value("ct"), trk_arg = a.value("tracker"), body_arg = a.value("body");
   if (!ct_path || ct_path->empty()) throw UsageError("needs --ct FID_CT.csv (fiducials in the CT frame: name,x,y,z mm)");
-  if (!trk_path || trk_path->empty()) throw UsageError("needs --tracker FID_TRK.csv (the same fiducials in the tracker frame)");
+  if (trk_arg && body_arg) throw UsageError("give --tracker or --body, not both");
+  if (body_arg && body_arg->empty()) throw UsageError("--body needs a file name (BODY.json from orthoguide regbody)");
+  if (!body_arg && (!trk_arg || trk_arg->empty()))
+    throw UsageError("needs --tracker FID_TRK.csv (the same fiducials in the tracker frame) or --body BODY.json");
+  const bool with_body = body_arg.has_value();
+  const std::string* trk_path = with_body ? &*body_arg : &*trk_arg;
   const auto ct = read_points_csv(*ct_path);
-  const auto trk = read_points_csv(*trk_path);
+  std::vector<NamedPoint> trk;
+  std::string marker_tool;
+  if (with_body) {
+    const auto body = og::nav::read_registration_body(*body_arg);
+    marker_tool = body.marker_tool;
+    for (const auto& f : body.fiducials) trk.push_back({f.name, f.p_marker_mm});
+  } else {
+    trk = read_points_csv(*trk_path);
+  }
+  const char* const T_name = with_body ? "T_ct_maxR" : "T_ct_tracker";
 
   // Pair by name, in the CT file's order.
   std::map<std::string, Eigen::Vector3d> trk_by_name;
@@ -177,7 +201,12 @@ int cmd_register(int argc, char** argv) {
   j["format"] = "orthoguide-registration";
   j["version"] = 1;
   j["ct_fiducials"] = *ct_path;
-  j["tracker_fiducials"] = *trk_path;
+  if (with_body) {
+    j["body"] = *trk_path;
+    j["marker_tool"] = marker_tool;
+  } else {
+    j["tracker_fiducials"] = *trk_path;
+  }
   j["fiducials_used"] = n_used;
   j["excluded"] = excluded == og::nav::Registration::npos ? nlohmann::json(nullptr) : nlohmann::json(ct[excluded].name);
   j["fre_rms_mm"] = reg.fre_rms_mm;
@@ -187,11 +216,11 @@ int cmd_register(int argc, char** argv) {
   j["residuals"] = nlohmann::json::array();
   for (std::size_t i = 0; i < ct.size(); ++i)
     j["residuals"].push_back({{"name", ct[i].name}, {"residual_mm", reg.residual_mm[i]}, {"used", i != excluded}});
-  j["T_ct_tracker"] = nlohmann::json::array();
+  j[T_name] = nlohmann::json::array();
   for (int r = 0; r < 4; ++r) {
     nlohmann::json row = nlohmann::json::array();
     for (int c = 0; c < 4; ++c) row.push_back(reg.T_ct_tracker.matrix()(r, c));
-    j["T_ct_tracker"].push_back(row);
+    j[T_name].push_back(row);
   }
   j["targets"] = nlohmann::json::array();
   for (std::size_t i = 0; i < targets.size(); ++i)
@@ -215,7 +244,8 @@ int cmd_register(int argc, char** argv) {
     std::cout << "  " << ct[i].name << "  " << fixed(reg.residual_mm[i], 3) << (i == excluded ? "  (excluded)" : "")
               << (i == reg.worst_index ? "  (worst)" : "") << "\n";
   std::cout << "worst fiducial: " << ct[reg.worst_index].name << " (" << fixed(reg.residual_mm[reg.worst_index], 3) << " mm)\n"
-            << "T_ct_tracker:\n";
+            << T_name << (with_body ? std::string(" (CT from marker '").append(marker_tool).append("' at registration)") : std::string())
+            << ":\n";
   for (int r = 0; r < 4; ++r) {
     std::cout << " ";
     for (int c = 0; c < 4; ++c) std::cout << " " << fixed(reg.T_ct_tracker.matrix()(r, c), c == 3 ? 3 : 6);
@@ -226,6 +256,204 @@ int cmd_register(int argc, char** argv) {
     for (std::size_t i = 0; i < targets.size(); ++i) std::cout << "  " << targets[i].name << "  " << fixed(tre_mm[i], 3) << "\n";
   }
   if (const auto out = a.value("out")) std::cout << "written: " << *out << "\n";
+  return 0;
+}
+
+namespace {
+
+nlohmann::json vec_json(const Eigen::Vector3d& v) { return nlohmann::json::array({v.x(), v.y(), v.z()}); }
+
+// The probe tip of a pivot file written by `orthoguide pivot --out`, checked against `probe`.
+Eigen::Vector3d read_tip_file(const std::string& path, const std::string& probe) {
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(og::read_whole_file(path));
+  } catch (const nlohmann::json::parse_error& e) {
+    throw og::IoError(path, std::string("not JSON: ").append(e.what()));
+  }
+  if (!j.is_object() || j.value("format", std::string()) != "orthoguide-pivot")
+    throw og::IoError(path, "\"format\" is not \"orthoguide-pivot\" (write it with orthoguide pivot --out)");
+  if (!j.contains("version") || !j["version"].is_number_integer() || j["version"].get<long long>() != 1)
+    throw og::IoError(path, "\"version\" must be 1");
+  if (!j.contains("tool") || !j["tool"].is_string()) throw og::IoError(path, "missing field \"tool\"");
+  if (j["tool"].get<std::string>() != probe)
+    throw og::IoError(path, std::string("tip calibrated for tool '").append(j["tool"].get<std::string>()).append("', not --probe '").append(probe).append("'"));
+  const auto it = j.find("tip_probe_mm");
+  if (it == j.end() || !it->is_array() || it->size() != 3) throw og::IoError(path, "\"tip_probe_mm\" must be an array of 3 numbers");
+  Eigen::Vector3d tip;
+  for (int k = 0; k < 3; ++k) {
+    const auto& v = (*it)[static_cast<std::size_t>(k)];
+    if (!v.is_number() || !std::isfinite(v.get<double>())) throw og::IoError(path, "\"tip_probe_mm\" must be an array of 3 finite numbers");
+    tip[k] = v.get<double>();
+  }
+  return tip;
+}
+
+}  // namespace
+
+int cmd_pivot(int argc, char** argv) {
+  const auto a = og::cli::parse(argc, argv, 2, {"json"}, {"recording", "tool", "out"});
+  if (!a.positional.empty()) throw UsageError("unexpected argument '" + a.positional[0] + "'");
+  const auto rec_path = a.value("recording"), tool = a.value("tool");
+  if (!rec_path || rec_path->empty()) throw UsageError("needs --recording REC.jsonl (the probe pivoting in a divot)");
+  if (!tool || tool->empty()) throw UsageError("needs --tool NAME (the probe's tool name in the recording)");
+  if (const auto out = a.value("out"); out && out->empty()) throw UsageError("--out needs a file name");
+  const auto rec = og::nav::read_recording(*rec_path);
+  std::vector<Eigen::Isometry3d> poses;
+  for (const auto& s : rec.samples)
+    if (s.status == og::nav::ToolStatus::Ok && s.name() == *tool) {
+      Eigen::Isometry3d T;
+      T.matrix() = s.T_tracker_tool_matrix();
+      poses.push_back(T);
+    }
+  if (poses.empty()) throw og::IoError(*rec_path, std::string("no ok samples of tool '").append(*tool).append("'"));
+  og::nav::PivotResult r;
+  try {
+    r = og::nav::pivot_calibration(poses);
+  } catch (const og::ArgumentError& e) {
+    throw og::IoError(*rec_path, std::string("tool '").append(*tool).append("': ").append(e.what()));
+  }
+  double worst = 0.0;
+  for (double d : r.residual_mm) worst = std::max(worst, d);
+  nlohmann::json j;
+  j["format"] = "orthoguide-pivot";
+  j["version"] = 1;
+  j["recording"] = *rec_path;
+  j["tool"] = *tool;
+  j["poses"] = poses.size();
+  j["tip_probe_mm"] = vec_json(r.tip_probe_mm);
+  j["pivot_tracker_mm"] = vec_json(r.pivot_tracker_mm);
+  j["rms_mm"] = r.rms_mm;
+  j["max_residual_mm"] = worst;
+  if (const auto out = a.value("out")) og::write_file_atomic(*out, j.dump(2).append("\n"));
+  if (a.flag("json")) {
+    std::cout << j.dump(2) << "\n";
+    return 0;
+  }
+  auto v3 = [](const Eigen::Vector3d& v) { return fixed(v.x(), 3) + " " + fixed(v.y(), 3) + " " + fixed(v.z(), 3); };
+  std::cout << "pivot calibration of '" << *tool << "' from " << poses.size() << " poses\n"
+            << "tip (tool frame), mm:      " << v3(r.tip_probe_mm) << "\n"
+            << "pivot (tracker frame), mm: " << v3(r.pivot_tracker_mm) << "\n"
+            << "RMS: " << fixed(r.rms_mm, 3) << " mm   max: " << fixed(worst, 3) << " mm\n";
+  if (const auto out = a.value("out")) std::cout << "written: " << *out << "\n";
+  return 0;
+}
+
+int cmd_regbody(int argc, char** argv) {
+  // --point may repeat: take those out, then parse the rest strictly.
+  const std::vector<std::string> valued = {"marker", "probe", "tip", "max-spread-mm", "out"};
+  std::vector<std::string> points;
+  std::vector<char*> rest(argv, argv + 2);
+  for (int i = 2; i < argc; ++i) {
+    const std::string s = argv[i];
+    if (s == "--point") {
+      if (i + 1 >= argc) throw UsageError("--point needs a value NAME=REC.jsonl");
+      points.push_back(argv[++i]);
+    } else if (s.rfind("--point=", 0) == 0) {
+      points.push_back(s.substr(8));
+    } else {
+      rest.push_back(argv[i]);
+      bool takes_value = false;
+      for (const auto& v : valued) takes_value = takes_value || s == "--" + v;
+      if (takes_value && i + 1 < argc) rest.push_back(argv[++i]);
+    }
+  }
+  const auto a = og::cli::parse(static_cast<int>(rest.size()), rest.data(), 2, {"json"}, valued);
+  if (!a.positional.empty()) throw UsageError("unexpected argument '" + a.positional[0] + "'");
+  const auto marker = a.value("marker"), probe = a.value("probe"), tip_path = a.value("tip"), out = a.value("out");
+  if (!marker || marker->empty()) throw UsageError("needs --marker TOOL (the registration body's marker)");
+  if (!probe || probe->empty()) throw UsageError("needs --probe TOOL (the pivot-calibrated probe)");
+  if (*marker == *probe) throw UsageError("--marker and --probe name the same tool '" + *marker + "'");
+  if (!tip_path || tip_path->empty()) throw UsageError("needs --tip TIP.json (from orthoguide pivot --out)");
+  if (!out || out->empty()) throw UsageError("needs --out BODY.json");
+  if (points.empty()) throw UsageError("needs --point NAME=REC.jsonl, one per fiducial");
+  og::nav::FiducialMeasureOptions opt;
+  if (const auto m = a.number("max-spread-mm", 1e-3, 100.0)) opt.max_spread_mm = *m;
+  std::vector<std::pair<std::string, std::string>> named;
+  std::set<std::string> seen;
+  for (const auto& p : points) {
+    const auto eq = p.find('=');
+    if (eq == std::string::npos || eq == 0 || eq + 1 == p.size())
+      throw UsageError("--point needs NAME=REC.jsonl, got '" + p + "'");
+    const std::string name = p.substr(0, eq);
+    if (!seen.insert(name).second) throw UsageError("--point: fiducial '" + name + "' given twice");
+    named.emplace_back(name, p.substr(eq + 1));
+  }
+  og::nav::RegistrationBody body;
+  body.marker_tool = *marker;
+  body.probe_tool = *probe;
+  body.tip_probe_mm = read_tip_file(*tip_path, *probe);
+  for (const auto& [name, rec_path] : named) {
+    const auto rec = og::nav::read_recording(rec_path);
+    try {
+      body.fiducials.push_back(og::nav::measure_body_fiducial(rec.samples, *marker, *probe, body.tip_probe_mm, name, opt));
+    } catch (const og::ArgumentError& e) {
+      throw og::IoError(rec_path, e.what());
+    }
+  }
+  og::nav::write_registration_body(*out, body);
+  if (a.flag("json")) {
+    std::cout << og::read_whole_file(*out);
+    return 0;
+  }
+  std::cout << "registration body: marker '" << *marker << "', probe '" << *probe << "', " << body.fiducials.size()
+            << " fiducials (marker frame, mm)\n";
+  for (const auto& f : body.fiducials)
+    std::cout << "  " << f.name << "  " << fixed(f.p_marker_mm.x(), 3) << " " << fixed(f.p_marker_mm.y(), 3) << " "
+              << fixed(f.p_marker_mm.z(), 3) << "   spread " << fixed(f.rms_mm, 3) << " mm RMS over " << f.frames << " frames\n";
+  std::cout << "written: " << *out << "\n";
+  return 0;
+}
+
+namespace {
+
+nlohmann::json usb_json(const og::nav::UsbDevice& d) {
+  return {{"bus", d.bus},
+          {"address", d.address},
+          {"id", og::nav::usb_id_string(d.vendor_id, d.product_id)},
+          {"description", d.description},
+          {"tty", d.tty.empty() ? nlohmann::json(nullptr) : nlohmann::json(d.tty)}};
+}
+
+std::string usb_line(const og::nav::UsbDevice& d) {
+  return std::string(og::nav::usb_id_string(d.vendor_id, d.product_id)).append("  bus ").append(std::to_string(d.bus))
+      .append(" address ").append(std::to_string(d.address)).append("  ").append(d.tty.empty() ? "(no tty)" : d.tty)
+      .append("  ").append(d.description);
+}
+
+}  // namespace
+
+int cmd_devices(int argc, char** argv) {
+  const auto a = og::cli::parse(argc, argv, 2, {"json"}, {"watch"});
+  if (!a.positional.empty()) throw UsageError("unexpected argument '" + a.positional[0] + "'");
+  const bool json = a.flag("json");
+  if (const auto watch_s = a.number("watch", 0.1, 86400.0)) {
+    std::mutex out_mutex;
+    og::nav::UsbWatcher w([&](const og::nav::UsbEvent& e) {
+      std::lock_guard<std::mutex> lock(out_mutex);
+      if (json) {
+        auto j = usb_json(e.device);
+        j["event"] = e.plugged ? "plugged" : "unplugged";
+        std::cout << j.dump() << std::endl;
+      } else {
+        std::cout << (e.plugged ? "plugged    " : "unplugged  ") << usb_line(e.device) << std::endl;
+      }
+    });
+    if (!json) std::cout << "watching USB-serial adapters for " << fixed(*watch_s, 1) << " s ("
+                         << (w.uses_hotplug() ? "hotplug" : "polling") << ")" << std::endl;
+    std::this_thread::sleep_for(std::chrono::milliseconds(static_cast<long long>(*watch_s * 1000.0)));
+    if (const auto err = w.last_error(); !err.empty()) std::cerr << "orthoguide devices: " << err << "\n";
+    return 0;
+  }
+  const auto devs = og::nav::list_usb_serial_devices();
+  if (json) {
+    nlohmann::json j = {{"devices", nlohmann::json::array()}};
+    for (const auto& d : devs) j["devices"].push_back(usb_json(d));
+    std::cout << j.dump(2) << "\n";
+    return 0;
+  }
+  if (devs.empty()) std::cout << "no USB-serial tracker adapters connected\n";
+  for (const auto& d : devs) std::cout << usb_line(d) << "\n";
   return 0;
 }
 
