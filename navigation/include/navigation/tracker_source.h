@@ -87,6 +87,9 @@ struct SourceOptions {
   bool replay_max_speed = false;
   /// NDI serial: baud rate requested with COMM.
   int comm_baud = 115200;
+  /// OpenIGTLink: ask for QTDATA / TDATA streams (STT_*) at this resolution, ms; 0 = take what the
+  /// server streams unasked (TRANSFORM / POSITION).
+  int igtl_request_tracking_data_ms = 0;
 };
 
 /// Opens (does not start) the source `spec` names. Throws og::ArgumentError on bad options and
