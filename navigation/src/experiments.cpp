@@ -1,0 +1,349 @@
+// The thesis's accuracy experiments in simulation (header comment of experiments.h).
+#include "navigation/experiments.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <random>
+#include <string>
+
+#include "engine/error.h"
+#include "navigation/registration.h"
+#include "navigation/transform_chain.h"
+
+namespace og::nav {
+namespace {
+
+using Eigen::Isometry3d;
+using Eigen::Vector3d;
+using Rng = std::mt19937_64;
+
+constexpr double kDegToRad = std::numbers::pi / 180.0;
+
+/// A planar 4-marker array (88 mm span, like NDI's passive tools), tool frame, mm.
+const std::vector<Vector3d>& array_geometry() {
+  static const std::vector<Vector3d> g{{0, 0, 0}, {0, 28.6, 41.0}, {0, 0, 88.0}, {0, -44.3, 40.5}};
+  return g;
+}
+const Vector3d kProbeTip_probe_mm{0, 0, -150.0};
+
+/// The fixed scene of one experiment (CT frame).
+struct Scene {
+  Vector3d arch_centre_ct_mm{0, -40, -30};
+  Isometry3d T_ct_maxM = Isometry3d::Identity();  ///< maxilla array (rigid with the maxilla), at init
+  Isometry3d T_ct_head = Isometry3d::Identity();  ///< head array (articulator upper member)
+  Isometry3d T_tracker_ct = Isometry3d::Identity();
+  Eigen::Matrix3d R_tracker_probe = Eigen::Matrix3d::Identity();
+  std::vector<Vector3d> registration_ct_mm;  ///< registration-body fiducials
+};
+
+Scene make_scene() {
+  Scene s;
+  const Vector3d c = s.arch_centre_ct_mm;
+  s.T_ct_maxM.translation() = c + Vector3d(0, -80, 0);
+  s.T_ct_head = Isometry3d(Eigen::AngleAxisd(0.2, Vector3d::UnitX()));
+  s.T_ct_head.translation() = c + Vector3d(0, -40, 90);
+  s.T_tracker_ct = Isometry3d(Eigen::AngleAxisd(0.3, Vector3d(1, 1, 0).normalized()));
+  s.T_tracker_ct.translation() = Vector3d(30, -50, -1200);
+  s.R_tracker_probe = Eigen::AngleAxisd(2.5, Vector3d(1, 0.2, 0).normalized()).toRotationMatrix();
+  s.registration_ct_mm = {c + Vector3d(35, -20, 10),  c + Vector3d(-35, -20, 10), c + Vector3d(30, -50, -10),
+                          c + Vector3d(-30, -50, -10), c + Vector3d(15, -60, 20),  c + Vector3d(-15, -60, 20)};
+  return s;
+}
+
+/// Points on the dental arch (CT frame): evenly from -70 to +70 degrees, radius 25 mm, heights varied.
+std::vector<Vector3d> arch_points(const Scene& s, int n, double height_mm) {
+  std::vector<Vector3d> p;
+  for (int i = 0; i < n; ++i) {
+    const double th = (n == 1 ? 0.0 : -70.0 + 140.0 * i / (n - 1)) * kDegToRad;
+    p.push_back(s.arch_centre_ct_mm + Vector3d(25 * std::sin(th), -25 * std::cos(th), (i % 2 ? height_mm : -height_mm)));
+  }
+  return p;
+}
+
+Vector3d gaussian3(Rng& rng, double sd) {
+  std::normal_distribution<double> n(0.0, 1.0);
+  const double a = n(rng), b = n(rng), c = n(rng);
+  return sd * Vector3d(a, b, c);
+}
+
+/// The tool pose the camera reports: the rigid fit of its noisy markers.
+Isometry3d tracked(const Isometry3d& T_tracker_tool, const NoiseModel& nm, Rng& rng) {
+  if (nm.tracker_marker_rms_mm == 0) return T_tracker_tool;
+  std::vector<Vector3d> seen;
+  for (const auto& m : array_geometry()) seen.push_back(T_tracker_tool * m + gaussian3(rng, nm.tracker_marker_rms_mm / std::sqrt(3.0)));
+  return register_points(seen, array_geometry()).T_ct_tracker;
+}
+
+/// A point touched with the probe: the tip of the tracked probe plus the pointing error (tracker frame).
+Vector3d probed(const Scene& s, const Vector3d& x_tracker_mm, const NoiseModel& nm, Rng& rng) {
+  Isometry3d T_tracker_probe = Isometry3d::Identity();
+  T_tracker_probe.linear() = s.R_tracker_probe;
+  T_tracker_probe.translation() = x_tracker_mm - s.R_tracker_probe * kProbeTip_probe_mm;
+  return tracked(T_tracker_probe, nm, rng) * kProbeTip_probe_mm + gaussian3(rng, nm.probe_pointing_rms_mm / std::sqrt(3.0));
+}
+
+/// A fiducial's centroid in the CT: uniform within a voxel per axis.
+Vector3d ct_located(const Vector3d& p_ct_mm, const NoiseModel& nm, Rng& rng) {
+  if (nm.ct_voxel_mm == 0) return p_ct_mm;
+  std::uniform_real_distribution<double> u(-0.5 * nm.ct_voxel_mm, 0.5 * nm.ct_voxel_mm);
+  const double a = u(rng), b = u(rng), c = u(rng);
+  return p_ct_mm + Vector3d(a, b, c);
+}
+
+/// A rigid move about `centre`: rotation vector r (rad), then translation t.
+Isometry3d move_about(const Vector3d& centre, const Vector3d& r_rad, const Vector3d& t_mm) {
+  Isometry3d R = Isometry3d::Identity();
+  if (r_rad.norm() > 0) R.linear() = Eigen::AngleAxisd(r_rad.norm(), r_rad.normalized()).toRotationMatrix();
+  Isometry3d T = Isometry3d::Identity();
+  T.translation() = centre + t_mm;
+  Isometry3d back = Isometry3d::Identity();
+  back.translation() = -centre;
+  return T * R * back;
+}
+
+/// Registration of the CT to the tracker with the registration body (CT noise, probed in the tracker).
+Registration register_scene(const Scene& s, const NoiseModel& nm, Rng& rng) {
+  std::vector<Vector3d> ct, trk;
+  for (const auto& r : s.registration_ct_mm) {
+    ct.push_back(ct_located(r, nm, rng));
+    trk.push_back(probed(s, s.T_tracker_ct * r, nm, rng));
+  }
+  return register_points(ct, trk);
+}
+
+ChainCalibration calibrate(const Scene& s, const Registration& reg, const NoiseModel& nm, Rng& rng) {
+  const Isometry3d M0 = s.T_tracker_ct * s.T_ct_maxM, H = s.T_tracker_ct * s.T_ct_head;
+  const Isometry3d M_reg = tracked(M0, nm, rng), H_reg = tracked(H, nm, rng);
+  const Isometry3d H_init = tracked(H, nm, rng), M_init = tracked(M0, nm, rng);
+  return calibrate_chain(reg.T_ct_tracker, M_reg, H_reg, H_init, M_init);
+}
+
+/// The chain's reading of the segment's move (eq. 15) with the maxilla truly moved by T_true.
+Isometry3d reading(const Scene& s, const ChainCalibration& c, const Isometry3d& T_true, const NoiseModel& nm, Rng& rng) {
+  const Isometry3d H = tracked(s.T_tracker_ct * s.T_ct_head, nm, rng);
+  const Isometry3d M = tracked(s.T_tracker_ct * T_true * s.T_ct_maxM, nm, rng);
+  return segment_move_now(c, H, M);
+}
+
+void check(const ExperimentOptions& o) {
+  const NoiseModel& n = o.noise;
+  for (double v : {n.tracker_marker_rms_mm, n.probe_pointing_rms_mm, n.ct_voxel_mm, n.hand_translation_sd_mm,
+                   n.hand_rotation_sd_deg, n.guide_threshold_mm, o.move_mm, o.move_deg})
+    if (!(v >= 0) || !std::isfinite(v)) throw ArgumentError("experiments: noise figures and moves must be finite and >= 0");
+  if (o.fiducials < 3 || o.measurements < 2 || o.clinical_cases < 1 || o.clinical_landmarks < 2 || n.max_attempts < 1)
+    throw ArgumentError("experiments: needs >= 3 fiducials, >= 2 measurements, >= 1 case, >= 2 landmarks, >= 1 attempt");
+}
+
+std::vector<double> norms(const std::vector<Vector3d>& e) {
+  std::vector<double> n;
+  for (const auto& v : e) n.push_back(v.norm());
+  return n;
+}
+
+}  // namespace
+
+NoiseModel NoiseModel::none() {
+  NoiseModel n;
+  n.tracker_marker_rms_mm = n.probe_pointing_rms_mm = n.ct_voxel_mm = 0;
+  n.hand_translation_sd_mm = n.hand_rotation_sd_deg = 0;
+  return n;
+}
+
+ErrorSummary summarize_errors(const std::vector<Vector3d>& e) {
+  if (e.size() < 2) throw ArgumentError("summarize_errors: needs at least 2 errors");
+  ErrorSummary s;
+  s.n = static_cast<int>(e.size());
+  const auto d = norms(e);
+  s.mean_mm = stats::mean(d);
+  s.sd_mm = stats::standard_deviation(d);
+  s.min_mm = *std::min_element(d.begin(), d.end());
+  s.max_mm = *std::max_element(d.begin(), d.end());
+  double sq = 0;
+  for (double v : d) sq += v * v;
+  s.rms_3d_mm = std::sqrt(sq / static_cast<double>(d.size()));
+  for (int k = 0; k < 3; ++k) {
+    std::vector<double> a;
+    double s2 = 0;
+    for (const auto& v : e) {
+      a.push_back(std::fabs(v[k]));
+      s2 += v[k] * v[k];
+    }
+    s.abs_mean_mm[k] = stats::mean(a);
+    s.abs_sd_mm[k] = stats::standard_deviation(a);
+    s.rms_mm[k] = std::sqrt(s2 / static_cast<double>(e.size()));
+  }
+  return s;
+}
+
+std::vector<std::pair<std::string, Isometry3d>> simple_condition_moves(double move_mm, double move_deg) {
+  const Vector3d c = make_scene().arch_centre_ct_mm;
+  std::vector<std::pair<std::string, Isometry3d>> m;
+  char mm[32], deg[32];
+  std::snprintf(mm, sizeof mm, "%gmm", move_mm);
+  std::snprintf(deg, sizeof deg, "%gdeg", move_deg);
+  static const std::array<const char*, 3> tn{"X direction", "Y direction", "Z direction"};
+  static const std::array<const char*, 3> rn{"Cant", "Pitch", "Yaw"};  // about y (AP), x (LR), z (SI)
+  static const std::array<int, 3> r_axis{1, 0, 2};
+  for (int k = 0; k < 3; ++k)
+    for (int sign : {1, -1}) {
+      Vector3d t = Vector3d::Zero();
+      t[k] = sign * move_mm;
+      m.emplace_back(std::string(tn[static_cast<size_t>(k)]).append(sign > 0 ? " (+" : " (-").append(mm).append(")"),
+                     move_about(c, Vector3d::Zero(), t));
+    }
+  for (int k = 0; k < 3; ++k)
+    for (int sign : {1, -1}) {
+      Vector3d r = Vector3d::Zero();
+      r[r_axis[static_cast<size_t>(k)]] = sign * move_deg * kDegToRad;
+      m.emplace_back(std::string(rn[static_cast<size_t>(k)]).append(sign > 0 ? " (+" : " (-").append(deg).append(")"),
+                     move_about(c, r, Vector3d::Zero()));
+    }
+  return m;
+}
+
+SimpleExperiment run_simple_condition(const ExperimentOptions& o) {
+  check(o);
+  const NoiseModel& nm = o.noise;
+  const Scene s = make_scene();
+  const auto fid = arch_points(s, o.fiducials, 3.0);
+  Rng rng(o.seed);
+  SimpleExperiment ex;
+  std::vector<double> all_sys, all_conv;
+  std::vector<std::vector<double>> g_sys, g_conv;
+  const bool hand = nm.hand_translation_sd_mm > 0 || nm.hand_rotation_sd_deg > 0;
+  int gi = 0;
+  for (const auto& [name, T_plan] : simple_condition_moves(o.move_mm, o.move_deg)) {
+    SurgeryResult r;
+    r.name = name;
+    r.T_plan_init = T_plan;
+    const Registration reg = register_scene(s, nm, rng);
+    const ChainCalibration cal = calibrate(s, reg, nm, rng);
+    std::vector<Vector3d> probe_init;
+    for (const auto& p : fid) probe_init.push_back(probed(s, s.T_tracker_ct * p, nm, rng));
+    std::vector<Vector3d> planned;
+    for (const auto& p : fid) planned.push_back(T_plan * p);
+    const Vector3d centre = T_plan * s.arch_centre_ct_mm;
+    // The surgeon places the segment until the guide shows every fiducial within the threshold.
+    Isometry3d T_true = T_plan;
+    double best = std::numeric_limits<double>::infinity();
+    for (int a = 1; a <= nm.max_attempts; ++a) {
+      const Isometry3d T_try = move_about(centre, gaussian3(rng, nm.hand_rotation_sd_deg * kDegToRad),
+                                          gaussian3(rng, nm.hand_translation_sd_mm)) * T_plan;
+      const Isometry3d A = reading(s, cal, T_try, nm, rng);
+      double shown = 0;
+      for (size_t i = 0; i < fid.size(); ++i) shown = std::max(shown, (A * fid[i] - planned[i]).norm());
+      if (shown < best) {
+        best = shown;
+        T_true = T_try;
+      }
+      r.attempts = a;
+      if (shown < nm.guide_threshold_mm || !hand) break;
+    }
+    std::vector<Vector3d> es, ec;
+    std::vector<double> ds, dc;
+    for (int m = 0; m < o.measurements; ++m) {
+      const Isometry3d A = reading(s, cal, T_true, nm, rng);
+      for (size_t i = 0; i < fid.size(); ++i) {
+        ErrorReading e;
+        e.group = gi;
+        e.point = static_cast<int>(i);
+        e.measurement = m;
+        e.system_mm = A * fid[i] - planned[i];
+        const Vector3d probe_final = probed(s, s.T_tracker_ct * T_true * fid[i], nm, rng);
+        e.conventional_mm = reg.T_ct_tracker.linear() * (probe_final - probe_init[i]) - (planned[i] - fid[i]);
+        es.push_back(e.system_mm);
+        ec.push_back(e.conventional_mm);
+        ex.readings.push_back(e);
+      }
+    }
+    r.system = summarize_errors(es);
+    r.conventional = summarize_errors(ec);
+    ds = norms(es);
+    dc = norms(ec);
+    if (nm.tracker_marker_rms_mm > 0 || nm.probe_pointing_rms_mm > 0 || hand) r.t_test = stats::student_t_test(ds, dc);
+    all_sys.insert(all_sys.end(), ds.begin(), ds.end());
+    all_conv.insert(all_conv.end(), dc.begin(), dc.end());
+    g_sys.push_back(ds);
+    g_conv.push_back(dc);
+    ex.surgeries.push_back(r);
+    ++gi;
+  }
+  std::vector<Vector3d> es, ec;
+  for (const auto& e : ex.readings) {
+    es.push_back(e.system_mm);
+    ec.push_back(e.conventional_mm);
+  }
+  ex.system_total = summarize_errors(es);
+  ex.conventional_total = summarize_errors(ec);
+  if (nm.tracker_marker_rms_mm > 0 || nm.probe_pointing_rms_mm > 0 || hand) {
+    ex.t_test = stats::student_t_test(all_sys, all_conv);
+    ex.anova_system = stats::one_way_anova(g_sys);
+    ex.anova_conventional = stats::one_way_anova(g_conv);
+  }
+  return ex;
+}
+
+ClinicalExperiment run_clinical_condition(const ExperimentOptions& o) {
+  check(o);
+  const NoiseModel& nm = o.noise;
+  const Scene s = make_scene();
+  const auto lm = arch_points(s, o.clinical_landmarks, 6.0);
+  Rng rng(o.seed ^ 0x9E3779B97F4A7C15ull);
+  ClinicalExperiment ex;
+  std::vector<Vector3d> all;
+  for (int ci = 0; ci < o.clinical_cases; ++ci) {
+    ClinicalCase cc;
+    // The paper plan, in the articulator frame (taken as the true CT frame): advancement and
+    // impaction of a few mm, rotations of a few degrees.
+    const Isometry3d P = move_about(s.arch_centre_ct_mm, gaussian3(rng, 2.0 * kDegToRad), gaussian3(rng, 3.0));
+    // CT aligned to the articulator by paired points (CT noise, probed articulator positions):
+    // the virtual plan is the paper plan seen through the estimated alignment D.
+    std::vector<Vector3d> ct, art;
+    for (const auto& r : s.registration_ct_mm) {
+      ct.push_back(ct_located(r, nm, rng));
+      art.push_back(s.T_tracker_ct.inverse() * probed(s, s.T_tracker_ct * r, nm, rng));
+    }
+    const Isometry3d D = register_points(art, ct).T_ct_tracker;  // maps CT into the articulator frame
+    const Isometry3d T_virtual = D.inverse() * P * D;              // the plan as the guide system has it
+    cc.T_plan_init = T_virtual;
+    const Registration reg = register_scene(s, nm, rng);
+    const ChainCalibration cal = calibrate(s, reg, nm, rng);
+    std::vector<Vector3d> e3;
+    for (int m = 0; m < o.measurements; ++m) {
+      const Isometry3d A = reading(s, cal, P, nm, rng);  // the cast mounted in its model-surgery position
+      for (size_t i = 0; i < lm.size(); ++i) {
+        ErrorReading e;
+        e.group = ci;
+        e.point = static_cast<int>(i);
+        e.measurement = m;
+        e.system_mm = A * lm[i] - T_virtual * lm[i];
+        e3.push_back(e.system_mm);
+        all.push_back(e.system_mm);
+        ex.readings.push_back(e);
+      }
+    }
+    cc.system = summarize_errors(e3);
+    ex.cases.push_back(cc);
+  }
+  ex.total = summarize_errors(all);
+  return ex;
+}
+
+double predicted_tracker_only_system_rms_mm(const ExperimentOptions& o, const Isometry3d& T_plan_init) {
+  check(o);
+  const Scene s = make_scene();
+  const auto fid = arch_points(s, o.fiducials, 3.0);
+  const double f = o.noise.tracker_marker_rms_mm;
+  double sum = 0;
+  for (const auto& p : fid) {
+    const double tm = predicted_tre_mm(array_geometry(), f, s.T_ct_maxM.inverse() * p);
+    const double hi = predicted_tre_mm(array_geometry(), f, s.T_ct_head.inverse() * p);
+    const double hn = predicted_tre_mm(array_geometry(), f, s.T_ct_head.inverse() * (T_plan_init * p));
+    sum += 2 * tm * tm + hi * hi + hn * hn;
+  }
+  return std::sqrt(sum / static_cast<double>(fid.size()));
+}
+
+}  // namespace og::nav
