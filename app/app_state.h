@@ -2,6 +2,7 @@
 // Everything the window shows, as plain data. Modes and panels draw themselves from it each frame
 // (immediate mode); background jobs reach it only through the run queue in Session.
 #include <array>
+#include <cstdint>
 #include <map>
 #include <memory>
 #include <optional>
@@ -18,6 +19,10 @@
 #include "planning/plan_replay.h"
 #include "planning/plan_script.h"
 #include "nhp/solve.h"
+#include "navigation/ring_buffer.h"
+#include "navigation/tracker_source.h"
+#include "navigation/transform_chain.h"
+#include "planning/plan_export.h"
 
 namespace og::app {
 
@@ -143,6 +148,57 @@ struct NhpState {
   std::string message;
 };
 
+/// One row of Navigate mode's tool table (rebuilt every frame from the latest samples).
+struct NavToolRow {
+  std::string name;
+  nav::ToolStatus status = nav::ToolStatus::Missing;  ///< of its newest sample
+  double rate_hz = 0;      ///< device frames per host second over the last >= 0.5 s (0 = not yet known)
+  double age_ms = 0;       ///< now - its newest sample's host time
+  bool stale = false;      ///< age beyond the chain's limit (the tool stopped updating)
+};
+
+/// Navigate mode: tracker source, tools and their roles, plan, registration, the captured
+/// calibration (eq. 12-14) and the live guidance (eq. 15). Every number comes from og_navigation.
+struct NavState {
+  /// Tool roles, in NavState::roles order.
+  enum Role { kHead = 0, kMaxilla = 1, kProbe = 2, kRegBody = 3, kRoleCount = 4 };
+  std::string source_text = "ndi-tcp:192.168.1.10";        ///< a parse_source_spec text
+  std::string tool_names_text = "head,maxilla,probe,registration-body";  ///< NDI port handles in PHSR order
+  std::string source_description;                           ///< of the open source ("" = none)
+  nav::SourceState source_state = nav::SourceState::Idle;   ///< last seen state of the open source
+  std::string source_error;                                 ///< its last error
+  bool injected = false;                                    ///< samples come from nav_inject (tests), no source
+  nav::LatestPerTool latest;                                ///< newest sample per tool
+  std::map<std::string, std::pair<std::uint64_t, std::int64_t>> rate_window;  ///< per tool: device frame, host ns at window start
+  std::map<std::string, double> rate_hz;                    ///< per tool: last measured rate
+  std::vector<NavToolRow> tools;                            ///< the table, sorted by name
+  std::array<std::string, kRoleCount> roles;                ///< tool name per role ("" = not assigned)
+  // Plan.
+  std::string plan_path = "navigation-plan.json";           ///< typed
+  std::optional<plan::NavigationPlan> plan;                 ///< the plan navigated
+  std::string plan_from;                                    ///< "the current plan" or the file
+  std::string segment = "maxilla";                          ///< the tracked segment
+  // Registration (eq. 12).
+  std::string registration_path = "registration.json";     ///< typed
+  std::string registration_from;                            ///< the loaded file ("" = none)
+  std::optional<Eigen::Isometry3d> T_ct_tracker;            ///< from a point registration
+  std::optional<Eigen::Isometry3d> T_ct_maxR_loaded;        ///< or directly (registration body)
+  std::optional<double> fre_mm;                             ///< the file's FRE, when it has one
+  std::vector<std::pair<std::string, double>> residuals_mm; ///< the file's fiducial residuals
+  // Calibration captured at the two touches.
+  std::optional<nav::ChainCalibration> calibration;         ///< T_ct_maxR, T_maxR_head set; T_head_maxPi once captured
+  bool maxilla_captured = false;                            ///< T_head_maxPi captured (eq. 13)
+  bool confirm_intermediate = false;                        ///< the "intermediate splint mounted?" question is up
+  std::optional<nav::TransformChain> chain;                 ///< built once everything is captured
+  nav::ChainResult result;                                  ///< this frame's evaluation
+  std::string not_tracking;                                 ///< "" when tracking, else the banner's reason
+  std::optional<std::int64_t> latency_ns;                   ///< now - newest used sample's host time
+  std::array<float, 3> thresholds_mm{0.5f, 1.0f, 2.0f};     ///< green < t0 <= yellow < t1 <= orange < t2 <= red
+  std::optional<std::int64_t> clock_override_ns;            ///< fixed "now" (tests, snapshots)
+  bool scroll_to_top = false;                               ///< scroll the panel to its top once (snapshots)
+  std::string message;                                      ///< last action's outcome or error
+};
+
 struct AppState {
   Mode mode = Mode::Plan;
   CaseData case_data;
@@ -151,6 +207,7 @@ struct AppState {
   JobStatus job;
   PlanState plan;
   NhpState nhp;
+  NavState nav;
   std::string status_message;
   int frame = 0;
   bool quit_requested = false;

@@ -179,6 +179,7 @@ void snapshots(const std::vector<SnapshotOptions>& list) {
         }
       if (ps.selected_segment < 0) throw std::runtime_error("the plan has no segment named '" + o.select_segment + "'");
     }
+    if (o.nav != NavScene::None) stage_nav_scene(session, o.nav);
     session.state().ui.scale = o.scale;
     session.state().mode = o.mode;
     session.state().ui.show_help = o.show_help;
@@ -197,6 +198,15 @@ void snapshots(const std::vector<SnapshotOptions>& list) {
             (n.solution->R_nhp_ct.transpose() * Eigen::Vector3d(-1, -1, 1).asDiagonal()).cast<float>();
     }
     session.set_standard_view(o.view);
+    if (o.nav != NavScene::None) {
+      // The maxilla fills the view (above the guidance table); the panel shows its top.
+      for (size_t i = 0; ps.result && i < ps.result->segments.size(); ++i)
+        if (ps.result->segments[i].name == "maxilla") ps.selected_segment = int(i);
+      session.focus_selected();
+      ps.selected_segment = -1;
+      session.state().view.camera.pan(0, -0.18f * float(o.height), float(o.height));
+      session.state().nav.scroll_to_top = true;
+    }
     if (!o.select_segment.empty()) {
       session.focus_selected();
       ps.scroll_to_move = true;
@@ -208,5 +218,89 @@ void snapshots(const std::vector<SnapshotOptions>& list) {
 }
 
 void snapshot(const SnapshotOptions& options) { snapshots({options}); }
+
+void stage_nav_scene(Session& session, NavScene scene) {
+  using Eigen::AngleAxisd;
+  using Eigen::Isometry3d;
+  using Eigen::Vector3d;
+  session.nav_disconnect();
+  session.state().nav = NavState{};
+  if (scene == NavScene::None) return;
+  NavState& n = session.state().nav;
+  session.nav_use_current_plan();
+  if (!n.plan || !n.plan->find_segment("maxilla")) throw std::runtime_error("navigate snapshots need a plan with a maxilla");
+  if (scene == NavScene::Disconnected) return;
+  // The scenario (tracker frame, mm): head and marker poses, the registration.
+  Isometry3d T_ct_tracker = Isometry3d::Identity();
+  T_ct_tracker.linear() = (AngleAxisd(1.2, Vector3d::UnitX()) * AngleAxisd(0.3, Vector3d::UnitZ())).toRotationMatrix();
+  T_ct_tracker.translation() = Vector3d(130, -190, 1400);
+  Isometry3d T_tracker_head = Isometry3d::Identity();
+  T_tracker_head.linear() = AngleAxisd(0.17, Vector3d::UnitY()).toRotationMatrix();
+  T_tracker_head.translation() = Vector3d(-60, 40, -1400);
+  Isometry3d T_tracker_maxR = Isometry3d::Identity();
+  T_tracker_maxR.linear() = AngleAxisd(0.35, Vector3d::UnitX()).toRotationMatrix();
+  T_tracker_maxR.translation() = Vector3d(10, -20, -1450);
+  Isometry3d T_tracker_maxPi = Isometry3d::Identity();
+  T_tracker_maxPi.linear() = AngleAxisd(0.44, Vector3d::UnitX()).toRotationMatrix();
+  T_tracker_maxPi.translation() = Vector3d(15, -25, -1440);
+  // The probe's tip (tool frame (0, 0, -160)) on the first point of interest's planned position,
+  // its shaft going anterior and up; its tracker pose follows the head.
+  const Isometry3d T_ct_head = T_ct_tracker * T_tracker_head;
+  Isometry3d T_ct_probe = Isometry3d::Identity();
+  for (const auto& p : n.plan->points)
+    if (p.segment == "maxilla") {
+      const Vector3d d = Vector3d(0, -1, 0.6).normalized();
+      T_ct_probe.linear() = Eigen::Quaterniond::FromTwoVectors(Vector3d::UnitZ(), d).toRotationMatrix();
+      T_ct_probe.translation() = p.planned_ct_mm + 160.0 * d;
+      break;
+    }
+  Isometry3d T_tracker_probe = T_tracker_head * T_ct_head.inverse() * T_ct_probe;
+  std::uint64_t frame = 1000;
+  auto inject = [&](const char* tool, const Isometry3d& T, std::int64_t t_ns, nav::ToolStatus status) {
+    nav::TrackerSample smp;
+    smp.set_tool_name(tool);
+    smp.set_T_tracker_tool(T.matrix());
+    smp.device_frame = frame;
+    smp.host_time_ns = t_ns;
+    smp.status = status;
+    session.nav_inject(smp);
+  };
+  // Two frames 1 s (60 device frames) apart per instant, so every tool shows its 60 Hz.
+  auto instant = [&](std::int64_t t_ns, const Isometry3d& head, const Isometry3d& maxilla, nav::ToolStatus maxilla_status) {
+    for (int k = 0; k < 2; ++k) {
+      const std::int64_t t = t_ns - (1 - k) * 1'000'000'000;
+      inject("head", head, t, nav::ToolStatus::Ok);
+      inject("maxilla", maxilla, t, maxilla_status);
+      inject("probe", T_tracker_probe, t, nav::ToolStatus::Ok);
+      frame += 60;
+    }
+    n.clock_override_ns = t_ns + 12'000'000;  // 12 ms tracker-to-screen
+    session.nav_update();
+  };
+  const std::int64_t t0 = 1'000'000'000'000;
+  instant(t0, T_tracker_head, T_tracker_maxR, nav::ToolStatus::Ok);
+  session.nav_set_registration(T_ct_tracker, std::nullopt, 0.31,
+                               {{"F1", 0.22}, {"F2", 0.35}, {"F3", 0.28}, {"F4", 0.41}, {"F5", 0.19}, {"F6", 0.33}},
+                               "registration.json");
+  if (scene == NavScene::Registration) return;
+  if (!session.nav_capture_registration()) throw std::runtime_error(n.message);
+  instant(t0 + 3'000'000'000, T_tracker_head, T_tracker_maxPi, nav::ToolStatus::Ok);
+  if (!session.nav_capture_maxilla()) throw std::runtime_error(n.message);
+  // Now: the patient's head turned a little (it cancels) and the maxilla moved by the plan's move
+  // (plus 2 mm along CT +x when out of tolerance).
+  Isometry3d T_now_init = n.plan->find_segment("maxilla")->T_plan_init;
+  if (scene == NavScene::OutOfTolerance) T_now_init = Eigen::Translation3d(2.5, 0, 0) * T_now_init;
+  Isometry3d patient = Isometry3d::Identity();
+  patient.linear() = AngleAxisd(0.05, Vector3d::UnitZ()).toRotationMatrix();
+  patient.translation() = Vector3d(4, -3, 2);
+  const Isometry3d T_tracker_head_now = patient * T_tracker_head;
+  const Isometry3d T_ct_maxPi = T_ct_tracker * T_tracker_maxPi;
+  T_tracker_probe = T_tracker_head_now * T_ct_head.inverse() * T_ct_probe;
+  const Isometry3d T_tracker_maxP = T_tracker_head_now * T_ct_head.inverse() * T_now_init * T_ct_maxPi;
+  instant(t0 + 6'000'000'000, T_tracker_head_now, T_tracker_maxP,
+          scene == NavScene::ToolMissing ? nav::ToolStatus::Missing : nav::ToolStatus::Ok);
+  if (scene == NavScene::Stale) n.clock_override_ns = t0 + 6'000'000'000 + 250'000'000;
+  session.nav_update();
+}
 
 }  // namespace og::app

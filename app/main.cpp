@@ -12,8 +12,10 @@
 #include <thread>
 
 #include "cli.h"
+#include "cli_evaluate.h"
 #include "cli_nav.h"
 #include "cli_nhp.h"
+#include "cli_track.h"
 #include "engine/error.h"
 #include "engine/file_io.h"
 #include "engine/isosurface.h"
@@ -51,7 +53,19 @@ usage:
   orthoguide nhp simulate [--volume V] [--markers N] [--pose roll,pitch,yaw] [--seed S] --out DIR
   orthoguide nhp evaluate --dir DIR [--volume V] [--out DIR]
   orthoguide nhp calibrate --images DIR --board COLSxROWS --square-mm S --out camera.json
-  orthoguide register --ct FID_CT.csv --tracker FID_TRK.csv [--exclude NAME] [--targets T.csv] [--json] [--out REG.json]
+  orthoguide register --ct FID_CT.csv (--tracker FID_TRK.csv | --body BODY.json) [--exclude NAME] [--targets T.csv]
+                     [--json] [--out REG.json]
+  orthoguide evaluate guide [--seed N] [--out DIR] [--json]   (the thesis's accuracy experiments, simulated)
+  orthoguide pivot --recording REC.jsonl --tool NAME [--json] [--out TIP.json]
+  orthoguide regbody --marker TOOL --probe TOOL --tip TIP.json --point NAME=REC.jsonl ... [--max-spread-mm 0.5]
+                     --out BODY.json [--json]
+  orthoguide devices [--json] [--watch S]
+  orthoguide tracker-sim --scenario FILE (--ndi-pty | --ndi-tcp PORT | --igtl PORT) [--seconds S]
+  orthoguide track --source SPEC [--tool NAME[=FILE.rom] ...] [--frames N | --seconds S] [--record FILE] [--json]
+                     [--fast]   (SPEC: ndi-serial:DEV, ndi-tcp:HOST[:PORT], igtl:HOST[:PORT], replay:FILE)
+  orthoguide guide --plan NAVPLAN.json (--registration REG.json | --calibration CAL.json) --source SPEC
+                     --head TOOL --maxilla TOOL [--segment NAME] [--init-after-s S] [--save-calibration CAL.json]
+                     [--stale-ms 100] [--frames N | --seconds S] [--json]
   orthoguide help
 
 <volume> is a DICOM folder or file, an InVesalius project (.inv3) or NIfTI (.nii, .nii.gz).
@@ -371,6 +385,13 @@ int main(int argc, char** argv) {
     if (cmd == "snapshot") return cmd_snapshot(argc, argv);
     if (cmd == "nhp") return og::app::cmd_nhp(argc, argv);
     if (cmd == "register") return og::app::cmd_register(argc, argv);
+    if (cmd == "evaluate") return og::app::cmd_evaluate(argc, argv);
+    if (cmd == "tracker-sim") return og::app::cmd_tracker_sim(argc, argv);
+    if (cmd == "track") return og::app::cmd_track(argc, argv);
+    if (cmd == "guide") return og::app::cmd_guide(argc, argv);
+    if (cmd == "pivot") return og::app::cmd_pivot(argc, argv);
+    if (cmd == "regbody") return og::app::cmd_regbody(argc, argv);
+    if (cmd == "devices") return og::app::cmd_devices(argc, argv);
     if (cmd == "sample-job") return cmd_sample_job();
     if (cmd == "help" || cmd == "--help" || cmd == "-h") {
       std::cout << kUsage;

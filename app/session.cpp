@@ -212,6 +212,7 @@ void Session::set_cursor(const Eigen::Vector3f& p_mm) {
 
 void Session::frame() {
   drain();
+  nav_update();  // Navigate mode: drain the tracker every frame, whatever the mode
   ++state_.frame;
   const ImGuiIO& io = ImGui::GetIO();
   const float W = io.DisplaySize.x, H = io.DisplaySize.y, s = state_.ui.scale;

@@ -10,6 +10,7 @@
 
 #include "app_state.h"
 #include "engine/renderer.h"
+#include "navigation/tracker_source.h"
 
 namespace og::app {
 
@@ -94,6 +95,33 @@ class Session {
   void nhp_pair_selected(int ct_index);                 ///< manual pairing: the selected photo marker is CT marker ct_index
   nhp::CameraModel nhp_camera() const;                  ///< from the panel's fields and the photo
 
+  /// Navigate mode (session_nav.cpp). Connect opens the typed source (disconnecting first) and
+  /// starts it; Disconnect stops it and forgets the samples (the calibration stays, so a
+  /// reconnection resumes guidance). nav_update runs every frame: drains the source into the
+  /// latest-sample table, rebuilds the tool table and the roles, evaluates the chain.
+  void nav_connect();
+  void nav_disconnect();
+  /// Feeds one sample as if a source had delivered it (tests and snapshots; no source needed).
+  void nav_inject(const nav::TrackerSample& sample);
+  void nav_update();
+  /// "Now" for Navigate mode: NavState::clock_override_ns when set, else the host clock.
+  std::int64_t nav_now_ns() const;
+  /// The plan navigated: the current plan's result, a navigation-plan.json, or one given.
+  void nav_use_current_plan();
+  void nav_load_plan(const std::string& path);
+  void nav_set_plan(plan::NavigationPlan p, const std::string& from);
+  /// Reads a registration JSON ("T_ct_tracker" or "T_ct_maxR", 4 rows of 4; optional
+  /// "fre_rms_mm" and "residuals") and drops any captured calibration.
+  void nav_load_registration(const std::string& path);
+  void nav_set_registration(std::optional<Eigen::Isometry3d> T_ct_tracker, std::optional<Eigen::Isometry3d> T_ct_maxR,
+                            std::optional<double> fre_mm, std::vector<std::pair<std::string, double>> residuals_mm,
+                            const std::string& from);
+  /// Eq. 12 at the "Capture registration pose" touch: T_ct_maxR and T_maxR_head from the head and
+  /// registration-marker samples (the registration body's tool when assigned, else the maxilla marker).
+  bool nav_capture_registration();
+  /// Eq. 13 at the "Capture initial maxilla" touch: T_head_maxPi, then the chain is built.
+  bool nav_capture_maxilla();
+
   /// Camera: a standard view fitted to the bone, or a fit keeping the direction.
   void set_standard_view(StandardView v);
   void fit_view();
@@ -159,7 +187,17 @@ class Session {
   gfx::Texture2D photo_texture_;
   const Image* photo_uploaded_ = nullptr;
   void draw_nhp_panel();
-  void draw_navigate_panel();
+  void draw_navigate_panel();                  // ui_nav.cpp
+  /// ui_nav.cpp: the banner and the guidance table over the 3D view; returns the banner's bottom (y when
+  /// none) and sets table_h to the table's height (0 when none).
+  float draw_nav_overlay(float x, float y, float w, float h, float& table_h);
+  void add_nav_scene(gfx::Scene3D& scene, std::string& key) const;  // ui_nav.cpp: segments, points, tools in the CT frame
+  void nav_rebuild_chain();
+  std::unique_ptr<nav::TrackerSource> nav_source_;
+  /// Loads the tool models (once): NavState roles' order, from $OG_TOOL_MODELS_DIR or assets/tools.
+  void nav_load_tool_models();
+  std::array<gfx::MeshId, 4> nav_tool_gpu_{-1, -1, -1, -1};
+  bool nav_tools_loaded_ = false;
   void draw_view3d(float x, float y, float w, float h);
   void draw_slices(float x, float y, float w, float h);
   void draw_status_bar(float x, float y, float w, float h);

@@ -428,15 +428,6 @@ void Session::draw_history_section(bool can_edit) {
   if (!p.message.empty()) ImGui::TextWrapped("%s", p.message.c_str());
 }
 
-void Session::draw_navigate_panel() {
-  section("Navigation");
-  ImGui::TextWrapped("Tracks the maxilla with an optical tracker and shows each landmark's distance to its plan.");
-  ImGui::Spacing();
-  ImGui::PushStyleColor(ImGuiCol_Text, ImVec4(1.0f, 0.75f, 0.35f, 1.0f));
-  ImGui::TextWrapped("No tracker source: tracker drivers are not part of this build yet. No poses are shown.");
-  ImGui::PopStyleColor();
-  section("Plan");
-  ImGui::TextDisabled("No plan loaded");
-}
+// draw_navigate_panel: ui_nav.cpp.
 
 }  // namespace og::app

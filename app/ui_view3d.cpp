@@ -107,7 +107,16 @@ void Session::draw_view3d(float x, float y, float w, float h) {
     const PlanState& plan = state_.plan;
     const bool show_segments = plan.result && !segment_gpu_.empty() &&
                                std::any_of(segment_gpu_.begin(), segment_gpu_.end(), [](gfx::MeshId id) { return id >= 0; });
-    if (show_segments) {
+    // Navigate mode: the tracked segment planned and current, the points of interest (ui_nav.cpp).
+    const bool navigate = state_.mode == Mode::Navigate;
+    std::string nav_key;
+    const bool nav_segments = navigate && show_segments && state_.nav.plan && state_.nav.plan_from == "the current plan";
+    if (navigate) {
+      nav_load_tool_models();
+      add_nav_scene(scene, nav_key);
+    }
+    if (nav_segments) {
+    } else if (show_segments) {
       for (size_t i = 0; i < segment_gpu_.size(); ++i) {
         if (segment_gpu_[i] < 0 || !plan.segment_visible[i]) continue;
         const Eigen::Vector3f& c = plan.result->segments[i].color;
@@ -137,7 +146,7 @@ void Session::draw_view3d(float x, float y, float w, float h) {
       m.color.w() = state_.view.bone_opacity;
       scene.meshes.push_back(m);
     }
-    if (plan.result) {
+    if (plan.result && !navigate) {
       for (const auto& l : plan.result->landmarks.list()) {
         const Eigen::Vector3f p = l.p_ct_mm.cast<float>();
         scene.spheres.push_back({p, 1.8f, Eigen::Vector4f(0.25f, 0.85f, 1.0f, 1.0f)});
@@ -160,6 +169,7 @@ void Session::draw_view3d(float x, float y, float w, float h) {
     }
     std::string key = render_key(cam, tw, th, bone_mesh, state_.view.bone_opacity, state_.view.last_pick);
     append_plan_key(key, plan);
+    key += nav_key;
     if (key != view3d_key_) {
       view3d_labels_ = renderer_.render_3d(view3d_, scene, cam);
       view3d_key_ = key;
@@ -208,7 +218,10 @@ void Session::draw_view3d(float x, float y, float w, float h) {
       dl->AddText(at, IM_COL32(255, 255, 255, 255), l.text.c_str());
     }
     const float s = state_.ui.scale;
-    draw_triad(dl, cam, ImVec2(p0.x + 50 * s, p0.y + size.y - 50 * s), 34 * s);
+    // Navigate mode: the banner and the guidance numbers; the view's buttons go below the banner.
+    float table_h = 0;
+    const float below_banner = navigate ? draw_nav_overlay(p0.x, p0.y, size.x, size.y, table_h) - p0.y : 0.0f;
+    draw_triad(dl, cam, ImVec2(p0.x + 50 * s, p0.y + size.y - table_h - 50 * s), 34 * s);
     const float b = 56 * s, pad = 10 * s;
     struct Btn {
       const char* label;
@@ -216,7 +229,7 @@ void Session::draw_view3d(float x, float y, float w, float h) {
       int action;
     } buttons[] = {{"+", 1, 0, 0}, {"-", 1, 1, 1}, {"^", 1, 2.5f, 2}, {"<", 0, 3.5f, 3}, {">", 2, 3.5f, 4}, {"v", 1, 4.5f, 5}};
     for (const Btn& bt : buttons) {
-      ImGui::SetCursorScreenPos(ImVec2(p0.x + size.x - pad - (3 - bt.col) * b, p0.y + pad + bt.row * b));
+      ImGui::SetCursorScreenPos(ImVec2(p0.x + size.x - pad - (3 - bt.col) * b, p0.y + below_banner + pad + bt.row * b));
       ImGui::PushID(bt.action);
       ImGui::PushStyleColor(ImGuiCol_Button, ImVec4(0.20f, 0.25f, 0.32f, 0.75f));
       if (ImGui::Button(bt.label, ImVec2(b - 4 * s, b - 4 * s))) {

@@ -20,7 +20,7 @@ gtest_discover_tests(og_engine_tests DISCOVERY_TIMEOUT 60
 # The command line, run as a subprocess, and the UI, headless.
 file(GLOB OG_APP_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/app/*.cpp)
 add_executable(og_app_tests ${OG_APP_TEST_SOURCES})
-target_link_libraries(og_app_tests PRIVATE og_app og_engine og_warnings GTest::gtest_main nlohmann_json::nlohmann_json)
+target_link_libraries(og_app_tests PRIVATE og_app $<TARGET_NAME_IF_EXISTS:og_navigation> og_engine og_warnings GTest::gtest_main nlohmann_json::nlohmann_json)
 target_compile_definitions(og_app_tests PRIVATE OG_CLI_PATH="$<TARGET_FILE:orthoguide>" OG_TEST_DATA_DIR="${OG_TEST_DATA_DIR}"
   OG_SOURCE_DIR="${CMAKE_SOURCE_DIR}" OG_BINARY_DIR="${CMAKE_BINARY_DIR}")
 add_dependencies(og_app_tests orthoguide)
@@ -64,4 +64,25 @@ if(OG_NAV_TEST_SOURCES AND TARGET og_navigation)
   target_link_libraries(og_navigation_tests PRIVATE og_navigation og_engine og_warnings GTest::gtest_main nlohmann_json::nlohmann_json)
   target_compile_definitions(og_navigation_tests PRIVATE OG_TEST_DATA_DIR="${OG_TEST_DATA_DIR}" OG_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   gtest_discover_tests(og_navigation_tests DISCOVERY_TIMEOUT 60)
+  # OpenIGTLink reference servers (package openigtlink-examples), run by test_igtl.cpp.
+  set(OG_IGTL_EXAMPLES /usr/share/doc/openigtlink-examples/examples)
+  if(NOT EXISTS ${OG_IGTL_EXAMPLES}/Tracker/TrackerServer.cxx)
+    message(FATAL_ERROR "OpenIGTLink reference servers not found in ${OG_IGTL_EXAMPLES}: install the Debian package openigtlink-examples")
+  endif()
+  find_package(OpenIGTLink REQUIRED PATHS /usr/lib/openigtlink)
+  foreach(og_igtl_ref Tracker/TrackerServer TrackingData/TrackingDataServer QuaternionTrackingData/QuaternionTrackingDataServer)
+    get_filename_component(og_igtl_name ${og_igtl_ref} NAME)
+    add_executable(og_igtl_${og_igtl_name} ${OG_IGTL_EXAMPLES}/${og_igtl_ref}.cxx)
+    target_include_directories(og_igtl_${og_igtl_name} SYSTEM PRIVATE ${OpenIGTLink_INCLUDE_DIRS})
+    target_link_directories(og_igtl_${og_igtl_name} PRIVATE ${OpenIGTLink_LIBRARY_DIRS})
+    target_link_libraries(og_igtl_${og_igtl_name} PRIVATE ${OpenIGTLink_LIBRARIES} Threads::Threads)
+    target_compile_options(og_igtl_${og_igtl_name} PRIVATE -w)
+    add_dependencies(og_navigation_tests og_igtl_${og_igtl_name})
+  endforeach()
+  target_include_directories(og_navigation_tests SYSTEM PRIVATE ${OpenIGTLink_INCLUDE_DIRS})
+  target_link_libraries(og_navigation_tests PRIVATE ${OpenIGTLink_LIBRARIES})
+  target_compile_definitions(og_navigation_tests PRIVATE
+    OG_IGTL_TRACKER_SERVER="$<TARGET_FILE:og_igtl_TrackerServer>"
+    OG_IGTL_TDATA_SERVER="$<TARGET_FILE:og_igtl_TrackingDataServer>"
+    OG_IGTL_QTDATA_SERVER="$<TARGET_FILE:og_igtl_QuaternionTrackingDataServer>")
 endif()

@@ -36,6 +36,7 @@ struct Golden {
   bool preview = false;  ///< and a second cut previewed
   const char* select = nullptr;  ///< a segment selected (its Move panel shown) and faded
   float opacity = 1.0f;
+  og::app::NavScene nav = og::app::NavScene::None;  ///< Navigate mode staged in this state (with the Le Fort I plan)
 };
 const Golden kGoldens[] = {
     {og::app::Mode::Plan, og::StandardView::Frontal, "plan_frontal"},
@@ -43,6 +44,12 @@ const Golden kGoldens[] = {
     {og::app::Mode::Navigate, og::StandardView::Top, "navigate_top"},
     {og::app::Mode::Plan, og::StandardView::LateralRight, "plan_lefort1_lateral-right", true, true},
     {og::app::Mode::Plan, og::StandardView::Frontal, "plan_lefort1_moved_frontal", true, false, "maxilla", 0.4f},
+    {og::app::Mode::Navigate, og::StandardView::Frontal, "navigate_disconnected", true, false, nullptr, 1.0f, og::app::NavScene::Disconnected},
+    {og::app::Mode::Navigate, og::StandardView::Frontal, "navigate_registration", true, false, nullptr, 1.0f, og::app::NavScene::Registration},
+    {og::app::Mode::Navigate, og::StandardView::Frontal, "navigate_within_tolerance", true, false, nullptr, 1.0f, og::app::NavScene::WithinTolerance},
+    {og::app::Mode::Navigate, og::StandardView::Frontal, "navigate_out_of_tolerance", true, false, nullptr, 1.0f, og::app::NavScene::OutOfTolerance},
+    {og::app::Mode::Navigate, og::StandardView::Frontal, "navigate_tool_missing", true, false, nullptr, 1.0f, og::app::NavScene::ToolMissing},
+    {og::app::Mode::Navigate, og::StandardView::Frontal, "navigate_stale", true, false, nullptr, 1.0f, og::app::NavScene::Stale},
 };
 
 // Compares a snapshot with tests/golden/<name>.png (or, with OG_REFRESH_GOLDENS=1, replaces it).
@@ -89,6 +96,7 @@ TEST(UiSnapshots, EveryModeMatchesItsGoldenImage) {
       o.preview_cut = true;
       o.cut = {125, -175, 40, 0, 0.15f, 1, 45};  // a second, higher cut being considered
     }
+    o.nav = g.nav;
     if (g.select) {
       o.select_segment = g.select;
       o.selected_opacity = g.opacity;

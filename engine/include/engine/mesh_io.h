@@ -22,7 +22,12 @@ Mesh read_ply(const std::string& path);
 /// Wavefront OBJ: v, vn, f (polygons fanned; negative indices). Normals are kept only when every
 /// vertex gets exactly one normal from the faces that use it; otherwise the mesh has none.
 Mesh read_obj(const std::string& path);
-/// Chooses the reader by the extension (.stl, .ply, .obj), case-insensitive; any other extension
+/// glTF 2.0 binary (.glb) through tinygltf: every triangle primitive of the default scene (else of
+/// every root node), each node's transform applied, merged into one mesh; glTF's metres become mm
+/// (x 1000), so a file from write_glb reads back in its own mm. Normals are kept when every
+/// primitive has them. Throws og::IoError(path, ...) on a malformed file or unsupported data.
+Mesh read_glb(const std::string& path);
+/// Chooses the reader by the extension (.stl, .ply, .obj, .glb), case-insensitive; any other extension
 /// throws og::ArgumentError naming it.
 Mesh read_mesh(const std::string& path);
 

@@ -1,0 +1,371 @@
+// Navigate mode, the UI side: the setup panel (tracker, tools, roles, plan, registration, the two
+// capture touches, thresholds), the banner and the guidance table over the 3D view, and the
+// tracked segment and points in the 3D scene. Numbers come from NavState (session_nav.cpp).
+#include <imgui.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <cstdio>
+#include <string>
+
+#include "session.h"
+#include "ui_theme.h"
+#include "ui_widgets.h"
+
+namespace og::app {
+using namespace ui;
+namespace {
+
+const ImVec4 kGreen(0.30f, 0.85f, 0.35f, 1.0f), kYellow(0.95f, 0.90f, 0.25f, 1.0f), kOrange(1.0f, 0.60f, 0.15f, 1.0f),
+    kRed(1.0f, 0.30f, 0.25f, 1.0f), kGrey(0.65f, 0.65f, 0.65f, 1.0f);
+
+// The surgeon's colour rule: green < t0 <= yellow < t1 <= orange < t2 <= red.
+ImVec4 tolerance_color(double d_mm, const std::array<float, 3>& t) {
+  if (d_mm < double(t[0])) return kGreen;
+  if (d_mm < double(t[1])) return kYellow;
+  if (d_mm < double(t[2])) return kOrange;
+  return kRed;
+}
+
+const char* status_word(const NavToolRow& r) {
+  if (r.stale) return "not updating";
+  switch (r.status) {
+    case nav::ToolStatus::Ok: return "visible";
+    case nav::ToolStatus::PartiallyOutOfVolume: return "edge of volume";
+    case nav::ToolStatus::OutOfVolume: return "out of volume";
+    case nav::ToolStatus::Disabled: return "disabled";
+    case nav::ToolStatus::Missing: break;
+  }
+  return "missing";
+}
+
+ImVec4 status_color(const NavToolRow& r) {
+  if (r.stale) return kGrey;
+  switch (r.status) {
+    case nav::ToolStatus::Ok: return kGreen;
+    case nav::ToolStatus::PartiallyOutOfVolume: return kYellow;
+    case nav::ToolStatus::OutOfVolume: return kOrange;
+    default: return kRed;
+  }
+}
+
+const char* const kRoleNames[NavState::kRoleCount] = {"Head reference", "Maxilla marker", "Probe", "Registration body"};
+
+ImU32 u32(const ImVec4& c) { return ImGui::ColorConvertFloat4ToU32(c); }
+
+}  // namespace
+
+void Session::draw_navigate_panel() {
+  const float s = state_.ui.scale, bh = 52 * s;
+  NavState& n = state_.nav;
+  if (n.scroll_to_top) {
+    ImGui::SetScrollY(0);
+    n.scroll_to_top = false;
+  }
+
+  section("Tracker");
+  text_field("##navsrc", "ndi-tcp:HOST or ndi-serial:/dev/ttyUSB0", n.source_text, button_width(1), bh * 0.8f);
+  text_field("##navtools", "tool names, PHSR order", n.tool_names_text, button_width(1), bh * 0.8f);
+  const float w2 = button_width(2);
+  if (ImGui::Button("Connect", ImVec2(w2, bh))) nav_connect();
+  ImGui::SameLine();
+  if (ImGui::Button("Disconnect", ImVec2(w2, bh))) nav_disconnect();
+  if (n.injected && n.source_description.empty()) ImGui::TextColored(kYellow, "Test samples (no device)");
+  else if (n.source_description.empty()) ImGui::TextColored(kGrey, "Disconnected");
+  else {
+    const bool ok = n.source_state == nav::SourceState::Tracking;
+    ImGui::TextColored(ok ? kGreen : kOrange, "%s: %s", n.source_description.c_str(), nav::state_name(n.source_state));
+    if (!ok && !n.source_error.empty()) {
+      ImGui::PushTextWrapPos(0.0f);
+      ImGui::TextColored(kOrange, "%s", n.source_error.c_str());
+      ImGui::PopTextWrapPos();
+    }
+  }
+
+  section("Tools");
+  if (n.tools.empty()) ImGui::TextDisabled("no tool seen");
+  else if (ImGui::BeginTable("##navtools_t", 4, ImGuiTableFlags_SizingStretchProp)) {
+    ImGui::TableSetupColumn("tool");
+    ImGui::TableSetupColumn("state");
+    ImGui::TableSetupColumn("Hz");
+    ImGui::TableSetupColumn("age ms");
+    ImGui::TableHeadersRow();
+    for (const NavToolRow& r : n.tools) {
+      ImGui::TableNextRow();
+      ImGui::TableNextColumn();
+      ImGui::TextUnformatted(r.name.c_str());
+      ImGui::TableNextColumn();
+      ImGui::TextColored(status_color(r), "%s", status_word(r));
+      ImGui::TableNextColumn();
+      if (r.rate_hz > 0) ImGui::Text("%.0f", r.rate_hz);
+      else ImGui::TextDisabled("-");
+      ImGui::TableNextColumn();
+      ImGui::Text("%.0f", r.age_ms);
+    }
+    ImGui::EndTable();
+  }
+
+  section("Roles");
+  {
+    TallFrames tall(bh * 0.8f);
+    for (int role = 0; role < NavState::kRoleCount; ++role) {
+      std::string& v = n.roles[size_t(role)];
+      ImGui::PushID(role);
+      ImGui::SetNextItemWidth(button_width(2));
+      if (ImGui::BeginCombo(kRoleNames[role], v.empty() ? "(none)" : v.c_str())) {
+        if (ImGui::Selectable("(none)", v.empty())) v.clear();
+        for (const NavToolRow& t : n.tools)
+          if (ImGui::Selectable(t.name.c_str(), v == t.name)) v = t.name;
+        ImGui::EndCombo();
+      }
+      ImGui::PopID();
+    }
+  }
+
+  section("Plan");
+  if (!state_.plan.result) ImGui::BeginDisabled();
+  if (ImGui::Button("Use the current plan", ImVec2(button_width(1), bh))) nav_use_current_plan();
+  if (!state_.plan.result) ImGui::EndDisabled();
+  text_field("##navplan", "navigation-plan.json", n.plan_path, button_width(1), bh * 0.8f);
+  if (ImGui::Button("Load plan file", ImVec2(button_width(1), bh))) nav_load_plan(n.plan_path);
+  if (n.plan) {
+    ImGui::TextWrapped("Plan: %s", n.plan_from.c_str());
+    TallFrames tall(bh * 0.8f);
+    ImGui::SetNextItemWidth(button_width(2));
+    if (ImGui::BeginCombo("tracked segment", n.segment.c_str())) {
+      for (const auto& sg : n.plan->segments)
+        if (ImGui::Selectable(sg.name.c_str(), sg.name == n.segment)) {
+          n.segment = sg.name;
+          nav_rebuild_chain();
+        }
+      ImGui::EndCombo();
+    }
+  } else {
+    ImGui::TextDisabled("no plan chosen");
+  }
+
+  section("Registration");
+  text_field("##navreg", "registration.json (orthoguide register --out)", n.registration_path, button_width(1), bh * 0.8f);
+  if (ImGui::Button("Load registration", ImVec2(button_width(1), bh))) nav_load_registration(n.registration_path);
+  if (n.T_ct_tracker || n.T_ct_maxR_loaded) {
+    ImGui::TextWrapped("%s (%s)", n.registration_from.c_str(), n.T_ct_maxR_loaded ? "T_ct_maxR" : "T_ct_tracker");
+    if (n.fre_mm) {
+      ImGui::PushFont(static_cast<ImFont*>(big_font()));
+      ImGui::Text("FRE %.2f mm", *n.fre_mm);
+      ImGui::PopFont();
+    }
+    for (const auto& [name, r] : n.residuals_mm) ImGui::Text("  %-10s %6.2f mm", name.c_str(), r);
+  } else {
+    ImGui::TextDisabled("none loaded");
+  }
+
+  section("Capture");
+  const bool can_reg = n.T_ct_tracker || n.T_ct_maxR_loaded;
+  if (!can_reg) ImGui::BeginDisabled();
+  if (ImGui::Button("Capture registration pose", ImVec2(button_width(1), bh))) nav_capture_registration();
+  if (!can_reg) ImGui::EndDisabled();
+  disabled_wrapped("Registration splint on; head reference and registration marker visible.");
+  ImGui::TextColored(n.calibration ? kGreen : kGrey, n.calibration ? "registration pose: captured" : "registration pose: not yet");
+  const bool can_init = n.calibration.has_value() && n.plan.has_value();
+  if (!n.confirm_intermediate) {
+    if (!can_init) ImGui::BeginDisabled();
+    if (ImGui::Button("Capture initial maxilla", ImVec2(button_width(1), bh))) n.confirm_intermediate = true;
+    if (!can_init) ImGui::EndDisabled();
+  } else {
+    ImGui::TextColored(kYellow, "Intermediate splint mounted, maxilla not yet moved?");
+    if (ImGui::Button("Yes, capture", ImVec2(w2, bh))) nav_capture_maxilla();
+    ImGui::SameLine();
+    if (ImGui::Button("Cancel", ImVec2(w2, bh))) n.confirm_intermediate = false;
+  }
+  ImGui::TextColored(n.maxilla_captured ? kGreen : kGrey, n.maxilla_captured ? "initial maxilla: captured" : "initial maxilla: not yet");
+
+  section("Tolerance colours (3D distance, mm)");
+  const float w3 = button_width(3);
+  for (int i = 0; i < 3; ++i) {
+    if (i) ImGui::SameLine();
+    ImGui::PushID(i);
+    ImGui::SetNextItemWidth(w3);
+    TallFrames tall(bh * 0.8f);
+    ImGui::InputFloat("##thr", &n.thresholds_mm[size_t(i)], 0, 0, "%.2f");
+    ImGui::PopID();
+  }
+  ImGui::TextWrapped("green < %.2f <= yellow < %.2f <= orange < %.2f <= red", double(n.thresholds_mm[0]),
+                     double(n.thresholds_mm[1]), double(n.thresholds_mm[2]));
+  if (!n.message.empty()) ImGui::TextWrapped("%s", n.message.c_str());
+}
+
+float Session::draw_nav_overlay(float x, float y, float w, float h, float& table_h_out) {
+  table_h_out = 0;
+  const NavState& n = state_.nav;
+  const float s = state_.ui.scale;
+  ImDrawList* dl = ImGui::GetWindowDrawList();
+  ImFont* big = static_cast<ImFont*>(big_font());
+  if (!big) big = ImGui::GetFont();
+  const float fs = big->FontSize;
+  // The state banner, the view's full width: red when not tracking, grey during setup.
+  std::string banner;
+  ImU32 banner_bg = 0;
+  if (n.chain && !n.not_tracking.empty()) {
+    banner = "NOT TRACKING - " + n.not_tracking;
+    banner_bg = IM_COL32(200, 20, 20, 235);
+  } else if (!n.chain) {
+    const char* step = n.source_description.empty() && !n.injected ? "connect the tracker"
+                       : !n.plan                                   ? "choose the plan"
+                       : !(n.T_ct_tracker || n.T_ct_maxR_loaded)   ? "load the registration"
+                       : !n.calibration                            ? "capture the registration pose"
+                                                                   : "capture the initial maxilla";
+    banner = std::string("NOT NAVIGATING - next: ").append(step);
+    banner_bg = IM_COL32(60, 66, 80, 235);
+  }
+  if (!banner.empty()) {
+    // Over the view and the slices, to the window's right edge (the foreground list: above the slices).
+    ImDrawList* fg = ImGui::GetForegroundDrawList();
+    const float right = ImGui::GetIO().DisplaySize.x;
+    const float wrap = right - x - 24 * s;
+    const ImVec2 ts = big->CalcTextSizeA(fs, wrap, wrap, banner.c_str());
+    const float bottom = y + std::max(fs * 1.8f, ts.y + 16 * s);
+    fg->AddRectFilled(ImVec2(x, y), ImVec2(right, bottom), banner_bg);
+    fg->AddText(big, fs, ImVec2(x + 12 * s, y + (bottom - y - ts.y) * 0.5f), IM_COL32(255, 255, 255, 255), banner.c_str(), nullptr, wrap);
+    // Before guidance: the loaded registration's figures (they are not live numbers).
+    if (!n.chain && (n.T_ct_tracker || n.T_ct_maxR_loaded) && (n.fre_mm || !n.residuals_mm.empty())) {
+      const float pad = 12 * s, line = ImGui::GetFontSize() * 1.35f;
+      const int per_row = 3;
+      const float rows = std::ceil(float(n.residuals_mm.size()) / float(per_row));
+      const float card_h = 2 * pad + fs * 1.2f + rows * line;
+      const float cy0 = y + h - card_h;
+      table_h_out = card_h;
+      dl->AddRectFilled(ImVec2(x, cy0), ImVec2(x + w, y + h), IM_COL32(10, 12, 16, 225));
+      char b[96];
+      if (n.fre_mm) std::snprintf(b, sizeof b, "Registration: FRE %.2f mm", *n.fre_mm);
+      else std::snprintf(b, sizeof b, "Registration loaded");
+      dl->AddText(big, fs, ImVec2(x + pad, cy0 + pad), IM_COL32(235, 235, 235, 255), b);
+      for (size_t i = 0; i < n.residuals_mm.size(); ++i) {
+        std::snprintf(b, sizeof b, "%s  %.2f mm", n.residuals_mm[i].first.c_str(), n.residuals_mm[i].second);
+        const float cx = x + pad + float(i % per_row) * (w - 2 * pad) / float(per_row);
+        dl->AddText(ImVec2(cx, cy0 + pad + fs * 1.2f + float(i / per_row) * line), IM_COL32(200, 200, 200, 255), b);
+      }
+    }
+    return bottom;  // no number is shown unless it is current
+  }
+  if (!n.result.valid()) return y;
+  const nav::ChainReading& r = *n.result.reading;
+  // The guidance table: one row per point of interest, then the residual and the latency.
+  const float row_h = fs * 1.15f, pad = 12 * s;
+  const float rows = float(r.points.size()) + 1;
+  const float table_h = row_h * rows + 3.9f * ImGui::GetFontSize() + 2 * pad + row_h;
+  const float ty = y + h - table_h;
+  table_h_out = table_h;
+  dl->AddRectFilled(ImVec2(x, ty), ImVec2(x + w, y + h), IM_COL32(10, 12, 16, 225));
+  const float col0 = x + pad, colw = (w - 2 * pad) / 5.2f;
+  auto at = [&](int col) { return col0 + colw * (1.2f + float(col)); };
+  float cy = ty + pad;
+  const ImU32 head_col = IM_COL32(170, 190, 215, 255);
+  dl->AddText(ImVec2(col0, cy), head_col, "landmark");
+  const char* heads[] = {"dx R+", "dy A+", "dz S+", "3D mm"};
+  for (int c = 0; c < 4; ++c) dl->AddText(ImVec2(at(c), cy), head_col, heads[c]);
+  cy += ImGui::GetFontSize() * 1.3f;
+  char b[64];
+  for (const nav::PointDiscrepancy& p : r.points) {
+    const ImU32 col = u32(tolerance_color(p.distance_mm, n.thresholds_mm));
+    dl->AddText(big, fs, ImVec2(col0, cy), IM_COL32(235, 235, 235, 255), p.name.c_str());
+    for (int c = 0; c < 3; ++c) {
+      std::snprintf(b, sizeof b, "%+.1f", p.delta_anat_mm[c]);
+      dl->AddText(big, fs, ImVec2(at(c), cy), IM_COL32(235, 235, 235, 255), b);
+    }
+    std::snprintf(b, sizeof b, "%.1f", p.distance_mm);
+    dl->AddRectFilled(ImVec2(at(3) - 6 * s, cy), ImVec2(x + w - pad, cy + row_h - 4 * s), col, 6 * s);
+    dl->AddText(big, fs, ImVec2(at(3), cy), IM_COL32(0, 0, 0, 255), b);
+    cy += row_h;
+  }
+  const nav::SegmentResidual& res = r.residual;
+  std::snprintf(b, sizeof b, "residual %.1f mm  %.1f deg", res.translation_mm, res.rotation_deg);
+  dl->AddText(big, fs, ImVec2(col0, cy), u32(tolerance_color(res.translation_mm, n.thresholds_mm)), b);
+  cy += row_h;
+  if (n.latency_ns) {
+    std::snprintf(b, sizeof b, "latency %.0f ms", double(*n.latency_ns) * 1e-6);
+    dl->AddText(big, fs * 0.7f, ImVec2(x + w - pad - big->CalcTextSizeA(fs * 0.7f, w, 0, b).x, cy + fs * 0.2f),
+                IM_COL32(200, 200, 200, 255), b);
+  }
+  cy += row_h;
+  char line[200];
+  std::snprintf(line, sizeof line,
+                "current - planned (anatomical frame); residual at the segment centre dx %+.1f dy %+.1f dz %+.1f mm. "
+                "3D: green < %.2f <= yellow < %.2f <= orange < %.2f <= red",
+                res.translation_anat_mm.x(), res.translation_anat_mm.y(), res.translation_anat_mm.z(), double(n.thresholds_mm[0]),
+                double(n.thresholds_mm[1]), double(n.thresholds_mm[2]));
+  dl->AddText(ImGui::GetFont(), ImGui::GetFontSize(), ImVec2(col0, cy), IM_COL32(175, 175, 175, 255), line, nullptr, w - 2 * pad);
+  return y;
+}
+
+void Session::add_nav_scene(gfx::Scene3D& scene, std::string& key) const {
+  const NavState& n = state_.nav;
+  const PlanState& plan = state_.plan;
+  auto put = [&key](const void* p, size_t sz) { key.append(static_cast<const char*>(p), sz); };
+  key += "|nav";
+  const bool valid = n.result.valid();
+  // Segments: the plan's surfaces (when navigating the current plan): the tracked one planned
+  // (red, translucent) and current (white, only while tracking); the others where the CT has them.
+  if (plan.result && n.plan && n.plan_from == "the current plan") {
+    for (size_t i = 0; i < segment_gpu_.size() && i < plan.result->segments.size(); ++i) {
+      if (segment_gpu_[i] < 0) continue;
+      const plan::CaseSegment& sg = plan.result->segments[i];
+      if (sg.name == n.segment) {
+        scene.meshes.push_back({segment_gpu_[i], sg.T_plan_init.matrix().cast<float>(), Eigen::Vector4f(0.95f, 0.15f, 0.12f, 0.40f)});
+        if (valid)
+          scene.meshes.push_back({segment_gpu_[i], n.result.reading->T_now_init.matrix().cast<float>(), Eigen::Vector4f(1, 1, 1, 1)});
+      } else {
+        const Eigen::Vector3f& c = sg.color;
+        scene.meshes.push_back({segment_gpu_[i], Eigen::Matrix4f::Identity(), Eigen::Vector4f(c.x(), c.y(), c.z(), 0.35f)});
+      }
+    }
+  }
+  if (valid) {
+    const Eigen::Matrix4d& T = n.result.reading->T_now_init.matrix();
+    put(T.data(), sizeof(double) * 16);
+    for (const nav::PointDiscrepancy& p : n.result.reading->points) {
+      const ImVec4 c = tolerance_color(p.distance_mm, n.thresholds_mm);
+      scene.spheres.push_back({p.planned_ct_mm.cast<float>(), 1.4f, Eigen::Vector4f(0.95f, 0.15f, 0.12f, 1.0f)});
+      scene.spheres.push_back({p.current_ct_mm.cast<float>(), 2.0f, Eigen::Vector4f(c.x, c.y, c.z, 1.0f)});
+      char b[64];
+      std::snprintf(b, sizeof b, "%s %.1f mm", p.name.c_str(), p.distance_mm);
+      scene.labels.push_back({p.current_ct_mm.cast<float>(), b});
+      key += b;
+    }
+  } else if (n.plan) {
+    for (const plan::PointOfInterest& p : n.plan->points)
+      if (p.segment == n.segment) scene.spheres.push_back({p.planned_ct_mm.cast<float>(), 1.4f, Eigen::Vector4f(0.95f, 0.15f, 0.12f, 1.0f)});
+  }
+  // The tracked tools at their poses in the CT frame: through the head reference (eq. 15) once the
+  // registration pose is captured, else through the registration (T_ct_tracker) alone.
+  const auto now = nav_now_ns();
+  const auto head = n.roles[NavState::kHead].empty() ? std::nullopt : n.latest.find(n.roles[NavState::kHead], now);
+  auto usable = [](const std::optional<nav::ToolReading>& r) {
+    return r && (r->sample.status == nav::ToolStatus::Ok || r->sample.status == nav::ToolStatus::PartiallyOutOfVolume) &&
+           std::llabs(r->age_ns) <= nav::ChainOptions{}.max_age_ns;
+  };
+  for (int role = 0; role < NavState::kRoleCount; ++role) {
+    const std::string& tool = n.roles[size_t(role)];
+    if (tool.empty() || nav_tool_gpu_[size_t(role)] < 0) continue;
+    const auto r = n.latest.find(tool, now);
+    if (!usable(r)) continue;
+    Eigen::Isometry3d T_tracker_tool;
+    T_tracker_tool.matrix() = r->sample.T_tracker_tool_matrix();
+    std::optional<Eigen::Isometry3d> T_ct_tool;
+    if (n.calibration && usable(head)) {
+      Eigen::Isometry3d T_tracker_head;
+      T_tracker_head.matrix() = head->sample.T_tracker_tool_matrix();
+      T_ct_tool = nav::ct_from_current_marker(*n.calibration, T_tracker_head, T_tracker_tool);
+    } else if (n.T_ct_tracker) {
+      T_ct_tool = nav::ct_from_registration_marker(*n.T_ct_tracker, T_tracker_tool);
+    }
+    if (!T_ct_tool) continue;
+    scene.meshes.push_back({nav_tool_gpu_[size_t(role)], T_ct_tool->matrix().cast<float>(), Eigen::Vector4f(0.55f, 0.75f, 0.95f, 1.0f)});
+    put(T_ct_tool->matrix().data(), sizeof(double) * 16);
+    key += char('0' + role);
+  }
+  key += valid ? 'V' : 'v';
+  key += n.plan_from + n.segment;
+  put(n.thresholds_mm.data(), sizeof(float) * 3);
+}
+
+}  // namespace og::app
