@@ -9,9 +9,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <iostream>
-#include <iterator>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
@@ -23,20 +21,6 @@
 #include "engine/image.h"
 #include "navigation/experiments.h"
 
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wall"
-#pragma GCC diagnostic ignored "-Wextra"
-#pragma GCC diagnostic ignored "-Wpedantic"
-#pragma GCC diagnostic ignored "-Wshadow"
-#pragma GCC diagnostic ignored "-Wconversion"
-#pragma GCC diagnostic ignored "-Wsign-conversion"
-#pragma GCC diagnostic ignored "-Wdouble-promotion"
-#pragma GCC diagnostic ignored "-Wcast-qual"
-#pragma GCC diagnostic ignored "-Wunused-function"
-#define STB_TRUETYPE_IMPLEMENTATION
-#define STBTT_STATIC
-#include <stb/stb_truetype.h>
-#pragma GCC diagnostic pop
 
 namespace og::app {
 namespace {
@@ -61,6 +45,8 @@ constexpr std::array<ThesisRow, 13> kTable4{{{1.41, 0.68, 3.14, 0.42}, {1.29, 0.
 constexpr std::array<ThesisRow, 4> kTable5{{{0.23, 0.11, 0.57, 0.06}, {0.24, 0.12, 0.66, 0.07}, {0.34, 0.19, 0.87, 0.08},
                                             {0.54, 0.21, 1.16, 0.06}}};
 
+constexpr og::plot::Rgba kBlue{31, 119, 180, 255}, kRed{214, 39, 40, 255};  // system, conventional
+
 std::string fmt(const char* f, double a, double b = 0, double c = 0, double d = 0) {
   char buf[128];
   std::snprintf(buf, sizeof buf, f, a, b, c, d);
@@ -72,176 +58,6 @@ std::string row(const std::string& name, const ErrorSummary& s, const ThesisRow&
   std::snprintf(buf, sizeof buf, "  %-22s %4.2f±%4.2f  %4.2f  %4.2f   | %4.2f±%4.2f  %4.2f  %4.2f\n", name.c_str(), s.mean_mm,
                 s.sd_mm, s.max_mm, s.min_mm, t.mean, t.sd, t.max, t.min);
   return buf;
-}
-
-// ---- plotting: software canvas + stb_truetype, the way nhp/src/plot.cpp draws ----
-struct Rgba {
-  std::uint8_t r, g, b, a;
-};
-constexpr Rgba kWhite{255, 255, 255, 255}, kInk{40, 40, 40, 255}, kGrid{225, 225, 225, 255};
-constexpr Rgba kBlue{31, 119, 180, 255}, kRed{214, 39, 40, 255}, kOrange{255, 127, 14, 255};
-
-class Canvas {
- public:
-  Canvas(int w, int h) {
-    image_.width = w;
-    image_.height = h;
-    image_.rgba.resize(static_cast<size_t>(w) * static_cast<size_t>(h) * 4);
-    fill(0, 0, w, h, kWhite);
-  }
-  Image& image() { return image_; }
-  void blend(int x, int y, Rgba c, double alpha = 1.0) {
-    if (x < 0 || y < 0 || x >= image_.width || y >= image_.height) return;
-    const double a = std::clamp(alpha * c.a / 255.0, 0.0, 1.0);
-    std::uint8_t* p = &image_.rgba[(static_cast<size_t>(y) * static_cast<size_t>(image_.width) + static_cast<size_t>(x)) * 4];
-    const std::uint8_t src[3] = {c.r, c.g, c.b};
-    for (int k = 0; k < 3; ++k) p[k] = static_cast<std::uint8_t>(std::lround(p[k] * (1.0 - a) + src[k] * a));
-    p[3] = 255;
-  }
-  void fill(int x0, int y0, int x1, int y1, Rgba c) {
-    for (int y = y0; y < y1; ++y)
-      for (int x = x0; x < x1; ++x) blend(x, y, c);
-  }
-  void hline(double x0, double x1, double y, Rgba c, int t = 1) {
-    const int yi = static_cast<int>(std::lround(y));
-    fill(static_cast<int>(x0), yi - t / 2, static_cast<int>(x1), yi - t / 2 + t, c);
-  }
-  void dashed(double x0, double x1, double y, Rgba c, int t = 2) {
-    for (double x = x0; x < x1; x += 10) hline(x, std::min(x + 6, x1), y, c, t);
-  }
-  void disc(double cx, double cy, double r, Rgba c) {
-    for (int y = static_cast<int>(std::floor(cy - r - 1)); y <= static_cast<int>(std::ceil(cy + r + 1)); ++y)
-      for (int x = static_cast<int>(std::floor(cx - r - 1)); x <= static_cast<int>(std::ceil(cx + r + 1)); ++x)
-        blend(x, y, c, std::clamp(r + 0.5 - std::hypot(x + 0.5 - cx, y + 0.5 - cy), 0.0, 1.0));
-  }
-  void diamond(double cx, double cy, double r, Rgba c) {
-    for (int y = static_cast<int>(cy - r - 1); y <= static_cast<int>(cy + r + 1); ++y)
-      for (int x = static_cast<int>(cx - r - 1); x <= static_cast<int>(cx + r + 1); ++x)
-        blend(x, y, c, std::clamp(r + 0.5 - (std::fabs(x + 0.5 - cx) + std::fabs(y + 0.5 - cy)), 0.0, 1.0));
-  }
-
- private:
-  Image image_;
-};
-
-class Font {
- public:
-  explicit Font(const std::string& path) {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) throw IoError(path, "the plot font is missing (install fonts-dejavu-core)");
-    data_.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-    if (data_.size() < 12 || !stbtt_InitFont(&info_, data_.data(), 0)) throw IoError(path, "not a TrueType font");
-  }
-  double width(const std::string& text, double px) const {
-    const float scale = stbtt_ScaleForPixelHeight(&info_, static_cast<float>(px));
-    double w = 0;
-    for (unsigned char ch : text) {
-      int adv = 0, lsb = 0;
-      stbtt_GetCodepointHMetrics(&info_, ch < 0x80 ? ch : '?', &adv, &lsb);
-      w += adv * static_cast<double>(scale);
-    }
-    return w;
-  }
-  /// ASCII text (plus ± and °, written as \x01 and \x02) with its baseline at y; align 0 left, 0.5 centre, 1 right.
-  void draw(Canvas& cv, const std::string& text, double x, double y, double px, Rgba c, double align = 0) const {
-    const float scale = stbtt_ScaleForPixelHeight(&info_, static_cast<float>(px));
-    double pen = x - align * width(text, px);
-    for (unsigned char ch : text) {
-      const int cp = ch < 0x80 ? ch : '?';
-      int adv = 0, lsb = 0, w = 0, h = 0, xo = 0, yo = 0;
-      stbtt_GetCodepointHMetrics(&info_, cp, &adv, &lsb);
-      unsigned char* bm = stbtt_GetCodepointBitmap(&info_, scale, scale, cp, &w, &h, &xo, &yo);
-      const int ox = static_cast<int>(std::lround(pen)) + xo, oy = static_cast<int>(std::lround(y)) + yo;
-      for (int j = 0; j < h; ++j)
-        for (int i = 0; i < w; ++i) cv.blend(ox + i, oy + j, c, bm[j * w + i] / 255.0);
-      stbtt_FreeBitmap(bm, nullptr);
-      pen += adv * static_cast<double>(scale);
-    }
-  }
-
- private:
-  std::vector<unsigned char> data_;
-  stbtt_fontinfo info_{};
-};
-
-constexpr const char* kFont = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf";
-
-/// One strip of a strip plot: values, colour, and the thesis's mean (NaN: none).
-struct Strip {
-  std::vector<double> values;
-  Rgba colour;
-  double thesis_mean;
-};
-
-/// A strip plot of groups of strips: dots (spread over the strip width), our mean as a solid black
-/// bar, the thesis's mean as a dashed orange bar with a diamond; y = 3D error in mm from 0.
-void write_strip_plot(const std::string& path, const std::string& title, const std::vector<std::string>& group_names,
-                      const std::vector<std::vector<Strip>>& groups, const std::vector<std::pair<std::string, Rgba>>& legend) {
-  const int W = 1500, H = 760, L = 90, R = 20, T = 80, B = 150;
-  Canvas cv(W, H);
-  const Font font(kFont);
-  double top = 0;
-  for (const auto& g : groups)
-    for (const auto& s : g) {
-      for (double v : s.values) top = std::max(top, v);
-      if (std::isfinite(s.thesis_mean)) top = std::max(top, s.thesis_mean);
-    }
-  const double step = top > 2.5 ? 0.5 : (top > 1.2 ? 0.25 : 0.1);
-  const double ymax = std::max(step, std::ceil(top * 1.05 / step) * step);
-  const auto ypx = [&](double v) { return T + (ymax - v) / ymax * (H - T - B); };
-  for (double t = 0; t <= ymax + 1e-9; t += step) {
-    cv.hline(L, W - R, ypx(t), kGrid);
-    font.draw(cv, fmt("%.2f", t), L - 10, ypx(t) + 6, 16, kInk, 1.0);
-  }
-  font.draw(cv, title, W / 2.0, 34, 24, kInk, 0.5);
-  // y-axis title, written horizontally above the axis.
-  font.draw(cv, "3D error (mm)", 12, T - 14, 17, kInk);
-  const double gw = static_cast<double>(W - L - R) / static_cast<double>(groups.size());
-  for (size_t g = 0; g < groups.size(); ++g) {
-    const double gx = L + gw * static_cast<double>(g);
-    const double sw = gw * 0.8 / static_cast<double>(groups[g].size());
-    for (size_t si = 0; si < groups[g].size(); ++si) {
-      const Strip& s = groups[g][si];
-      const double x0 = gx + gw * 0.1 + sw * static_cast<double>(si), x1 = x0 + sw;
-      const size_t n = s.values.size();
-      for (size_t i = 0; i < n; ++i) {
-        // Spread dots over the strip by a fixed pattern (no overplotting of equal values).
-        const double f = n > 1 ? static_cast<double>((i * 7) % n) / static_cast<double>(n - 1) : 0.5;
-        cv.disc(x0 + sw * (0.2 + 0.6 * f), ypx(s.values[i]), 3.2, Rgba{s.colour.r, s.colour.g, s.colour.b, 170});
-      }
-      if (n > 0) {
-        double m = 0;
-        for (double v : s.values) m += v;
-        cv.hline(x0 + sw * 0.1, x1 - sw * 0.1, ypx(m / static_cast<double>(n)), kInk, 3);
-      }
-      if (std::isfinite(s.thesis_mean)) {
-        cv.dashed(x0 + sw * 0.05, x1 - sw * 0.05, ypx(s.thesis_mean), kOrange, 3);
-        cv.diamond(x1 - sw * 0.05, ypx(s.thesis_mean), 6, kOrange);
-      }
-    }
-    // Group label: split "X direction (+3mm)" into two lines.
-    const std::string& name = group_names[g];
-    const auto cut = name.find(" (");
-    font.draw(cv, name.substr(0, cut), gx + gw / 2, H - B + 26, 16, kInk, 0.5);
-    if (cut != std::string::npos) font.draw(cv, name.substr(cut + 1), gx + gw / 2, H - B + 46, 16, kInk, 0.5);
-  }
-  cv.fill(L - 1, T, L + 1, H - B + 1, kInk);
-  cv.hline(L, W - R, H - B, kInk, 2);
-  // Legend.
-  double lx = L + 10;
-  const double ly = H - 50;
-  for (const auto& [label, colour] : legend) {
-    cv.disc(lx + 6, ly - 6, 5, colour);
-    font.draw(cv, label, lx + 18, ly, 16, kInk);
-    lx += font.width(label, 16) + 48;
-  }
-  cv.hline(lx, lx + 26, ly - 6, kInk, 3);
-  font.draw(cv, "our mean", lx + 32, ly, 16, kInk);
-  lx += font.width("our mean", 16) + 60;
-  cv.dashed(lx, lx + 26, ly - 6, kOrange, 3);
-  cv.diamond(lx + 26, ly - 6, 6, kOrange);
-  font.draw(cv, "thesis mean (Tables 3-5)", lx + 40, ly, 16, kInk);
-  write_png(cv.image(), path);
 }
 
 std::vector<double> norms_of(const std::vector<og::nav::ErrorReading>& r, int group, bool conventional) {
@@ -309,7 +125,7 @@ int cmd_evaluate(int argc, char** argv) {
 
   // Plots.
   std::vector<std::string> names;
-  std::vector<std::vector<Strip>> groups;
+  std::vector<std::vector<og::nav::PlotStrip>> groups;
   for (size_t g = 0; g < simple.surgeries.size(); ++g) {
     names.push_back(simple.surgeries[g].name);
     const double tm3 = g < 12 ? kTable3[g].mean : NAN, tm4 = g < 12 ? kTable4[g].mean : NAN;
@@ -317,7 +133,7 @@ int cmd_evaluate(int argc, char** argv) {
                       {norms_of(simple.readings, static_cast<int>(g), true), kRed, tm4}});
   }
   const std::string png_simple = (std::filesystem::path(out) / "simple-condition.png").string();
-  write_strip_plot(png_simple,
+  og::nav::write_strip_plot(png_simple,
                    "Simple condition: 3D error per surgery, " + std::to_string(o.fiducials) + " fiducials x " +
                        std::to_string(o.measurements) + " measurements (seed " + std::to_string(o.seed) + ")",
                    names, groups, {{"system (guide)", kBlue}, {"conventional (probe)", kRed}});
@@ -328,7 +144,7 @@ int cmd_evaluate(int argc, char** argv) {
     groups.push_back({{norms_of(clinical.readings, static_cast<int>(c), false), kBlue, kTable5[3].mean}});
   }
   const std::string png_clinical = (std::filesystem::path(out) / "clinical-condition.png").string();
-  write_strip_plot(png_clinical,
+  og::nav::write_strip_plot(png_clinical,
                    "Clinical condition: 3D error per model-surgery case, " + std::to_string(o.clinical_landmarks) +
                        " landmarks x " + std::to_string(o.measurements) + " measurements (seed " + std::to_string(o.seed) + ")",
                    names, groups, {{"system (guide)", kBlue}});

@@ -29,6 +29,7 @@
 // CT-to-articulator paired-point registration (probed, FLE as above); the cast is then mounted in
 // its model-surgery position (= the transferred plan) and the system error is read at 8 landmarks.
 // Errors are given per axis in the CT frame, which the experiment takes as the anatomical frame.
+#include "engine/plot_canvas.h"
 #include <Eigen/Geometry>
 #include <array>
 #include <cstdint>
@@ -133,5 +134,25 @@ ClinicalExperiment run_clinical_condition(const ExperimentOptions& options);
 /// + TRE_head(now)^2; the registration's and the registration-time head sample's terms only act
 /// through rotation x displacement (they cancel to first order) and are left out.
 double predicted_tracker_only_system_rms_mm(const ExperimentOptions& options, const Eigen::Isometry3d& T_plan_init);
+
+}  // namespace og::nav
+
+// ---- Figures (navigation/src/experiments_plot.cpp) ----
+
+namespace og::nav {
+
+/// One strip of a strip plot: 3D errors (mm), their colour, and the thesis's mean (NaN: none).
+struct PlotStrip {
+  std::vector<double> values_mm;
+  plot::Rgba colour;
+  double thesis_mean_mm;
+};
+
+/// Writes a strip plot PNG: groups of strips side by side, dots spread over each strip, our mean
+/// as a solid bar, the thesis's mean as a dashed orange bar with a diamond; y = 3D error from 0 mm.
+/// Group names like "X direction (+3mm)" are written on two lines. Throws og::IoError on write.
+void write_strip_plot(const std::string& png_path, const std::string& title, const std::vector<std::string>& group_names,
+                      const std::vector<std::vector<PlotStrip>>& groups,
+                      const std::vector<std::pair<std::string, plot::Rgba>>& legend);
 
 }  // namespace og::nav
