@@ -22,6 +22,7 @@
 #include "navigation/ring_buffer.h"
 #include "navigation/tracker_source.h"
 #include "navigation/transform_chain.h"
+#include "navigation/usb_devices.h"
 #include "planning/plan_export.h"
 
 namespace og::app {
@@ -125,6 +126,12 @@ struct PlanState {
   bool show_collision_lines = true;
   bool scroll_to_move = false;             ///< scroll the side panel to the Move panel once
   std::string message;                ///< the last plan action's outcome or error
+  // Autosave of the history (session_plan.cpp): the whole script after every change.
+  std::string autosave_path;          ///< this case's autosave file ("" = autosave off)
+  bool autosave_checked = false;      ///< the case was looked at for an autosave to offer
+  std::optional<size_t> recover_ops;  ///< set while "Recover unsaved plan" is offered: its operation count
+  std::string recover_time;           ///< the offered autosave's time, local "YYYY-MM-DD HH:MM:SS"
+  std::string autosave_error;         ///< the last autosave failure ("" = the last one worked)
 };
 
 /// NHP mode: the photograph, its markers and the CT's, the solution, and the editing fields.
@@ -157,6 +164,27 @@ struct NavToolRow {
   bool stale = false;      ///< age beyond the chain's limit (the tool stopped updating)
 };
 
+/// Fiducials collected with the probe (Navigate mode's registration without a registration file).
+struct NavCollect {
+  bool active = false;                                  ///< collection started (tip and CT fiducials loaded)
+  std::string tip_path = "probe-tip.json";              ///< typed: `orthoguide pivot --out`
+  Eigen::Vector3d tip_probe_mm = Eigen::Vector3d::Zero();  ///< the loaded tip, probe frame
+  std::vector<std::string> names;                       ///< the CT fiducials, in the file's order
+  std::vector<Eigen::Vector3d> ct_mm;                   ///< their CT positions
+  std::string reference;                                ///< the registration-body tool the points are relative to ("" = tracker frame)
+  std::vector<std::optional<Eigen::Vector3d>> p_mm;     ///< per fiducial: the averaged tip (reference frame), once recorded
+  std::vector<std::size_t> frames;                      ///< per fiducial: frames averaged
+  int excluded = -1;                                    ///< fiducial left out of the fit (-1 = none)
+  int recording = -1;                                   ///< fiducial being averaged now (-1 = none)
+  std::vector<Eigen::Vector3d> acc;                     ///< its tip positions so far
+  std::int64_t first_ns = 0, last_frame_ns = 0;         ///< host times of its first / last accepted frame
+  std::optional<double> fre_mm;                         ///< after >= 3 (used) recorded
+  std::vector<std::optional<double>> residual_mm;       ///< per fiducial (recorded ones)
+  std::vector<std::pair<std::string, double>> tre_mm;   ///< predicted TRE per point of interest (plan, initial positions)
+  std::optional<Eigen::Isometry3d> T_ct_ref;            ///< the fit: CT from the reference (tracker or body marker)
+  double average_s = 0.5;                               ///< how long one Record averages (host seconds of valid frames)
+};
+
 /// Navigate mode: tracker source, tools and their roles, plan, registration, the captured
 /// calibration (eq. 12-14) and the live guidance (eq. 15). Every number comes from og_navigation.
 struct NavState {
@@ -164,6 +192,10 @@ struct NavState {
   enum Role { kHead = 0, kMaxilla = 1, kProbe = 2, kRegBody = 3, kRoleCount = 4 };
   std::string source_text = "ndi-tcp:192.168.1.10";        ///< a parse_source_spec text
   std::string tool_names_text = "head,maxilla,probe,registration-body";  ///< NDI port handles in PHSR order
+  std::string settings_path;                                ///< navigate.json remembering the typed source ("" = none: tests)
+  std::vector<nav::UsbDevice> usb_devices;                  ///< USB-serial adapters found by the last Refresh
+  bool usb_listed = false;                                  ///< Refresh has run (or ran at first show)
+  std::string usb_message;                                  ///< why the list is empty or failed
   std::string source_description;                           ///< of the open source ("" = none)
   nav::SourceState source_state = nav::SourceState::Idle;   ///< last seen state of the open source
   std::string source_error;                                 ///< its last error
@@ -185,6 +217,9 @@ struct NavState {
   std::optional<Eigen::Isometry3d> T_ct_maxR_loaded;        ///< or directly (registration body)
   std::optional<double> fre_mm;                             ///< the file's FRE, when it has one
   std::vector<std::pair<std::string, double>> residuals_mm; ///< the file's fiducial residuals
+  std::string body_path = "registration-body.json";         ///< typed: a registration-body file (orthoguide regbody)
+  std::string ct_fiducials_path = "fiducials-ct.csv";       ///< typed: the CT fiducials, name,x,y,z mm
+  NavCollect collect;                                       ///< probe fiducial collection
   // Calibration captured at the two touches.
   std::optional<nav::ChainCalibration> calibration;         ///< T_ct_maxR, T_maxR_head set; T_head_maxPi once captured
   bool maxilla_captured = false;                            ///< T_head_maxPi captured (eq. 13)
@@ -196,6 +231,15 @@ struct NavState {
   std::array<float, 3> thresholds_mm{0.5f, 1.0f, 2.0f};     ///< green < t0 <= yellow < t1 <= orange < t2 <= red
   std::optional<std::int64_t> clock_override_ns;            ///< fixed "now" (tests, snapshots)
   bool scroll_to_top = false;                               ///< scroll the panel to its top once (snapshots)
+  // Session recording (samples + events, next to each other in one folder per session).
+  std::string record_root;                                  ///< where session folders go ("" = none set: no recording)
+  std::string recording_folder;                             ///< the folder being written ("" = not recording)
+  std::size_t recorded_samples = 0;                         ///< samples written to it
+  std::size_t recorded_events = 0;                          ///< events written to it
+  bool record_on_guidance = true;                           ///< start recording when guidance starts
+  std::string last_banner;                                  ///< the banner's reason last frame (events on change)
+  bool last_tracking = false;                               ///< the source was Tracking last frame
+  std::array<float, 3> last_thresholds_mm{0.5f, 1.0f, 2.0f}; ///< thresholds last frame (events on change)
   std::string message;                                      ///< last action's outcome or error
 };
 
@@ -209,6 +253,9 @@ struct AppState {
   NhpState nhp;
   NavState nav;
   std::string status_message;
+  /// Folder of the plan autosaves ("" = none: tests and snapshots); the window sets default_autosave_dir().
+  std::string autosave_dir;
+  bool show_identifiers = false;  ///< the UI shows patient name and ID (off by default: screenshots stay anonymous)
   int frame = 0;
   bool quit_requested = false;
 };

@@ -18,6 +18,7 @@
 #include "cli.h"
 #include "engine/error.h"
 #include "engine/file_io.h"
+#include "navigation/chain_files.h"
 #include "navigation/recording.h"
 #include "navigation/scenario.h"
 #include "navigation/tracker_source.h"
@@ -124,36 +125,6 @@ json matrix_json(const Eigen::Matrix4d& m) {
   return rows;
 }
 
-/// A rigid 4x4 from JSON rows; IoError(path, "<key>: <problem>") otherwise.
-Eigen::Isometry3d matrix_from_json(const json& v, const std::string& path, const std::string& key) {
-  const std::string expected = key + ": expected 4 rows of 4 numbers (a rigid transform)";
-  if (!v.is_array() || v.size() != 4) throw og::IoError(path, expected);
-  Eigen::Matrix4d m;
-  for (std::size_t r = 0; r < 4; ++r) {
-    if (!v[r].is_array() || v[r].size() != 4) throw og::IoError(path, expected);
-    for (std::size_t c = 0; c < 4; ++c) {
-      if (!v[r][c].is_number() || !std::isfinite(v[r][c].get<double>())) throw og::IoError(path, expected);
-      m(static_cast<int>(r), static_cast<int>(c)) = v[r][c].get<double>();
-    }
-  }
-  const Eigen::Matrix3d R = m.topLeftCorner<3, 3>();
-  if ((R.transpose() * R - Eigen::Matrix3d::Identity()).norm() > 1e-6 || R.determinant() <= 0 ||
-      (m.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).norm() > 1e-12)
-    throw og::IoError(path, key + ": not a rigid transform (rotation not orthonormal with det 1, or last row not 0 0 0 1)");
-  Eigen::Isometry3d T;
-  T.matrix() = m;
-  return T;
-}
-
-json read_json_file(const std::string& path) {
-  const std::string text = og::read_whole_file(path);
-  try {
-    return json::parse(text);
-  } catch (const json::parse_error& e) {
-    throw og::IoError(path, std::string("not JSON (").append(e.what()).append(")"));
-  }
-}
-
 /// Reports state changes of `src` on stderr (with its last error).
 struct StateReporter {
   og::nav::SourceState last = og::nav::SourceState::Idle;
@@ -207,7 +178,15 @@ int cmd_tracker_sim(int argc, char** argv) {
     transport = og::nav::ScenarioTransport::Igtl;
     port = static_cast<std::uint16_t>(*a.number("igtl", 0, 65535));
   }
-  og::nav::Scenario scenario = og::nav::read_scenario(*scenario_path);
+  og::nav::Scenario scenario;
+  try {
+    scenario = og::nav::read_scenario(*scenario_path);
+  } catch (const og::ArgumentError& e) {  // a bad file is a data error (exit 1), not a usage error
+    std::string problem = e.what();
+    const std::string prefix = *scenario_path + ": ";
+    if (problem.rfind(prefix, 0) == 0) problem.erase(0, prefix.size());
+    throw og::IoError(*scenario_path, problem);
+  }
   og::nav::ScenarioRunner runner(std::move(scenario), transport, port);
   install_stop_signals();
   runner.start();
@@ -304,55 +283,6 @@ int cmd_track(int argc, char** argv) {
 
 namespace {
 
-constexpr std::string_view kCalibrationFormat = "orthoguide-chain-calibration";
-
-std::string format_calibration(const og::nav::ChainCalibration& c) {
-  json j;
-  j["format"] = std::string(kCalibrationFormat);
-  j["version"] = 1;
-  j["T_ct_maxR"] = matrix_json(c.T_ct_maxR.matrix());
-  j["T_maxR_head"] = matrix_json(c.T_maxR_head.matrix());
-  j["T_head_maxPi"] = matrix_json(c.T_head_maxPi.matrix());
-  return j.dump(2) + "\n";
-}
-
-og::nav::ChainCalibration read_calibration(const std::string& path) {
-  const json j = read_json_file(path);
-  if (!j.is_object()) throw og::IoError(path, "expected a JSON object");
-  for (auto it = j.begin(); it != j.end(); ++it)
-    if (it.key() != "format" && it.key() != "version" && it.key() != "T_ct_maxR" && it.key() != "T_maxR_head" &&
-        it.key() != "T_head_maxPi")
-      throw og::IoError(path, it.key() + ": unknown key");
-  if (!j.contains("format") || j["format"] != kCalibrationFormat)
-    throw og::IoError(path, std::string("format: expected \"").append(kCalibrationFormat).append("\""));
-  if (!j.contains("version") || j["version"] != 1) throw og::IoError(path, "version: expected 1");
-  og::nav::ChainCalibration c;
-  for (const char* key : {"T_ct_maxR", "T_maxR_head", "T_head_maxPi"})
-    if (!j.contains(key)) throw og::IoError(path, std::string(key).append(": missing"));
-  c.T_ct_maxR = matrix_from_json(j["T_ct_maxR"], path, "T_ct_maxR");
-  c.T_maxR_head = matrix_from_json(j["T_maxR_head"], path, "T_maxR_head");
-  c.T_head_maxPi = matrix_from_json(j["T_head_maxPi"], path, "T_head_maxPi");
-  return c;
-}
-
-/// The registration: T_ct_tracker (fiducials probed in the tracker frame) or T_ct_maxR.
-struct RegistrationInput {
-  std::optional<Eigen::Isometry3d> T_ct_tracker;
-  std::optional<Eigen::Isometry3d> T_ct_maxR;
-};
-
-RegistrationInput read_registration(const std::string& path) {
-  const json j = read_json_file(path);
-  if (!j.is_object()) throw og::IoError(path, "expected a JSON object");
-  RegistrationInput r;
-  if (j.contains("T_ct_tracker")) r.T_ct_tracker = matrix_from_json(j["T_ct_tracker"], path, "T_ct_tracker");
-  if (j.contains("T_ct_maxR")) r.T_ct_maxR = matrix_from_json(j["T_ct_maxR"], path, "T_ct_maxR");
-  if (r.T_ct_tracker && r.T_ct_maxR) throw og::IoError(path, "has both T_ct_tracker and T_ct_maxR; expected one");
-  if (!r.T_ct_tracker && !r.T_ct_maxR)
-    throw og::IoError(path, "needs \"T_ct_tracker\" or \"T_ct_maxR\" (4 rows of 4 numbers)");
-  return r;
-}
-
 bool usable(const og::nav::TrackerSample& s) {
   return s.status == og::nav::ToolStatus::Ok || s.status == og::nav::ToolStatus::PartiallyOutOfVolume;
 }
@@ -417,9 +347,9 @@ int cmd_guide(int argc, char** argv) {
                      " segments and none is named 'maxilla'");
   }
   std::optional<og::nav::ChainCalibration> calibration;
-  RegistrationInput reg;
-  if (cal_path) calibration = read_calibration(*cal_path);
-  else reg = read_registration(*reg_path);
+  og::nav::RegistrationResult reg;
+  if (cal_path) calibration = og::nav::read_chain_calibration(*cal_path);
+  else reg = og::nav::read_registration_result(*reg_path);
 
   og::nav::SourceOptions options;
   add_tools(ta.tools, options);
@@ -467,7 +397,7 @@ int cmd_guide(int argc, char** argv) {
     }
     calibration = c;
     chain.emplace(c, plan, segment, chain_options);
-    if (const auto save = a.value("save-calibration")) og::write_file_atomic(*save, format_calibration(c));
+    if (const auto save = a.value("save-calibration")) og::nav::write_chain_calibration(*save, c);
     std::cerr << "orthoguide guide: calibrated (" << (init_after_s ? "splint exchange after " + std::to_string(*init_after_s) + " s" : "one frame") << ")\n";
   };
 

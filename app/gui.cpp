@@ -1,11 +1,13 @@
 #include "gui.h"
 
+#include <cstdlib>
 #include <imgui.h>
 #include <imgui_impl_opengl3.h>
 
 #include <algorithm>
 #include <chrono>
 #include <epoxy/gl.h>
+#include <filesystem>
 #include <stdexcept>
 #include <thread>
 
@@ -52,6 +54,10 @@ int run_window(const std::string& case_path) {
   {
     Session session;
     session.state().ui.scale = scale;
+    session.state().autosave_dir = default_autosave_dir(std::getenv("XDG_STATE_HOME"), std::getenv("HOME"));
+    session.nav_use_settings(default_nav_settings_path(std::getenv("XDG_CONFIG_HOME"), std::getenv("HOME")));
+    if (!session.state().autosave_dir.empty())
+      session.state().nav.record_root = (std::filesystem::path(session.state().autosave_dir).parent_path() / "sessions").string();
     session.open_case(case_path);
     while (!window.should_close() && !session.state().quit_requested) {
       window.poll_events(session.busy() ? 0.0 : 0.02);
@@ -225,8 +231,16 @@ void stage_nav_scene(Session& session, NavScene scene) {
   using Eigen::Vector3d;
   session.nav_disconnect();
   session.state().nav = NavState{};
-  if (scene == NavScene::None) return;
   NavState& n = session.state().nav;
+  // The USB list is the machine's: a fixed one keeps the pictures the same everywhere.
+  n.usb_listed = true;
+  nav::UsbDevice ftdi;
+  ftdi.vendor_id = 0x0403;
+  ftdi.product_id = 0x6001;
+  ftdi.description = "FTDI FT232R USB-serial";
+  ftdi.tty = "/dev/ttyUSB0";
+  n.usb_devices = {ftdi};
+  if (scene == NavScene::None) return;
   session.nav_use_current_plan();
   if (!n.plan || !n.plan->find_segment("maxilla")) throw std::runtime_error("navigate snapshots need a plan with a maxilla");
   if (scene == NavScene::Disconnected) return;
@@ -279,6 +293,43 @@ void stage_nav_scene(Session& session, NavScene scene) {
   };
   const std::int64_t t0 = 1'000'000'000'000;
   instant(t0, T_tracker_head, T_tracker_maxR, nav::ToolStatus::Ok);
+  if (scene == NavScene::Collecting) {
+    // Six CT fiducials around the maxilla's points; four recorded with the probe (tracker frame,
+    // 0.5 s at 60 Hz each, small known errors), the fourth 1.6 mm off and excluded.
+    NavCollect& c = n.collect;
+    c.active = true;
+    c.tip_probe_mm = Vector3d(0, 0, -160);
+    Vector3d centre = Vector3d::Zero();
+    for (const auto& p : n.plan->points) centre += p.initial_ct_mm;
+    if (!n.plan->points.empty()) centre /= double(n.plan->points.size());
+    const Vector3d offsets[6] = {{-30, -15, -10}, {30, -15, -10}, {-25, 10, 15}, {25, 10, 15}, {0, -25, 20}, {0, 20, -20}};
+    for (int i = 0; i < 6; ++i) {
+      c.names.push_back("F" + std::to_string(i + 1));
+      c.ct_mm.push_back(centre + offsets[i]);
+    }
+    c.p_mm.assign(6, std::nullopt);
+    c.frames.assign(6, 0);
+    c.residual_mm.assign(6, std::nullopt);
+    n.roles[NavState::kProbe] = "probe";
+    const Vector3d errors[4] = {{0.15, -0.1, 0.05}, {-0.1, 0.2, 0.1}, {0.05, 0.1, -0.25}, {1.2, -0.8, 0.7}};
+    std::int64_t t = t0 + 100'000'000;
+    for (int i = 0; i < 4; ++i) {
+      if (!session.nav_collect_record()) throw std::runtime_error(n.message);
+      const Vector3d p_tracker = T_ct_tracker.inverse() * (c.ct_mm[size_t(i)] + errors[i]);
+      Isometry3d T = T_tracker_probe;
+      T.translation() = p_tracker - T.linear() * c.tip_probe_mm;
+      for (int k = 0; k < 40 && c.recording >= 0; ++k, t += 16'666'667) {
+        inject("head", T_tracker_head, t, nav::ToolStatus::Ok);
+        inject("maxilla", T_tracker_maxR, t, nav::ToolStatus::Ok);
+        inject("probe", T, t, nav::ToolStatus::Ok);
+        ++frame;
+      }
+    }
+    session.nav_collect_toggle_exclude(3);
+    n.clock_override_ns = t;
+    session.nav_update();
+    return;
+  }
   session.nav_set_registration(T_ct_tracker, std::nullopt, 0.31,
                                {{"F1", 0.22}, {"F2", 0.35}, {"F3", 0.28}, {"F4", 0.41}, {"F5", 0.19}, {"F6", 0.33}},
                                "registration.json");

@@ -2,7 +2,9 @@
 // One open case in the window: state, GPU resources, the picker and background jobs. Lives on the
 // UI thread; jobs run on a worker and hand their results back through a run queue that the UI
 // thread drains at the start of each frame (no UI state is touched from another thread).
+#include <fstream>
 #include <functional>
+#include <nlohmann/json_fwd.hpp>
 #include <map>
 #include <mutex>
 #include <thread>
@@ -10,6 +12,7 @@
 
 #include "app_state.h"
 #include "engine/renderer.h"
+#include "navigation/recording.h"
 #include "navigation/tracker_source.h"
 
 namespace og::app {
@@ -22,6 +25,18 @@ bool plane_from_points(PlanState& p);
 /// A point on segment i of r that `name ... at` / `join ... at` find it by: its centroid when
 /// label_at finds the segment there, else a vertex of its surface. nullopt for imported segments.
 std::optional<Eigen::Vector3d> point_on_segment(const plan::CaseResult& r, size_t i);
+
+/// $XDG_STATE_HOME/orthoguide/autosave, else $HOME/.local/state/orthoguide/autosave ("" when neither is set).
+std::string default_autosave_dir(const char* xdg_state_home, const char* home);
+/// The autosave file of case `case_path` in `folder`: "<case file name>-<hash of its absolute path>.ogplan-autosave".
+std::string autosave_file(const std::string& folder, const std::string& case_path);
+/// The case line of the Plan panel and status bar: the case's file name, modality and, only when
+/// `show_identifiers`, the patient name and ID.
+std::string case_summary_text(const CaseData& c, bool show_identifiers);
+
+/// Where Navigate mode remembers the typed source: $XDG_CONFIG_HOME/orthoguide/navigate.json, else
+/// $HOME/.config/orthoguide/navigate.json; "" when neither variable is set (or empty).
+std::string default_nav_settings_path(const char* xdg_config_home, const char* home);
 
 class Session {
  public:
@@ -81,6 +96,13 @@ class Session {
   /// of one segment add up into one translate operation (one undo step).
   void plan_nudge(int axis, float step_mm);
   void plan_load_table();      ///< OpPlanTable of plan_table_path (made absolute) with plan_tolerance_mm
+  /// Autosave: writes the whole history (undone tail and applied count included) to the case's
+  /// autosave file; runs after every plan change. Failures go to PlanState::autosave_error.
+  void plan_autosave();
+  /// Once per opened case (after it loads): offers an autosave newer than the saved plan (script_path).
+  void plan_check_autosave();
+  void plan_recover();           ///< takes the offered autosave's history and replays it
+  void plan_discard_autosave();  ///< removes the offered autosave
 
   /// NHP mode (session_nhp.cpp): load the photograph, detect both marker sets, solve, apply the
   /// NHP frame to the case (a `frame nhp` plan operation), edit photo markers.
@@ -101,6 +123,23 @@ class Session {
   /// latest-sample table, rebuilds the tool table and the roles, evaluates the chain.
   void nav_connect();
   void nav_disconnect();
+  /// Uses `path` as the settings file and reads it: {"source": TEXT, "tools": TEXT} fill the typed
+  /// fields. A missing file is fine; a bad one is ignored with a message naming it (never throws).
+  void nav_use_settings(const std::string& path);
+  /// Writes the typed source and tool names to NavState::settings_path atomically (nothing when it
+  /// is ""); a failure only sets the message.
+  void nav_save_settings();
+  /// Starts recording into a new folder <record_root>/session-YYYYMMDD-HHMMSS[-N]/ holding
+  /// samples.ogrec (RecordingWriter: every sample drained or injected) and events.jsonl (one JSON
+  /// object per line: host_time_ns, event, details). False with a message when record_root is ""
+  /// or the folder cannot be made. Stopping closes both files.
+  bool nav_start_recording();
+  void nav_stop_recording();
+  /// Appends an event (when recording): {"host_time_ns": now, "event": name, ...details}.
+  void nav_event(const std::string& name, const nlohmann::json& details);
+  void nav_event(const std::string& name);
+  /// Lists the USB-serial adapters (list_usb_serial_devices); a failure sets usb_message.
+  void nav_refresh_usb();
   /// Feeds one sample as if a source had delivered it (tests and snapshots; no source needed).
   void nav_inject(const nav::TrackerSample& sample);
   void nav_update();
@@ -116,6 +155,21 @@ class Session {
   void nav_set_registration(std::optional<Eigen::Isometry3d> T_ct_tracker, std::optional<Eigen::Isometry3d> T_ct_maxR,
                             std::optional<double> fre_mm, std::vector<std::pair<std::string, double>> residuals_mm,
                             const std::string& from);
+  /// The preoperative registration without probing: the registration body's fiducials (marker
+  /// frame, read_registration_body) paired by name with the CT fiducials (name,x,y,z CSV, in its
+  /// order), register_points -> T_ct_maxR (FRE and residuals shown); the body's marker tool takes
+  /// the registration-body role. False (with the reason in message, naming the file) on any error.
+  bool nav_register_body(const std::string& body_path, const std::string& ct_path);
+  /// Probe collection: start (reads collect.tip_path and ct_fiducials_path; the points are taken
+  /// relative to the registration-body role's marker, or in the tracker frame when none is
+  /// assigned); record the next unrecorded fiducial in the CT file's order (averages the tip over
+  /// collect.average_s of valid probe (+ marker) frames, finished in nav_update); exclude/include
+  /// one (refits); accept (-> nav_set_registration) or redo (clears the points).
+  bool nav_collect_start();
+  bool nav_collect_record();
+  void nav_collect_toggle_exclude(int index);
+  bool nav_collect_accept();
+  void nav_collect_redo();
   /// Eq. 12 at the "Capture registration pose" touch: T_ct_maxR and T_maxR_head from the head and
   /// registration-marker samples (the registration body's tool when assigned, else the maxilla marker).
   bool nav_capture_registration();
@@ -194,6 +248,11 @@ class Session {
   void add_nav_scene(gfx::Scene3D& scene, std::string& key) const;  // ui_nav.cpp: segments, points, tools in the CT frame
   void nav_rebuild_chain();
   std::unique_ptr<nav::TrackerSource> nav_source_;
+  std::unique_ptr<nav::RecordingWriter> nav_recorder_;
+  std::unique_ptr<std::ofstream> nav_events_;
+  void nav_record(const nav::TrackerSample& s);
+  void nav_collect_sample(const nav::TrackerSample& s);  // a probe frame for the fiducial being averaged
+  void nav_collect_fit();                                // FRE, residuals, TRE from the recorded points
   /// Loads the tool models (once): NavState roles' order, from $OG_TOOL_MODELS_DIR or assets/tools.
   void nav_load_tool_models();
   std::array<gfx::MeshId, 4> nav_tool_gpu_{-1, -1, -1, -1};

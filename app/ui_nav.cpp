@@ -3,6 +3,7 @@
 // tracked segment and points in the 3D scene. Numbers come from NavState (session_nav.cpp).
 #include <imgui.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <cstdio>
@@ -64,8 +65,17 @@ void Session::draw_navigate_panel() {
   }
 
   section("Tracker");
-  text_field("##navsrc", "ndi-tcp:HOST or ndi-serial:/dev/ttyUSB0", n.source_text, button_width(1), bh * 0.8f);
-  text_field("##navtools", "tool names, PHSR order", n.tool_names_text, button_width(1), bh * 0.8f);
+  if (!n.usb_listed) nav_refresh_usb();
+  for (const nav::UsbDevice& d : n.usb_devices) {
+    const std::string label = std::string(d.tty.empty() ? "(no tty yet)" : d.tty.c_str()).append("  ").append(d.description);
+    if (d.tty.empty()) ImGui::BeginDisabled();
+    if (ImGui::Button(label.c_str(), ImVec2(button_width(1), bh))) n.source_text = "ndi-serial:" + d.tty;
+    if (d.tty.empty()) ImGui::EndDisabled();
+  }
+  if (!n.usb_message.empty()) ImGui::TextDisabled("%s", n.usb_message.c_str());
+  if (ImGui::Button("Refresh USB devices", ImVec2(button_width(1), bh * 0.8f))) nav_refresh_usb();
+  text_field("##navsrc", "ndi-tcp:HOST or ndi-serial:/dev/ttyUSB0", n.source_text, button_width(1), bh);
+  text_field("##navtools", "tool names, PHSR order", n.tool_names_text, button_width(1), bh);
   const float w2 = button_width(2);
   if (ImGui::Button("Connect", ImVec2(w2, bh))) nav_connect();
   ImGui::SameLine();
@@ -80,6 +90,18 @@ void Session::draw_navigate_panel() {
       ImGui::TextColored(kOrange, "%s", n.source_error.c_str());
       ImGui::PopTextWrapPos();
     }
+  }
+
+  if (n.recording_folder.empty()) {
+    if (ImGui::Button("Record session", ImVec2(button_width(1), bh))) nav_start_recording();
+    ImGui::TextDisabled(n.record_on_guidance ? "starts by itself when guidance starts" : "not recording");
+  } else {
+    ImGui::PushStyleColor(ImGuiCol_Button, ImVec4(0.65f, 0.12f, 0.10f, 1.0f));
+    if (ImGui::Button("Stop recording", ImVec2(button_width(1), bh))) nav_stop_recording();
+    ImGui::PopStyleColor();
+    ImGui::PushTextWrapPos(0.0f);
+    ImGui::TextColored(kRed, "REC %zu samples, %zu events -> %s", n.recorded_samples, n.recorded_events, n.recording_folder.c_str());
+    ImGui::PopTextWrapPos();
   }
 
   section("Tools");
@@ -107,7 +129,7 @@ void Session::draw_navigate_panel() {
 
   section("Roles");
   {
-    TallFrames tall(bh * 0.8f);
+    TallFrames tall(bh);
     for (int role = 0; role < NavState::kRoleCount; ++role) {
       std::string& v = n.roles[size_t(role)];
       ImGui::PushID(role);
@@ -126,11 +148,11 @@ void Session::draw_navigate_panel() {
   if (!state_.plan.result) ImGui::BeginDisabled();
   if (ImGui::Button("Use the current plan", ImVec2(button_width(1), bh))) nav_use_current_plan();
   if (!state_.plan.result) ImGui::EndDisabled();
-  text_field("##navplan", "navigation-plan.json", n.plan_path, button_width(1), bh * 0.8f);
+  text_field("##navplan", "navigation-plan.json", n.plan_path, button_width(1), bh);
   if (ImGui::Button("Load plan file", ImVec2(button_width(1), bh))) nav_load_plan(n.plan_path);
   if (n.plan) {
     ImGui::TextWrapped("Plan: %s", n.plan_from.c_str());
-    TallFrames tall(bh * 0.8f);
+    TallFrames tall(bh);
     ImGui::SetNextItemWidth(button_width(2));
     if (ImGui::BeginCombo("tracked segment", n.segment.c_str())) {
       for (const auto& sg : n.plan->segments)
@@ -145,8 +167,64 @@ void Session::draw_navigate_panel() {
   }
 
   section("Registration");
-  text_field("##navreg", "registration.json (orthoguide register --out)", n.registration_path, button_width(1), bh * 0.8f);
+  text_field("##navreg", "registration.json (orthoguide register --out)", n.registration_path, button_width(1), bh);
   if (ImGui::Button("Load registration", ImVec2(button_width(1), bh))) nav_load_registration(n.registration_path);
+  ImGui::TextDisabled("or, without probing: the registration body + CT fiducials");
+  text_field("##navbody", "registration-body.json (orthoguide regbody)", n.body_path, button_width(1), bh);
+  text_field("##navctfid", "CT fiducials (name,x,y,z mm)", n.ct_fiducials_path, button_width(1), bh);
+  if (ImGui::Button("Register body to CT", ImVec2(button_width(1), bh))) nav_register_body(n.body_path, n.ct_fiducials_path);
+  ImGui::TextDisabled("or collect the CT fiducials with the probe");
+  NavCollect& c = n.collect;
+  if (!c.active) {
+    text_field("##navtip", "probe-tip.json (orthoguide pivot --out)", c.tip_path, button_width(1), bh);
+    if (ImGui::Button("Collect with the probe", ImVec2(button_width(1), bh))) nav_collect_start();
+  } else {
+    size_t recorded = 0;
+    int next = -1;
+    for (size_t i = 0; i < c.p_mm.size(); ++i) {
+      if (c.p_mm[i]) ++recorded;
+      else if (next < 0) next = int(i);
+    }
+    ImGui::Text("%zu of %zu recorded (%s)", recorded, c.names.size(), c.reference.empty() ? "tracker frame" : c.reference.c_str());
+    ImGui::PushFont(static_cast<ImFont*>(big_font()));
+    char label[96];
+    if (c.recording >= 0)
+      std::snprintf(label, sizeof label, "Recording %s ... %.0f%% (touch to cancel)", c.names[size_t(c.recording)].c_str(),
+                    100.0 * std::min(1.0, double(c.last_frame_ns - c.first_ns) * 1e-9 / c.average_s));
+    else if (next >= 0) std::snprintf(label, sizeof label, "Record %s", c.names[size_t(next)].c_str());
+    else std::snprintf(label, sizeof label, "All recorded");
+    if (next < 0 && c.recording < 0) ImGui::BeginDisabled();
+    if (ImGui::Button(label, ImVec2(button_width(1), bh * 1.6f))) nav_collect_record();
+    if (next < 0 && c.recording < 0) ImGui::EndDisabled();
+    if (c.fre_mm) ImGui::TextColored(tolerance_color(*c.fre_mm, n.thresholds_mm), "FRE %.2f mm", *c.fre_mm);
+    ImGui::PopFont();
+    // The residuals, big, one touch to exclude / include.
+    for (size_t i = 0; i < c.names.size(); ++i) {
+      ImGui::PushID(int(i));
+      const bool ex = int(i) == c.excluded;
+      char row[96];
+      if (c.residual_mm[i]) std::snprintf(row, sizeof row, "%-6s %5.2f mm%s", c.names[i].c_str(), *c.residual_mm[i], ex ? "  excluded" : "");
+      else std::snprintf(row, sizeof row, "%-6s %s", c.names[i].c_str(), c.p_mm[i] ? "recorded" : "-");
+      const ImVec4 col = ex ? kGrey : c.residual_mm[i] ? tolerance_color(*c.residual_mm[i], n.thresholds_mm) : kGrey;
+      ImGui::PushStyleColor(ImGuiCol_Text, col);
+      ImGui::PushFont(static_cast<ImFont*>(big_font()));
+      ImGui::TextUnformatted(row);
+      ImGui::PopFont();
+      ImGui::PopStyleColor();
+      if (c.p_mm[i]) {
+        ImGui::SameLine(button_width(1) - 130 * s + ImGui::GetStyle().WindowPadding.x);
+        if (ImGui::Button(ex ? "include" : "exclude", ImVec2(130 * s, bh * 0.9f))) nav_collect_toggle_exclude(int(i));
+      }
+      ImGui::PopID();
+    }
+    for (const auto& [name, tre] : c.tre_mm) ImGui::Text("  predicted TRE %-8s %.2f mm", name.c_str(), tre);
+    const float w2c = button_width(2);
+    if (!c.fre_mm) ImGui::BeginDisabled();
+    if (ImGui::Button("Accept", ImVec2(w2c, bh))) nav_collect_accept();
+    if (!c.fre_mm) ImGui::EndDisabled();
+    ImGui::SameLine();
+    if (ImGui::Button("Redo", ImVec2(w2c, bh))) nav_collect_redo();
+  }
   if (n.T_ct_tracker || n.T_ct_maxR_loaded) {
     ImGui::TextWrapped("%s (%s)", n.registration_from.c_str(), n.T_ct_maxR_loaded ? "T_ct_maxR" : "T_ct_tracker");
     if (n.fre_mm) {
@@ -154,7 +232,7 @@ void Session::draw_navigate_panel() {
       ImGui::Text("FRE %.2f mm", *n.fre_mm);
       ImGui::PopFont();
     }
-    for (const auto& [name, r] : n.residuals_mm) ImGui::Text("  %-10s %6.2f mm", name.c_str(), r);
+    for (const auto& [name, r] : n.residuals_mm) ImGui::TextColored(tolerance_color(r, n.thresholds_mm), "  %-10s %6.2f mm", name.c_str(), r);
   } else {
     ImGui::TextDisabled("none loaded");
   }
@@ -185,7 +263,7 @@ void Session::draw_navigate_panel() {
     if (i) ImGui::SameLine();
     ImGui::PushID(i);
     ImGui::SetNextItemWidth(w3);
-    TallFrames tall(bh * 0.8f);
+    TallFrames tall(bh);
     ImGui::InputFloat("##thr", &n.thresholds_mm[size_t(i)], 0, 0, "%.2f");
     ImGui::PopID();
   }
@@ -207,15 +285,16 @@ float Session::draw_nav_overlay(float x, float y, float w, float h, float& table
   ImU32 banner_bg = 0;
   if (n.chain && !n.not_tracking.empty()) {
     banner = "NOT TRACKING - " + n.not_tracking;
-    banner_bg = IM_COL32(200, 20, 20, 235);
+    banner_bg = IM_COL32(200, 20, 20, 255);
   } else if (!n.chain) {
     const char* step = n.source_description.empty() && !n.injected ? "connect the tracker"
                        : !n.plan                                   ? "choose the plan"
+                       : n.collect.active && !(n.T_ct_tracker || n.T_ct_maxR_loaded) ? "record the fiducials with the probe"
                        : !(n.T_ct_tracker || n.T_ct_maxR_loaded)   ? "load the registration"
                        : !n.calibration                            ? "capture the registration pose"
                                                                    : "capture the initial maxilla";
     banner = std::string("NOT NAVIGATING - next: ").append(step);
-    banner_bg = IM_COL32(60, 66, 80, 235);
+    banner_bg = IM_COL32(60, 66, 80, 255);
   }
   if (!banner.empty()) {
     // Over the view and the slices, to the window's right edge (the foreground list: above the slices).
@@ -226,8 +305,42 @@ float Session::draw_nav_overlay(float x, float y, float w, float h, float& table
     const float bottom = y + std::max(fs * 1.8f, ts.y + 16 * s);
     fg->AddRectFilled(ImVec2(x, y), ImVec2(right, bottom), banner_bg);
     fg->AddText(big, fs, ImVec2(x + 12 * s, y + (bottom - y - ts.y) * 0.5f), IM_COL32(255, 255, 255, 255), banner.c_str(), nullptr, wrap);
+    // Collecting with the probe: the residual table, big and colour-coded.
+    const NavCollect& c = n.collect;
+    if (!n.chain && c.active) {
+      const float pad = 12 * s, line = fs * 1.25f;
+      const int per_row = 2;
+      const float rows = std::ceil(float(c.names.size()) / float(per_row)) + (c.tre_mm.empty() ? 0.0f : 1.0f);
+      const float card_h = 2 * pad + fs * 1.3f + rows * line;
+      const float cy0 = y + h - card_h;
+      table_h_out = card_h;
+      dl->AddRectFilled(ImVec2(x, cy0), ImVec2(x + w, y + h), IM_COL32(10, 12, 16, 235));
+      size_t recorded = 0;
+      for (const auto& p : c.p_mm) recorded += p ? 1 : 0;
+      char b[128];
+      if (c.fre_mm) std::snprintf(b, sizeof b, "Probe fiducials %zu of %zu   FRE %.2f mm", recorded, c.names.size(), *c.fre_mm);
+      else std::snprintf(b, sizeof b, "Probe fiducials %zu of %zu   (FRE after 3)", recorded, c.names.size());
+      dl->AddText(big, fs, ImVec2(x + pad, cy0 + pad), IM_COL32(235, 235, 235, 255), b);
+      for (size_t i = 0; i < c.names.size(); ++i) {
+        const bool ex = int(i) == c.excluded;
+        if (c.residual_mm[i]) std::snprintf(b, sizeof b, "%s %.2f mm%s", c.names[i].c_str(), *c.residual_mm[i], ex ? " (excl.)" : "");
+        else std::snprintf(b, sizeof b, "%s %s", c.names[i].c_str(), int(i) == c.recording ? "recording..." : c.p_mm[i] ? "recorded" : "-");
+        const ImU32 col = ex || !c.residual_mm[i] ? u32(kGrey) : u32(tolerance_color(*c.residual_mm[i], n.thresholds_mm));
+        const float cx = x + pad + float(i % per_row) * (w - 2 * pad) / float(per_row);
+        dl->AddText(big, fs, ImVec2(cx, cy0 + pad + fs * 1.3f + float(i / per_row) * line), col, b);
+      }
+      if (!c.tre_mm.empty()) {
+        std::string t = "predicted TRE:";
+        for (const auto& [name, tre] : c.tre_mm) {
+          std::snprintf(b, sizeof b, "  %s %.2f", name.c_str(), tre);
+          t += b;
+        }
+        t += " mm";
+        dl->AddText(ImVec2(x + pad, cy0 + pad + fs * 1.3f + (rows - 1) * line + (line - ImGui::GetFontSize()) * 0.5f),
+                    IM_COL32(200, 200, 200, 255), t.c_str());
+      }
+    } else if (!n.chain && (n.T_ct_tracker || n.T_ct_maxR_loaded) && (n.fre_mm || !n.residuals_mm.empty())) {
     // Before guidance: the loaded registration's figures (they are not live numbers).
-    if (!n.chain && (n.T_ct_tracker || n.T_ct_maxR_loaded) && (n.fre_mm || !n.residuals_mm.empty())) {
       const float pad = 12 * s, line = ImGui::GetFontSize() * 1.35f;
       const int per_row = 3;
       const float rows = std::ceil(float(n.residuals_mm.size()) / float(per_row));
@@ -359,7 +472,9 @@ void Session::add_nav_scene(gfx::Scene3D& scene, std::string& key) const {
       T_ct_tool = nav::ct_from_registration_marker(*n.T_ct_tracker, T_tracker_tool);
     }
     if (!T_ct_tool) continue;
-    scene.meshes.push_back({nav_tool_gpu_[size_t(role)], T_ct_tool->matrix().cast<float>(), Eigen::Vector4f(0.55f, 0.75f, 0.95f, 1.0f)});
+    // During guidance the probe is see-through: it often lies over the maxilla it points at.
+    const float alpha = role == NavState::kProbe && n.chain ? 0.3f : 1.0f;
+    scene.meshes.push_back({nav_tool_gpu_[size_t(role)], T_ct_tool->matrix().cast<float>(), Eigen::Vector4f(0.55f, 0.75f, 0.95f, alpha)});
     put(T_ct_tool->matrix().data(), sizeof(double) * 16);
     key += char('0' + role);
   }

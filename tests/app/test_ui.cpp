@@ -50,6 +50,7 @@ const Golden kGoldens[] = {
     {og::app::Mode::Navigate, og::StandardView::Frontal, "navigate_out_of_tolerance", true, false, nullptr, 1.0f, og::app::NavScene::OutOfTolerance},
     {og::app::Mode::Navigate, og::StandardView::Frontal, "navigate_tool_missing", true, false, nullptr, 1.0f, og::app::NavScene::ToolMissing},
     {og::app::Mode::Navigate, og::StandardView::Frontal, "navigate_stale", true, false, nullptr, 1.0f, og::app::NavScene::Stale},
+    {og::app::Mode::Navigate, og::StandardView::Frontal, "navigate_collecting", true, false, nullptr, 1.0f, og::app::NavScene::Collecting},
 };
 
 // Compares a snapshot with tests/golden/<name>.png (or, with OG_REFRESH_GOLDENS=1, replaces it).

@@ -10,8 +10,10 @@
 #include <thread>
 
 #include "../engine/test_support.h"
+#include "cli_test_support.h"
 #include "gui.h"
 #include "navigation/ndi_simulator.h"
+#include "navigation/registration_body.h"
 #include "navigation/transform_chain.h"
 #include "planning/relocation.h"
 #include "engine/mesh_io.h"
@@ -371,4 +373,370 @@ TEST(NavigateMode, GlbReaderAppliesNodeTransformsAndMetres) {
     EXPECT_LT((back.positions_mm[i] - cube.positions_mm[i]).norm(), 1e-6f);
   std::ofstream(dir.file("junk.glb")) << "not a glb";
   EXPECT_THROW(og::read_glb(dir.file("junk.glb")), og::IoError);
+}
+
+namespace {
+
+// Six CT fiducials spread over a maxilla-sized volume (not coplanar).
+const std::vector<std::pair<std::string, Vector3d>> kCtFiducials = {
+    {"F1", {-30, -60, -20}}, {"F2", {30, -60, -20}}, {"F3", {-35, -20, -35}},
+    {"F4", {35, -20, -35}},  {"F5", {0, -75, -5}},   {"F6", {0, -10, -50}}};
+
+void write_ct_csv(const std::string& path) {
+  std::ofstream f(path);
+  f << "name,x,y,z\n";
+  for (const auto& [name, p] : kCtFiducials) f << name << "," << p.x() << "," << p.y() << "," << p.z() << "\n";
+}
+
+}  // namespace
+
+TEST(NavigateMode, RegistersTheBodyToTheCtWithoutProbing) {
+  og::app::HeadlessUi ui;
+  og::app::Session session;
+  og::app::NavState& n = session.state().nav;
+  og::test::TempFolder dir;
+  const std::string ct = dir.file("ct.csv"), body_path = dir.file("body.json");
+  write_ct_csv(ct);
+  // The body's fiducials are the CT ones seen from the marker: p_marker = T_ct_maxR^-1 p_ct, given
+  // in a different order (pairing is by name), F4 0.3 mm off along x.
+  const Isometry3d T_ct_maxR = pose(0.9, Vector3d(0.3, -1, 0.4), Vector3d(12, -140, 35));
+  og::nav::RegistrationBody body;
+  body.marker_tool = "regbody-7";
+  body.probe_tool = "probe";
+  for (size_t k = kCtFiducials.size(); k-- > 0;) {
+    og::nav::BodyFiducial f;
+    f.name = kCtFiducials[k].first;
+    f.p_marker_mm = T_ct_maxR.inverse() * kCtFiducials[k].second;
+    f.frames = 20;
+    body.fiducials.push_back(f);
+  }
+  og::nav::write_registration_body(body_path, body);
+  ASSERT_TRUE(session.nav_register_body(body_path, ct)) << n.message;
+  ASSERT_TRUE(n.T_ct_maxR_loaded.has_value());
+  EXPECT_FALSE(n.T_ct_tracker.has_value());
+  EXPECT_LT((n.T_ct_maxR_loaded->matrix() - T_ct_maxR.matrix()).cwiseAbs().maxCoeff(), 1e-9);
+  ASSERT_TRUE(n.fre_mm.has_value());
+  EXPECT_LT(*n.fre_mm, 1e-9);
+  ASSERT_EQ(n.residuals_mm.size(), 6u);
+  EXPECT_EQ(n.residuals_mm[0].first, "F1");  // the CT file's order
+  EXPECT_EQ(n.roles[og::app::NavState::kRegBody], "regbody-7");
+
+  // One fiducial displaced by 0.3 mm: FRE > 0, that residual the largest.
+  body.fiducials[2].p_marker_mm += T_ct_maxR.inverse().linear() * Vector3d(0.3, 0, 0);  // F4
+  og::nav::write_registration_body(body_path, body);
+  ASSERT_TRUE(session.nav_register_body(body_path, ct)) << n.message;
+  ASSERT_TRUE(n.fre_mm.has_value());
+  EXPECT_GT(*n.fre_mm, 0.05);
+  size_t worst = 0;
+  for (size_t i = 0; i < n.residuals_mm.size(); ++i)
+    if (n.residuals_mm[i].second > n.residuals_mm[worst].second) worst = i;
+  EXPECT_EQ(n.residuals_mm[worst].first, "F4");
+
+  // A CT fiducial the body does not have: refused, the message names it and the file.
+  {
+    std::ofstream f(ct, std::ios::app);
+    f << "F9,1,2,3\n";
+  }
+  EXPECT_FALSE(session.nav_register_body(body_path, ct));
+  EXPECT_NE(n.message.find("F9"), std::string::npos) << n.message;
+  EXPECT_NE(n.message.find("body.json"), std::string::npos) << n.message;
+  EXPECT_FALSE(session.nav_register_body(dir.file("none.json"), ct));
+  EXPECT_NE(n.message.find("none.json"), std::string::npos) << n.message;
+}
+
+TEST(NavigateMode, LoadsWhatOrthoguideRegisterWrites) {
+  og::app::HeadlessUi ui;
+  og::app::Session session;
+  og::app::NavState& n = session.state().nav;
+  const std::string ct = og::test::cli_tmp("navreg", "ct.csv"), trk = og::test::cli_tmp("navreg", "trk.csv"),
+                    out = og::test::cli_tmp("navreg", "reg.json");
+  write_ct_csv(ct);
+  const Isometry3d T_ct_tracker = pose(-0.4, Vector3d(1, 1, 0.2), Vector3d(100, 50, -1200));
+  {
+    std::ofstream f(trk);
+    f.precision(17);
+    for (const auto& [name, p] : kCtFiducials) {
+      const Vector3d q = T_ct_tracker.inverse() * p;
+      f << name << "," << q.x() << "," << q.y() << "," << q.z() << "\n";
+    }
+  }
+  const og::test::CliResult r = og::test::run_cli("register --ct " + ct + " --tracker " + trk + " --exclude F6 --out " + out);
+  ASSERT_EQ(r.code, 0) << r.out;
+  session.nav_load_registration(out);
+  ASSERT_TRUE(n.T_ct_tracker.has_value()) << n.message;
+  EXPECT_LT((n.T_ct_tracker->matrix() - T_ct_tracker.matrix()).cwiseAbs().maxCoeff(), 1e-6);
+  ASSERT_TRUE(n.fre_mm.has_value());
+  EXPECT_LT(*n.fre_mm, 1e-6);
+  ASSERT_EQ(n.residuals_mm.size(), 6u);
+  EXPECT_EQ(n.residuals_mm[5].first, "F6");
+}
+
+TEST(NavigateMode, SettingsPathFollowsXdgThenHome) {
+  EXPECT_EQ(og::app::default_nav_settings_path("/x/cfg", "/home/u"), "/x/cfg/orthoguide/navigate.json");
+  EXPECT_EQ(og::app::default_nav_settings_path("", "/home/u"), "/home/u/.config/orthoguide/navigate.json");
+  EXPECT_EQ(og::app::default_nav_settings_path(nullptr, "/home/u"), "/home/u/.config/orthoguide/navigate.json");
+  EXPECT_EQ(og::app::default_nav_settings_path(nullptr, nullptr), "");
+}
+
+TEST(NavigateMode, RemembersTheTypedSourceAndIgnoresABadSettingsFile) {
+  og::app::HeadlessUi ui;
+  og::test::TempFolder dir;
+  const std::string path = dir.file("cfg/orthoguide/navigate.json");
+  {
+    og::app::Session session;
+    og::app::NavState& n = session.state().nav;
+    session.nav_use_settings(path);  // absent: fine, defaults stay
+    EXPECT_EQ(n.source_text, og::app::NavState{}.source_text);
+    n.source_text = "ndi-tcp:127.0.0.1:1";  // parses; nothing listens there
+    n.tool_names_text = "skull,splint";
+    session.nav_connect();
+    session.nav_disconnect();
+  }
+  const auto j = nlohmann::json::parse(og::test::read_bytes(path));
+  EXPECT_EQ(j["source"], "ndi-tcp:127.0.0.1:1");
+  EXPECT_EQ(j["tools"], "skull,splint");
+  {
+    og::app::Session session;
+    session.nav_use_settings(path);
+    EXPECT_EQ(session.state().nav.source_text, "ndi-tcp:127.0.0.1:1");
+    EXPECT_EQ(session.state().nav.tool_names_text, "skull,splint");
+  }
+  // A text that does not parse is not remembered.
+  {
+    og::app::Session session;
+    session.nav_use_settings(path);
+    session.state().nav.source_text = "bogus:thing";
+    session.nav_connect();
+    EXPECT_EQ(nlohmann::json::parse(og::test::read_bytes(path))["source"], "ndi-tcp:127.0.0.1:1");
+  }
+  for (const char* bad : {"{not json", R"({"source": 3})", "[1]"}) {
+    std::ofstream(path) << bad;
+    og::app::Session session;
+    session.nav_use_settings(path);
+    EXPECT_EQ(session.state().nav.source_text, og::app::NavState{}.source_text) << bad;
+    EXPECT_NE(session.state().nav.message.find("navigate.json"), std::string::npos) << session.state().nav.message;
+  }
+  // No settings path (tests, snapshots): nothing is written anywhere.
+  og::app::Session session;
+  session.state().nav.source_text = "ndi-tcp:127.0.0.1:2";
+  session.nav_connect();
+  session.nav_disconnect();
+  EXPECT_TRUE(session.state().nav.settings_path.empty());
+}
+
+TEST(NavigateMode, UsbRefreshNeverThrows) {
+  og::app::HeadlessUi ui;
+  og::app::Session session;
+  EXPECT_NO_THROW(session.nav_refresh_usb());
+  const og::app::NavState& n = session.state().nav;
+  EXPECT_TRUE(n.usb_listed);
+  EXPECT_TRUE(!n.usb_devices.empty() || !n.usb_message.empty());
+}
+
+TEST(NavigateMode, RecordsTheSessionWhenGuidanceStartsAndTrackReplaysIt) {
+  og::app::HeadlessUi ui;
+  og::app::Session session;
+  og::app::NavState& n = session.state().nav;
+  const std::string root = og::test::cli_tmp("navrec", "sessions");
+  std::filesystem::remove_all(root);
+  n.record_root = root;
+  session.nav_set_plan(small_plan(), "test plan");
+  const std::int64_t t0 = 5'000'000'000;
+  n.clock_override_ns = t0 + 10'000'000;
+  session.nav_inject(sample("head", kHead, t0, 1));
+  session.nav_inject(sample("maxilla", kMaxR, t0, 1));
+  session.nav_update();
+  EXPECT_TRUE(n.recording_folder.empty()) << "not before guidance";
+  session.nav_set_registration(kTctTracker, std::nullopt, 0.3, {{"F1", 0.2}}, "test");
+  ASSERT_TRUE(session.nav_capture_registration()) << n.message;
+  const std::int64_t t1 = t0 + 1'000'000'000;
+  session.nav_inject(sample("head", kHead, t1, 2));
+  session.nav_inject(sample("maxilla", kMaxPi, t1, 2));
+  n.clock_override_ns = t1 + 5'000'000;
+  ASSERT_TRUE(session.nav_capture_maxilla()) << n.message;
+  ASSERT_FALSE(n.recording_folder.empty()) << n.message;
+  const std::string folder = n.recording_folder;
+  EXPECT_EQ(std::filesystem::path(folder).parent_path(), std::filesystem::path(root));
+  // Live samples, a threshold edit, the maxilla lost (banner) and back.
+  std::vector<og::nav::TrackerSample> live;
+  for (std::uint64_t k = 0; k < 5; ++k) {
+    const std::int64_t t = t1 + std::int64_t(k + 1) * 20'000'000;
+    live.push_back(sample("head", kHead, t, 3 + k));
+    live.push_back(sample("maxilla", kMaxPi, t, 3 + k));
+    if (k == 2) live.back().status = og::nav::ToolStatus::Missing;
+    for (size_t i = live.size() - 2; i < live.size(); ++i) session.nav_inject(live[i]);
+    n.clock_override_ns = t + 5'000'000;
+    if (k == 1) n.thresholds_mm[0] = 0.25f;
+    session.nav_update();
+    EXPECT_EQ(n.result.valid(), k != 2) << k;
+  }
+  EXPECT_EQ(n.recorded_samples, 10u);
+  session.nav_stop_recording();
+  EXPECT_TRUE(n.recording_folder.empty());
+
+  // The samples: what was injected after the start, bit-exact.
+  const og::nav::Recording rec = og::nav::read_recording(folder + "/samples.ogrec");
+  ASSERT_EQ(rec.samples.size(), live.size());
+  for (size_t i = 0; i < live.size(); ++i) {
+    EXPECT_EQ(rec.samples[i].name(), live[i].name());
+    EXPECT_EQ(rec.samples[i].host_time_ns, live[i].host_time_ns);
+    EXPECT_EQ(rec.samples[i].status, live[i].status);
+    EXPECT_EQ(rec.samples[i].T_tracker_tool_matrix(), live[i].T_tracker_tool_matrix());
+  }
+  // The events, in order, each with the host time.
+  std::ifstream ev(folder + "/events.jsonl");
+  std::vector<std::string> names;
+  std::vector<nlohmann::json> events;
+  for (std::string line; std::getline(ev, line);) {
+    events.push_back(nlohmann::json::parse(line));
+    ASSERT_TRUE(events.back().contains("host_time_ns")) << line;
+    names.push_back(events.back()["event"].get<std::string>());
+  }
+  const std::vector<std::string> want = {"recording_started", "capture_initial_maxilla", "thresholds",
+                                         "banner_shown",      "banner_cleared",          "recording_stopped"};
+  EXPECT_EQ(names, want);
+  ASSERT_EQ(events.size(), want.size());
+  EXPECT_FLOAT_EQ(events[2]["thresholds_mm"][0].get<float>(), 0.25f);
+  EXPECT_FALSE(events[3]["reason"].get<std::string>().empty());
+  EXPECT_EQ(events[3]["host_time_ns"].get<std::int64_t>(), t1 + 3 * 20'000'000 + 5'000'000);
+
+  // orthoguide track reads the samples back.
+  const og::test::CliResult r = og::test::run_cli("track --source replay:" + folder + "/samples.ogrec --json --fast");
+  ASSERT_EQ(r.code, 0) << r.out;
+  size_t lines = 0;
+  std::istringstream out(r.out);
+  for (std::string line; std::getline(out, line);)
+    if (line.find("\"T_tracker_tool\"") != std::string::npos) ++lines;
+  EXPECT_EQ(lines, live.size()) << r.out;
+}
+
+TEST(NavigateMode, RecordingNeedsAFolderAndLogsTheRegistration) {
+  og::app::HeadlessUi ui;
+  og::app::Session session;
+  og::app::NavState& n = session.state().nav;
+  EXPECT_FALSE(session.nav_start_recording());
+  EXPECT_NE(n.message.find("no session folder"), std::string::npos) << n.message;
+  og::test::TempFolder dir;
+  n.record_root = dir.path().string();
+  ASSERT_TRUE(session.nav_start_recording()) << n.message;
+  session.nav_set_registration(std::nullopt, kTctTracker, 0.42, {}, "body.json + ct.csv");
+  const std::string folder = n.recording_folder;
+  session.nav_stop_recording();
+  std::ifstream ev(folder + "/events.jsonl");
+  std::string first, second;
+  std::getline(ev, first);
+  std::getline(ev, second);
+  const auto j = nlohmann::json::parse(second);
+  EXPECT_EQ(j["event"], "registration_accepted");
+  EXPECT_EQ(j["kind"], "T_ct_maxR");
+  EXPECT_DOUBLE_EQ(j["fre_rms_mm"].get<double>(), 0.42);
+  // Two sessions in the same second get two folders.
+  ASSERT_TRUE(session.nav_start_recording());
+  EXPECT_NE(n.recording_folder, folder);
+}
+
+TEST(NavigateMode, CollectsFiducialsWithTheProbeRelativeToTheBody) {
+  og::app::HeadlessUi ui;
+  og::app::Session session;
+  og::app::NavState& n = session.state().nav;
+  og::test::TempFolder dir;
+  n.ct_fiducials_path = dir.file("ct.csv");
+  write_ct_csv(n.ct_fiducials_path);
+  n.collect.tip_path = dir.file("tip.json");
+  const Vector3d tip(0.5, -0.25, -160);
+  std::ofstream(n.collect.tip_path) << R"({"format":"orthoguide-pivot","version":1,"tool":"probe","tip_probe_mm":[0.5,-0.25,-160]})";
+  session.nav_set_plan(small_plan(), "test plan");
+  n.roles[og::app::NavState::kRegBody] = "body";
+  ASSERT_TRUE(session.nav_collect_start()) << n.message;
+  EXPECT_EQ(n.roles[og::app::NavState::kProbe], "probe");
+  EXPECT_EQ(n.collect.reference, "body");
+  // The body marker moves between fiducials (points are relative to it, so it must not matter).
+  const Isometry3d T_ct_maxR = pose(0.6, Vector3d(1, -0.5, 0.2), Vector3d(-20, 130, 60));
+  std::uint64_t frame = 10;
+  std::int64_t t = 2'000'000'000;
+  auto record = [&](size_t i, const Vector3d& error_mm) {
+    ASSERT_TRUE(session.nav_collect_record()) << n.message;
+    const Isometry3d T_tracker_body = pose(0.1 * double(i), Vector3d(0, 1, 1), Vector3d(10.0 * double(i), 0, -1500));
+    const Vector3d p_body = T_ct_maxR.inverse() * kCtFiducials[i].second + error_mm;
+    for (int k = 0; k < 40 && n.collect.recording >= 0; ++k, ++frame, t += 16'666'667) {
+      Isometry3d T_body_probe = pose(0.3 + 0.01 * k, Vector3d(1, 0.2, 0), Vector3d::Zero());
+      T_body_probe.translation() = p_body - T_body_probe.linear() * tip;
+      session.nav_inject(sample("body", T_tracker_body, t, frame));
+      session.nav_inject(sample("probe", T_tracker_body * T_body_probe, t, frame));
+      if (k == 5) session.nav_inject(sample("probe", T_tracker_body, t, frame, og::nav::ToolStatus::Missing));  // skipped
+    }
+    EXPECT_EQ(n.collect.recording, -1) << "0.5 s at 60 Hz is 31 frames";
+    ASSERT_TRUE(n.collect.p_mm[i].has_value());
+    EXPECT_EQ(n.collect.frames[i], 31u);
+    EXPECT_LT((*n.collect.p_mm[i] - p_body).norm(), 1e-9);
+  };
+  record(0, Vector3d::Zero());
+  record(1, Vector3d::Zero());
+  EXPECT_FALSE(n.collect.fre_mm.has_value()) << "no fit before 3";
+  record(2, Vector3d::Zero());
+  ASSERT_TRUE(n.collect.fre_mm.has_value());
+  EXPECT_LT(*n.collect.fre_mm, 1e-9);
+  record(3, Vector3d(0, 0, 2.0));  // F4 2 mm off: the worst residual
+  ASSERT_TRUE(n.collect.T_ct_ref.has_value());
+  EXPECT_GT(*n.collect.fre_mm, 0.3);
+  size_t worst = 0;
+  for (size_t i = 0; i < 4; ++i)
+    if (*n.collect.residual_mm[i] > *n.collect.residual_mm[worst]) worst = i;
+  EXPECT_EQ(worst, 3u);
+  // TRE at the plan's points: Fitzpatrick's formula on the three... four used CT fiducials.
+  ASSERT_EQ(n.collect.tre_mm.size(), small_plan().points.size());
+  // Exclude F4 with one touch: the fit of the other three is exact again.
+  session.nav_collect_toggle_exclude(3);
+  EXPECT_EQ(n.collect.excluded, 3);
+  EXPECT_LT(*n.collect.fre_mm, 1e-9);
+  EXPECT_NEAR(*n.collect.residual_mm[3], 2.0, 1e-6);  // measured with the new transform
+  EXPECT_LT((n.collect.T_ct_ref->matrix() - T_ct_maxR.matrix()).cwiseAbs().maxCoeff(), 1e-9);
+  for (const auto& [name, tre] : n.collect.tre_mm) EXPECT_LT(tre, 1e-9) << name;  // FLE estimate 0
+  session.nav_collect_toggle_exclude(3);
+  EXPECT_EQ(n.collect.excluded, -1);
+  EXPECT_GT(*n.collect.fre_mm, 0.3);
+  session.nav_collect_toggle_exclude(3);
+  // Accept: the registration is the body marker's (T_ct_maxR).
+  ASSERT_TRUE(session.nav_collect_accept()) << n.message;
+  ASSERT_TRUE(n.T_ct_maxR_loaded.has_value());
+  EXPECT_FALSE(n.T_ct_tracker.has_value());
+  EXPECT_LT((n.T_ct_maxR_loaded->matrix() - T_ct_maxR.matrix()).cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_EQ(n.residuals_mm.size(), 4u);
+  EXPECT_FALSE(n.collect.active);
+
+  // Redo clears; a missing tip file is reported by name.
+  ASSERT_TRUE(session.nav_collect_start());
+  record(0, Vector3d::Zero());
+  session.nav_collect_redo();
+  EXPECT_FALSE(n.collect.p_mm[0].has_value());
+  n.collect.tip_path = dir.file("none.json");
+  EXPECT_FALSE(session.nav_collect_start());
+  EXPECT_NE(n.message.find("none.json"), std::string::npos) << n.message;
+}
+
+TEST(NavigateMode, CollectsInTheTrackerFrameWithoutABody) {
+  og::app::HeadlessUi ui;
+  og::app::Session session;
+  og::app::NavState& n = session.state().nav;
+  og::test::TempFolder dir;
+  n.ct_fiducials_path = dir.file("ct.csv");
+  write_ct_csv(n.ct_fiducials_path);
+  n.collect.tip_path = dir.file("tip.json");
+  std::ofstream(n.collect.tip_path) << R"({"format":"orthoguide-pivot","version":1,"tool":"probe","tip_probe_mm":[0,0,-160]})";
+  n.collect.average_s = 0.1;
+  ASSERT_TRUE(session.nav_collect_start()) << n.message;
+  EXPECT_TRUE(n.collect.reference.empty());
+  std::uint64_t frame = 1;
+  std::int64_t t = 1'000'000'000;
+  for (size_t i = 0; i < 3; ++i) {
+    ASSERT_TRUE(session.nav_collect_record());
+    for (int k = 0; k < 20 && n.collect.recording >= 0; ++k, ++frame, t += 10'000'000) {
+      Isometry3d T = pose(0.2, Vector3d::UnitX(), Vector3d::Zero());
+      T.translation() = kTctTracker.inverse() * kCtFiducials[i].second - T.linear() * Vector3d(0, 0, -160);
+      session.nav_inject(sample("probe", T, t, frame));
+    }
+  }
+  ASSERT_TRUE(session.nav_collect_accept()) << n.message;
+  ASSERT_TRUE(n.T_ct_tracker.has_value());
+  EXPECT_LT((n.T_ct_tracker->matrix() - kTctTracker.matrix()).cwiseAbs().maxCoeff(), 1e-9);
 }
