@@ -2,7 +2,10 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <ctime>
 #include <filesystem>
+#include <sys/stat.h>
 
 #include "engine/error.h"
 #include "engine/file_io.h"
@@ -490,6 +493,7 @@ void Session::plan_save(const std::string& path) {
   try {
     std::vector<plan::Operation> applied(state_.plan.ops.begin(), state_.plan.ops.begin() + long(state_.plan.applied));
     write_file_atomic(path, plan::to_script(applied));
+    state_.plan.script_path = path;  // the saved plan the autosave is compared with
     state_.plan.message = "Saved " + std::to_string(applied.size()) + " operations to " + path;
   } catch (const std::exception& e) {
     state_.plan.message = std::string("Not saved: ") + e.what();
@@ -499,6 +503,7 @@ void Session::plan_save(const std::string& path) {
 void Session::replay_plan() {
   auto volume = state_.case_data.volume;
   if (!volume) return;
+  plan_autosave();  // every change replays: the history is on disk before the replay starts
   const size_t applied = state_.plan.applied;
   std::vector<plan::Operation> ops(state_.plan.ops.begin(), state_.plan.ops.begin() + long(applied));
   const std::string path = state_.case_data.path;
@@ -590,6 +595,153 @@ void Session::nudge_plane(float offset_mm, float tilt_a_deg, float tilt_b_deg, b
     for (int i = 0; i < 3; ++i) p.cut_normal[size_t(i)] = n[i];
   }
   p.preview_cut = true;
+}
+
+}  // namespace og::app
+
+// ---- Autosave of the plan history and the case line ---------------------------------------------
+
+namespace og::app {
+namespace {
+
+constexpr const char* kAutosaveHeader = "# OrthoGuide plan autosave 1\n";
+
+/// A file's modification time in ns since the epoch; nullopt when it does not exist.
+std::optional<std::int64_t> mtime_ns(const std::string& path) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0) return std::nullopt;
+  return std::int64_t(st.st_mtim.tv_sec) * 1000000000 + st.st_mtim.tv_nsec;
+}
+
+/// An autosave read back: the whole history, the applied count and the scripts' folder.
+struct Autosave {
+  std::vector<plan::Operation> ops;
+  size_t applied = 0;
+  std::string base_dir;
+};
+
+/// Parses an autosave file (throws IoError / plan::ScriptError on a damaged one).
+Autosave read_autosave(const std::string& path) {
+  const std::string text = read_whole_file(path);
+  if (text.rfind(kAutosaveHeader, 0) != 0) throw IoError(path, "not an OrthoGuide plan autosave");
+  Autosave a;
+  a.ops = plan::parse_script(text);
+  bool have_applied = false;
+  size_t pos = 0;
+  while (pos < text.size() && text[pos] == '#') {
+    const size_t end = std::min(text.find('\n', pos), text.size());
+    const std::string line = text.substr(pos, end - pos);
+    if (line.rfind("# applied ", 0) == 0) {
+      a.applied = size_t(std::strtoull(line.c_str() + 10, nullptr, 10));
+      have_applied = true;
+    } else if (line.rfind("# base ", 0) == 0) {
+      a.base_dir = line.substr(7);
+    }
+    pos = end + 1;
+  }
+  if (!have_applied || a.applied > a.ops.size()) throw IoError(path, "autosave has no valid applied count");
+  return a;
+}
+
+}  // namespace
+
+std::string default_autosave_dir(const char* xdg_state_home, const char* home) {
+  if (xdg_state_home && *xdg_state_home) return (std::filesystem::path(xdg_state_home) / "orthoguide" / "autosave").string();
+  if (home && *home) return (std::filesystem::path(home) / ".local" / "state" / "orthoguide" / "autosave").string();
+  return "";
+}
+
+std::string autosave_file(const std::string& folder, const std::string& case_path) {
+  namespace fs = std::filesystem;
+  const std::string abs = fs::absolute(case_path).lexically_normal().string();
+  std::uint64_t h = 1469598103934665603ull;  // FNV-1a 64: two cases of one file name stay apart
+  for (const char c : abs) h = (h ^ std::uint64_t(static_cast<unsigned char>(c))) * 1099511628211ull;
+  char hex[17];
+  std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(h));
+  fs::path leaf = fs::path(abs).filename();
+  if (leaf.empty()) leaf = fs::path(abs).parent_path().filename();  // a DICOM folder given with a trailing '/'
+  return (fs::path(folder) / leaf.string().append("-").append(hex).append(".ogplan-autosave")).string();
+}
+
+std::string case_summary_text(const CaseData& c, bool show_identifiers) {
+  std::string s = std::filesystem::path(c.path).filename().string();
+  if (show_identifiers && c.volume) {
+    const Volume& v = *c.volume;
+    if (!v.patient_name.empty()) s.append("\npatient ").append(v.patient_name);
+    if (!v.patient_id.empty()) s.append("\npatient ID ").append(v.patient_id);
+  }
+  return s;
+}
+
+void Session::plan_check_autosave() {
+  PlanState& p = state_.plan;
+  if (p.autosave_checked || !state_.case_data.volume) return;
+  p.autosave_checked = true;
+  p.autosave_path = state_.autosave_dir.empty() ? "" : autosave_file(state_.autosave_dir, state_.case_data.path);
+  if (p.autosave_path.empty()) return;
+  const auto autosaved = mtime_ns(p.autosave_path);
+  if (!autosaved) return;
+  const auto saved = mtime_ns(p.script_path);
+  if (saved && *saved >= *autosaved) return;  // the saved plan is newer: nothing unsaved
+  try {
+    const Autosave a = read_autosave(p.autosave_path);
+    if (a.ops.empty()) return;
+    p.recover_ops = a.ops.size();
+    const std::time_t t = std::time_t(*autosaved / 1000000000);
+    std::tm tm{};
+    localtime_r(&t, &tm);
+    char when[32];
+    std::strftime(when, sizeof when, "%Y-%m-%d %H:%M:%S", &tm);
+    p.recover_time = when;
+  } catch (const std::exception& e) {
+    p.autosave_error = std::string("Autosave not readable: ").append(e.what());
+  }
+}
+
+void Session::plan_autosave() {
+  plan_check_autosave();
+  PlanState& p = state_.plan;
+  // While the recovery is offered the old autosave is the only copy of that work: keep it.
+  if (p.autosave_path.empty() || p.recover_ops) return;
+  std::string text = kAutosaveHeader;
+  text.append("# applied ").append(std::to_string(p.applied)).append("\n");
+  if (!p.base_dir.empty()) text.append("# base ").append(p.base_dir).append("\n");
+  text += plan::to_script(p.ops);
+  try {
+    std::filesystem::create_directories(std::filesystem::path(p.autosave_path).parent_path());
+    write_file_atomic(p.autosave_path, text);
+    p.autosave_error.clear();
+  } catch (const std::exception& e) {
+    p.autosave_error = std::string("Autosave failed: ").append(e.what());
+  }
+}
+
+void Session::plan_recover() {
+  PlanState& p = state_.plan;
+  if (!p.recover_ops) return;
+  try {
+    Autosave a = read_autosave(p.autosave_path);
+    p.recover_ops.reset();
+    p.ops = std::move(a.ops);
+    p.applied = a.applied;
+    p.base_dir = a.base_dir;
+    p.nudge_op = size_t(-1);
+    p.message = std::string("Recovered ").append(std::to_string(p.ops.size())).append(" operations (")
+                    .append(std::to_string(p.applied)).append(" applied) from the autosave of ").append(p.recover_time);
+    replay_plan();
+  } catch (const std::exception& e) {
+    p.recover_ops.reset();
+    p.message = std::string("Not recovered: ").append(e.what());
+  }
+}
+
+void Session::plan_discard_autosave() {
+  PlanState& p = state_.plan;
+  if (!p.recover_ops) return;
+  p.recover_ops.reset();
+  std::error_code ec;
+  std::filesystem::remove(p.autosave_path, ec);
+  p.message = ec ? std::string("Autosave not removed: ").append(ec.message()) : "Discarded the unsaved plan";
 }
 
 }  // namespace og::app

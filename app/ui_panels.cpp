@@ -31,11 +31,13 @@ void Session::draw_side_panel(float x, float y, float w, float h) {
 void Session::draw_plan_panel() {
   const float s = state_.ui.scale, bh = 52 * s;
   const CaseData& c = state_.case_data;
+  plan_check_autosave();  // once per case, when it has loaded
   section("Case");
   if (c.path.empty()) {
     ImGui::TextWrapped("No case open. Start orthoguide with a CT: a DICOM folder, .inv3 or .nii.");
   } else {
-    ImGui::TextWrapped("%s", std::filesystem::path(c.path).filename().string().c_str());
+    // Patient identifiers only when the user turned them on (AppState::show_identifiers).
+    ImGui::TextWrapped("%s", case_summary_text(c, state_.show_identifiers).c_str());
     if (c.volume) {
       const Volume& v = *c.volume;
       ImGui::Text("%d x %d x %d voxels", v.dims[0], v.dims[1], v.dims[2]);
@@ -425,6 +427,13 @@ void Session::draw_history_section(bool can_edit) {
   if (!can_edit) ImGui::BeginDisabled();
   if (ImGui::Button("Load plan", ImVec2(w2, bh))) plan_load(p.script_path);
   if (!can_edit) ImGui::EndDisabled();
+  if (p.recover_ops) {  // an autosave newer than the saved plan: the work of a session that ended unsaved
+    const std::string label = std::string("Recover unsaved plan (").append(std::to_string(*p.recover_ops))
+                                  .append(" operations, ").append(p.recover_time).append(")");
+    if (ImGui::Button(label.c_str(), ImVec2(button_width(1), bh))) plan_recover();
+    if (ImGui::Button("Discard", ImVec2(w2, bh))) plan_discard_autosave();
+  }
+  if (!p.autosave_error.empty()) ImGui::TextWrapped("%s", p.autosave_error.c_str());
   if (!p.message.empty()) ImGui::TextWrapped("%s", p.message.c_str());
 }
 
