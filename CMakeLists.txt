@@ -12,6 +12,37 @@ endif()
 option(OG_WERROR "Treat warnings as errors (on in CI)" OFF)
 option(OG_BUILD_TESTS "Build the tests" ON)
 option(OG_BUILD_BENCH "Build the benchmarks" ON)
+# Fuzzing (issue 9, docs/bad-input.md): clang only. Instruments everything built here with
+# libFuzzer coverage + ASan + UBSan and adds one fuzz_<name> executable per parser (tests/fuzz/).
+option(OG_FUZZ "Build the libFuzzer targets (clang only)" OFF)
+if(OG_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "OG_FUZZ needs clang: configure with CC=clang CXX=clang++")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined
+    -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+# Sanitizers for the whole tree (our code, the tests, the statically built ImGui backends):
+# OG_SANITIZE=address,undefined (ASan+UBSan, every UB report fatal) or thread (TSan). Presets in
+# CMakePresets.json; commands and figures in docs/checks.md.
+set(OG_SANITIZE "" CACHE STRING "Sanitizers: empty, address,undefined, or thread")
+if(OG_SANITIZE)
+  if(OG_SANITIZE MATCHES "thread" AND OG_SANITIZE MATCHES "address")
+    message(FATAL_ERROR "OG_SANITIZE: thread cannot be combined with address")
+  endif()
+  add_compile_options(-fsanitize=${OG_SANITIZE} -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=${OG_SANITIZE})
+  if(OG_SANITIZE MATCHES "undefined")
+    add_compile_options(-fno-sanitize-recover=undefined)
+  endif()
+  if(OG_SANITIZE MATCHES "thread")
+    # GCC 12 warns that TSan does not model std::atomic_thread_fence; not an error of ours.
+    add_compile_options(-Wno-tsan)
+  endif()
+  message(STATUS "Sanitizers: ${OG_SANITIZE}")
+endif()
 
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)
@@ -59,4 +90,7 @@ if(OG_BUILD_TESTS)
 endif()
 if(OG_BUILD_BENCH)
   add_subdirectory(bench)
+endif()
+if(OG_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()

@@ -25,6 +25,7 @@
 #include "cli.h"
 #include "engine/error.h"
 #include "engine/file_io.h"
+#include "navigation/fiducials.h"
 #include "navigation/recording.h"
 #include "navigation/registration.h"
 #include "navigation/registration_body.h"
@@ -36,69 +37,8 @@ namespace {
 
 using og::cli::UsageError;
 
-/// A named point from a CSV file, with the line it came from.
-struct NamedPoint {
-  std::string name;
-  Eigen::Vector3d p_mm;
-};
-
-std::string trim(const std::string& s) {
-  const auto b = s.find_first_not_of(" \t\r");
-  if (b == std::string::npos) return "";
-  const auto e = s.find_last_not_of(" \t\r");
-  return s.substr(b, e - b + 1);
-}
-
-std::string lower(std::string s) {
-  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return s;
-}
-
-// "name,x,y,z" per line; blank lines and '#' comments skipped; an optional first line header
-// "name,x,y,z". Names must be unique and non-empty.
-std::vector<NamedPoint> read_points_csv(const std::string& path) {
-  const std::string text = og::read_whole_file(path);
-  std::vector<NamedPoint> pts;
-  std::istringstream in(text);
-  std::string line;
-  int line_no = 0;
-  bool content_seen = false;
-  while (std::getline(in, line)) {
-    ++line_no;
-    const std::string t = trim(line);
-    if (t.empty() || t[0] == '#') continue;
-    std::vector<std::string> f;
-    std::string cell;
-    std::istringstream cells(t);
-    while (std::getline(cells, cell, ',')) f.push_back(trim(cell));
-    if (!t.empty() && t.back() == ',') f.push_back("");
-    const std::string where = std::string("line ").append(std::to_string(line_no)).append(": ");
-    if (!content_seen && f.size() == 4 && lower(f[0]) == "name" && lower(f[1]) == "x" && lower(f[2]) == "y" && lower(f[3]) == "z") {
-      content_seen = true;
-      continue;
-    }
-    content_seen = true;
-    if (f.size() != 4)
-      throw og::IoError(path, std::string(where).append("needs 4 fields name,x,y,z, got ").append(std::to_string(f.size())));
-    if (f[0].empty()) throw og::IoError(path, std::string(where).append("empty name"));
-    NamedPoint np{f[0], Eigen::Vector3d::Zero()};
-    const char* axis[] = {"x", "y", "z"};
-    for (int k = 0; k < 3; ++k) {
-      const std::string& s = f[static_cast<std::size_t>(k + 1)];
-      char* end = nullptr;
-      errno = 0;
-      const double v = std::strtod(s.c_str(), &end);
-      if (s.empty() || end != s.c_str() + s.size() || errno == ERANGE || !std::isfinite(v))
-        throw og::IoError(path, std::string(where).append(axis[k]).append(" of '").append(np.name).append("' is not a number: '").append(s).append("'"));
-      np.p_mm[k] = v;
-    }
-    for (const auto& q : pts)
-      if (q.name == np.name) throw og::IoError(path, std::string(where).append("fiducial '").append(np.name).append("' appears twice"));
-    pts.push_back(std::move(np));
-  }
-  if (pts.empty()) throw og::IoError(path, "no points (expected lines name,x,y,z)");
-  return pts;
-}
+using og::nav::NamedPoint;
+using og::nav::read_points_csv;
 
 std::string join(const std::vector<std::string>& v) {
   std::string s;

@@ -6,11 +6,13 @@
 // sample. Latency = host time after evaluate - host time the simulator finished writing the BX
 // reply of that frame (its reply observer), both host_now_ns().
 #include <Eigen/Geometry>
+#include <unistd.h>
 
 #include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdint>
+#include <cstdio>
 #include <memory>
 #include <string>
 #include <thread>
@@ -35,6 +37,9 @@ struct GuideRunOptions {
   /// > 0: the simulator's camera runs at this rate (NdiSimulatorConfig::frame_rate_hz); the client
   /// still polls as fast as it can and pushes each new frame once (paced: no queueing).
   double camera_rate_hz = 0.0;
+  /// Soak: the resident set is read after this many maxilla frames (the warm-up) and at the last
+  /// one (0: only at the start and the end).
+  std::uint64_t warmup_frames = 0;
 };
 
 /// What one run measured.
@@ -50,7 +55,21 @@ struct GuideRunResult {
   std::vector<std::int64_t> latency_ns; ///< per evaluated frame, in frame order
   double wall_s = 0.0;                  ///< from the client's start to the last evaluation
   double max_discrepancy_mm = 0.0;      ///< largest point discrepancy seen (a sanity figure)
+  std::int64_t rss_start_kib = 0;       ///< resident set before anything was set up
+  std::int64_t rss_warm_kib = 0;        ///< after warmup_frames evaluations (0 when warmup_frames is 0)
+  std::int64_t rss_end_kib = 0;         ///< at the last evaluation, before the latency figures are gathered
 };
+
+/// This process's resident set in KiB (/proc/self/statm, second field); -1 if unreadable.
+inline std::int64_t rss_kib() {
+  std::FILE* f = std::fopen("/proc/self/statm", "r");
+  if (!f) return -1;
+  long long size_pages = 0, resident_pages = 0;
+  const int n = std::fscanf(f, "%lld %lld", &size_pages, &resident_pages);
+  std::fclose(f);
+  if (n != 2) return -1;
+  return static_cast<std::int64_t>(resident_pages) * (static_cast<std::int64_t>(sysconf(_SC_PAGESIZE)) / 1024);
+}
 
 /// The two simulated tools: a head marker that sways and a maxilla marker riding on it that glides
 /// 5 mm / 3 degrees over the first half of the run.
@@ -101,6 +120,7 @@ inline og::plan::NavigationPlan guide_plan() {
 /// Runs the pipeline for `options.frames` maxilla frames.
 inline GuideRunResult run_guide(const GuideRunOptions& options) {
   using namespace og::nav;
+  const std::int64_t rss_start = rss_kib();
   const NdiSimulatorConfig sim_cfg = guide_simulator(options.frames, options.camera_rate_hz);
   // Calibration from noise-free sim poses at frame 0 (registration = start of tracking here).
   const Eigen::Isometry3d T_ct_tracker =
@@ -138,6 +158,7 @@ inline GuideRunResult run_guide(const GuideRunOptions& options) {
   NdiClient client(opener, cc, "ndi-sim");
 
   GuideRunResult r;
+  r.rss_start_kib = rss_start;
   std::vector<std::int64_t> done_ns(slots, 0);
   const std::int64_t t0 = host_now_ns();
   std::int64_t t_end = t0;
@@ -179,9 +200,11 @@ inline GuideRunResult run_guide(const GuideRunOptions& options) {
       if (s.device_frame < slots) done_ns[s.device_frame] = after;
       r.last_frame = s.device_frame;
       t_end = after;
+      if (options.warmup_frames > 0 && r.evaluations == options.warmup_frames) r.rss_warm_kib = rss_kib();
     }
   });
   consumer.join();
+  r.rss_end_kib = rss_kib();
   client.stop();
   r.client = client.stats();
   r.wall_s = static_cast<double>(t_end - t0) * 1e-9;

@@ -8,6 +8,8 @@ set -euo pipefail
 packages=(
   # toolchain
   build-essential cmake ninja-build ccache pkg-config git ca-certificates
+  # fuzzing (tools/fuzz.sh, docs/bad-input.md): clang with libFuzzer and the sanitizer runtimes
+  clang libclang-rt-14-dev
   # engine
   zlib1g-dev libgdcm-dev libgdcm-tools libeigen3-dev libmeshoptimizer-dev libtinygltf-dev libstb-dev
   nlohmann-json3-dev libembree-dev

@@ -317,8 +317,8 @@ double chain_polylines(const std::vector<IntersectionSegment>& segs, std::vector
           }
       continue;
     }
-    std::sort(ids.begin() + long(b), ids.begin() + long(e), [&](uint32_t i, uint32_t j) {
-      return pts[i][axis] != pts[j][axis] ? pts[i][axis] < pts[j][axis] : i < j;
+    std::sort(ids.begin() + long(b), ids.begin() + long(e), [&, ax = axis](uint32_t i, uint32_t j) {  // clang < 16: no capture of a binding
+      return pts[i][ax] != pts[j][ax] ? pts[i][ax] < pts[j][ax] : i < j;
     });
     size_t run = b;
     for (size_t k = b + 1; k <= e; ++k)

@@ -390,7 +390,8 @@ Volume read_nifti(const std::string& path) {
   }
 
   // Data.
-  if (!std::isfinite(h.vox_offset) || h.vox_offset < 0 || h.vox_offset != std::floor(h.vox_offset))
+  // (beyond 2^53 the float cannot be a real offset, and the size_t cast would be UB: fuzz_nifti)
+  if (!std::isfinite(h.vox_offset) || h.vox_offset < 0 || h.vox_offset > 9007199254740992.0 || h.vox_offset != std::floor(h.vox_offset))
     throw IoError(path, "bad vox_offset " + num(h.vox_offset));
   const size_t offset = std::max(kMinVoxOffset, size_t(h.vox_offset));
   const size_t skipped = file.skip(offset - kHeaderSize);

@@ -23,6 +23,7 @@
 #include <map>
 
 #include "igtl_wire.h"
+#include "navigation/igtl_decode.h"
 
 namespace og::nav {
 namespace {
@@ -172,30 +173,6 @@ int connect_to(const IgtlClientConfig& c, const std::atomic<bool>& stop, std::st
   return fd;
 }
 
-Eigen::Matrix4d quaternion_pose(const float* p, const float* q) {
-  // OpenIGTLink order: (ox, oy, oz, w); normalised here (a rotation even if the sender rounds).
-  Eigen::Quaterniond quat(q[3], q[0], q[1], q[2]);
-  Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
-  if (quat.norm() > 0) T.topLeftCorner<3, 3>() = quat.normalized().toRotationMatrix();
-  T(0, 3) = p[0];
-  T(1, 3) = p[1];
-  T(2, 3) = p[2];
-  return T;
-}
-
-/// TRANSFORM / TDATA: R11 R21 R31 R12 R22 R32 R13 R23 R33 TX TY TZ (columns, then translation).
-Eigen::Matrix4d transform_pose(const float* m) {
-  Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
-  for (int c = 0; c < 3; ++c)
-    for (int r = 0; r < 3; ++r) T(r, c) = m[3 * c + r];
-  for (int r = 0; r < 3; ++r) T(r, 3) = m[9 + r];
-  return T;
-}
-
-void read_floats(const std::uint8_t* p, float* out, int n) {
-  for (int i = 0; i < n; ++i) out[i] = igtl_wire::get_f32(p + 4 * i);
-}
-
 }  // namespace
 
 IgtlClient::IgtlClient(IgtlClientConfig config) : impl_(std::make_unique<Impl>()), config_(std::move(config)) {}
@@ -257,65 +234,27 @@ void IgtlClient::start() {
         body.resize(static_cast<std::size_t>(h.body_size));
         rr = read_exact(im.fd, body.data(), h.body_size, im.stop);
         if (rr != ReadResult::Ok) break;
-        if (crc64(body.data(), h.body_size, 0) != h.crc) {
-          im.count([&] { ++im.stats.crc_errors; });
-          im.set_error(std::string("igtl: bad CRC in a ").append(h.type).append(" message from ").append(h.device));
+        const IgtlDecoded msg = decode_igtl_message(hb, body);
+        const std::string& type = msg.type;
+        if (msg.outcome == IgtlOutcome::Ignored) {
+          im.count([&] {
+            if (msg.version2) ++im.igtl.version2;
+            ++im.igtl.ignored;
+          });
           continue;
         }
-        // Content: v1 = the body; v2 = after the extended header, before the metadata.
-        const std::uint8_t* content = body.data();
-        std::uint64_t size = h.body_size;
-        if (h.version == 2) {
-          const auto ext = igtl_wire::parse_extended(body.data(), h.body_size);
-          if (!ext) {
-            im.count([&] { ++im.stats.other_errors; });
-            im.set_error(std::string("igtl: malformed extended header in a ").append(h.type).append(" message"));
-            continue;
-          }
-          content += ext->header_size;
-          size = ext->content_size;
-          im.count([&] { ++im.igtl.version2; });
+        if (msg.outcome != IgtlOutcome::Poses) {
+          im.count([&] {
+            if (msg.outcome == IgtlOutcome::BadCrc) ++im.stats.crc_errors;
+            else ++im.stats.other_errors;
+            if (msg.version2) ++im.igtl.version2;
+          });
+          im.set_error(msg.error);
+          continue;
         }
-        const std::string type = h.type;
-        std::vector<std::pair<std::string, Eigen::Matrix4d>> poses;
-        bool malformed = false;
+        if (msg.version2) im.count([&] { ++im.igtl.version2; });
+        auto poses = msg.poses;
         std::uint64_t ignored = 0;
-        if (type == "TRANSFORM") {
-          if (size < 48) malformed = true;
-          else {
-            float m[12];
-            read_floats(content, m, 12);
-            poses.emplace_back(h.device, transform_pose(m));
-          }
-        } else if (type == "POSITION") {
-          if (size != 12 && size != 24 && size != 28) malformed = true;
-          else {
-            float v[7] = {0, 0, 0, 0, 0, 0, 1};
-            read_floats(content, v, static_cast<int>(size / 4));
-            if (size == 24) v[6] = std::sqrt(std::max(0.0f, 1.0f - v[3] * v[3] - v[4] * v[4] - v[5] * v[5]));
-            poses.emplace_back(h.device, quaternion_pose(v, v + 3));
-          }
-        } else if (type == "QTDATA" || type == "TDATA") {
-          const std::uint64_t elem = type == "QTDATA" ? 50 : 70;
-          if (size % elem != 0) malformed = true;
-          else {
-            for (std::uint64_t off = 0; off < size; off += elem) {
-              const std::uint8_t* e = content + off;
-              std::string name(reinterpret_cast<const char*>(e), strnlen(reinterpret_cast<const char*>(e), 20));
-              float v[12];
-              read_floats(e + 22, v, type == "QTDATA" ? 7 : 12);
-              poses.emplace_back(std::move(name), type == "QTDATA" ? quaternion_pose(v, v + 3) : transform_pose(v));
-            }
-          }
-        } else {
-          im.count([&] { ++im.igtl.ignored; });
-          continue;
-        }
-        if (malformed) {
-          im.count([&] { ++im.stats.other_errors; });
-          im.set_error(std::string("igtl: malformed ").append(type).append(" body of ").append(std::to_string(size)).append(" bytes"));
-          continue;
-        }
         std::uint64_t pushed = 0, dropped = 0;
         for (auto& [name, T] : poses) {
           if (!accepted(name)) {

@@ -134,7 +134,7 @@ RegistrationBody read_registration_body(const std::string& path) {
   json j;
   try {
     j = json::parse(text);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // also out_of_range.406: a number beyond double
     throw og::IoError(path, std::string("not JSON: ").append(e.what()));
   }
   if (!j.is_object()) throw og::IoError(path, "not a JSON object");

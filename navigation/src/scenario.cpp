@@ -199,7 +199,7 @@ Scenario parse_scenario(std::string_view text, const std::string& source_name) {
   json j;
   try {
     j = json::parse(text);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // also out_of_range.406: a number beyond double
     throw og::ArgumentError(std::string(source_name).append(": not JSON (").append(e.what()).append(")"));
   }
   if (!j.is_object()) r.fail("(top level)", "expected an object");

@@ -139,7 +139,7 @@ CameraModel read_camera_json(const std::string& path) {
   nlohmann::json j;
   try {
     j = nlohmann::json::parse(text);
-  } catch (const nlohmann::json::parse_error& e) {
+  } catch (const nlohmann::json::exception& e) {  // also out_of_range.406: a number beyond double
     throw IoError(path, std::string("malformed JSON (").append(e.what()).append(")"));
   }
   if (!j.is_object()) throw IoError(path, "the camera JSON must be an object");

@@ -285,7 +285,7 @@ LandmarkSet parse_landmarks_markups_json(std::string_view text, const std::strin
   json root;
   try {
     root = json::parse(text.begin(), text.end());
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // parse errors, and numbers beyond double's range (out_of_range.406)
     // e.what() reads "[json.exception.parse_error.101] parse error at line 3, column 1: ..."
     std::string msg = e.what();
     if (const size_t at = msg.find("] "); msg.rfind("[json.exception", 0) == 0 && at != std::string::npos)
