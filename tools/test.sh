@@ -18,3 +18,8 @@ cmake --preset tsan >/dev/null
 cmake --build build-tsan -j "$jobs" --target og_navigation_tests
 TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 suppressions=$PWD/tools/sanitizers/tsan.supp" \
   build-tsan/tests/og_navigation_tests --gtest_filter="$tsan_filter"
+
+# Fuzzing, a short run in CI: every libFuzzer target (tests/fuzz, clang + ASan + UBSan, build-fuzz/)
+# for 10 s from its seed corpus; any crash, leak, UB or timeout fails the run. Longer runs and the
+# figures: docs/bad-input.md.
+tools/fuzz.sh -t 10 -b build-fuzz
