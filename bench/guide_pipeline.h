@@ -40,6 +40,11 @@ struct GuideRunOptions {
   /// Soak: the resident set is read after this many maxilla frames (the warm-up) and at the last
   /// one (0: only at the start and the end).
   std::uint64_t warmup_frames = 0;
+  /// Compressed time: how long the client waits for ring space before polling anyway (and
+  /// dropping). Unit tests on a loaded machine raise it: they check delivery, not timing.
+  int full_ring_wait_ms = 50;
+  /// The chain's staleness limit (a sample older than this gives an invalid reading).
+  std::int64_t max_age_ns = 100'000'000;
 };
 
 /// What one run measured.
@@ -127,7 +132,9 @@ inline GuideRunResult run_guide(const GuideRunOptions& options) {
       Eigen::Translation3d(10, -150, 1300) * Eigen::AngleAxisd(0.3, Eigen::Vector3d(0, 0, 1)) * Eigen::Isometry3d::Identity();
   const Eigen::Isometry3d head0 = sim_pose(sim_cfg.tools[0], 0), max0 = sim_pose(sim_cfg.tools[1], 0);
   const ChainCalibration calibration = calibrate_chain(T_ct_tracker, max0, head0, head0, max0);
-  const TransformChain chain(calibration, guide_plan(), "maxilla");
+  ChainOptions chain_options;
+  chain_options.max_age_ns = options.max_age_ns;
+  const TransformChain chain(calibration, guide_plan(), "maxilla", chain_options);
 
   auto sim = options.pty ? NdiSimulator::open_pty(sim_cfg) : NdiSimulator::listen_tcp(sim_cfg);
   const std::size_t slots = static_cast<std::size_t>(options.frames) + 1;
@@ -145,7 +152,7 @@ inline GuideRunResult run_guide(const GuideRunOptions& options) {
   // Compressed time (camera_rate_hz == 0): the simulator answers ~50x faster than a 400 Hz camera,
   // so the client waits for ring space as a real camera, never ahead of a consumer that keeps
   // up with 20 kHz, would not need to. At a real camera rate the client never waits.
-  cc.full_ring_wait_ms = options.camera_rate_hz > 0 ? 0 : 50;
+  cc.full_ring_wait_ms = options.camera_rate_hz > 0 ? 0 : options.full_ring_wait_ms;
   cc.break_reply_timeout_ms = 20;
   NdiClient::Opener opener;
   if (options.pty) {

@@ -85,4 +85,21 @@ if(OG_NAV_TEST_SOURCES AND TARGET og_navigation)
     OG_IGTL_TRACKER_SERVER="$<TARGET_FILE:og_igtl_TrackerServer>"
     OG_IGTL_TDATA_SERVER="$<TARGET_FILE:og_igtl_TrackingDataServer>"
     OG_IGTL_QTDATA_SERVER="$<TARGET_FILE:og_igtl_QuaternionTrackingDataServer>")
+  # The same tests against og_navigation_tsan (OG_NAV_TSAN; tools/test.sh runs the threaded ones).
+  # Not registered with ctest: they are run once, by name, under TSAN_OPTIONS.
+  if(TARGET og_navigation_tsan)
+    add_executable(og_navigation_tsan_tests ${OG_NAV_TEST_SOURCES})
+    target_compile_options(og_navigation_tsan_tests PRIVATE -fsanitize=thread -fno-omit-frame-pointer -g -Wno-tsan)
+    target_link_libraries(og_navigation_tsan_tests PRIVATE og_navigation_tsan og_engine og_warnings GTest::gtest_main
+      nlohmann_json::nlohmann_json ${OpenIGTLink_LIBRARIES})
+    target_include_directories(og_navigation_tsan_tests SYSTEM PRIVATE ${OpenIGTLink_INCLUDE_DIRS})
+    target_compile_definitions(og_navigation_tsan_tests PRIVATE OG_TEST_DATA_DIR="${OG_TEST_DATA_DIR}"
+      OG_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+      OG_IGTL_TRACKER_SERVER="$<TARGET_FILE:og_igtl_TrackerServer>"
+      OG_IGTL_TDATA_SERVER="$<TARGET_FILE:og_igtl_TrackingDataServer>"
+      OG_IGTL_QTDATA_SERVER="$<TARGET_FILE:og_igtl_QuaternionTrackingDataServer>")
+    foreach(og_igtl_name TrackerServer TrackingDataServer QuaternionTrackingDataServer)
+      add_dependencies(og_navigation_tsan_tests og_igtl_${og_igtl_name})
+    endforeach()
+  endif()
 endif()

@@ -388,7 +388,7 @@ void NdiClient::load_passive_tool(ByteStream& s, const std::string& tool, const 
   handle_names_.push_back(tool);
 }
 
-void NdiClient::track_once(ByteStream& s) {
+bool NdiClient::track_once(ByteStream& s) {
   const std::uint16_t options = ndi::bx_option::transforms | ndi::bx_option::not_normally_reported;
   const std::string cmd = ndi::format_command_line("BX 0801");
   s.write_all(std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(cmd.data()), cmd.size()), config_.reply_timeout_ms);
@@ -396,6 +396,7 @@ void NdiClient::track_once(ByteStream& s) {
   const std::int64_t host_ns = host_now_ns();
   const ndi::BxReply reply = ndi::parse_bx_reply(bytes, options);
   frames_.fetch_add(1);
+  bool fresh = false;
   for (const ndi::BxToolRecord& rec : reply.tools) {
     TrackerSample sample;
     std::string name = std::string("port_").append(std::to_string(rec.handle));
@@ -430,8 +431,10 @@ void NdiClient::track_once(ByteStream& s) {
         sample.status = ToolStatus::PartiallyOutOfVolume;
       }
     }
+    fresh = true;
     if (ring_.try_push(sample)) samples_.fetch_add(1);
   }
+  return fresh;
 }
 
 void NdiClient::run() {
@@ -473,9 +476,15 @@ void NdiClient::run() {
         std::this_thread::sleep_for(std::chrono::microseconds(100));
     }
     try {
-      track_once(*stream);
+      const bool fresh = track_once(*stream);
       consecutive = 0;
-      if (config_.poll_interval_ms > 0) pause(config_.poll_interval_ms);
+      if (config_.poll_interval_ms > 0) {
+        pause(config_.poll_interval_ms);
+      } else if (!fresh) {
+        // The camera had no new frame: wait a quarter of its frame period before asking again
+        // rather than polling flat out (a 400 Hz Vega answered ~18 000 BX/s without this).
+        std::this_thread::sleep_for(std::chrono::duration<double>(0.25 / config_.nominal_frame_rate_hz));
+      }
     } catch (const ndi::ReplyError& e) {
       (e.problem() == ndi::ReplyProblem::bad_crc ? crc_errors_ : other_errors_).fetch_add(1);
       note_error(e.what());

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <string>
 
+#include "ui_test_support.h"
 #include "../engine/test_support.h"
 #include "engine/paths.h"
 #include "gui.h"
@@ -17,10 +18,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-void settle(og::app::HeadlessUi& ui, og::app::Session& session) {
-  for (int i = 0; i < 20000 && session.busy(); ++i) ui.frame(session, 640, 400);
-  ui.frame(session, 640, 400);
-}
+void settle(og::app::HeadlessUi& ui, og::app::Session& session) { og::test::settle(ui, session, 640, 400); }
 
 og::plan::OpLandmark landmark(const std::string& name, double z) { return {name, Eigen::Vector3d(120, -190, z)}; }
 

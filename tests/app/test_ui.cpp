@@ -8,6 +8,7 @@
 #include <fstream>
 #include <thread>
 
+#include "ui_test_support.h"
 #include "engine/image.h"
 #include "engine/mesh_io.h"
 #include "engine/paths.h"
@@ -196,10 +197,7 @@ TEST(UiPlanTools, ThreePointsGiveTheCentroidASuperiorNormalAndARadius) {
 
 namespace {
 
-void settle(og::app::HeadlessUi& ui, og::app::Session& session) {
-  for (int i = 0; i < 20000 && session.busy(); ++i) ui.frame(session, 1280, 800);
-  ui.frame(session, 1280, 800);
-}
+void settle(og::app::HeadlessUi& ui, og::app::Session& session) { og::test::settle(ui, session, 1280, 800); }
 
 template <class T>
 const T* last_op(const og::app::PlanState& p) {

@@ -446,6 +446,10 @@ TEST(NdiDevice, PartialReplyIsCountedAndTrackingResumes) {
 TEST(NdiGuide, TwentyThousandFramesEndToEndDeliveredOnceInOrder) {
   og::bench::GuideRunOptions o;
   o.frames = 20'000;
+  // Delivery, not timing, is checked here: on a loaded CI machine the consumer may be descheduled
+  // for longer than the benchmark's 50 ms ring wait or the guide's 100 ms staleness limit.
+  o.full_ring_wait_ms = 5'000;
+  o.max_age_ns = 60'000'000'000;
   const og::bench::GuideRunResult r = og::bench::run_guide(o);
   EXPECT_EQ(r.client.dropped, 0u);
   EXPECT_EQ(r.evaluations, 20'000u);

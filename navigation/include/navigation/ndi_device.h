@@ -110,7 +110,8 @@ struct NdiClientConfig {
   int max_consecutive_errors = 3;
   /// Pause between reconnection attempts, ms.
   int retry_delay_ms = 50;
-  /// Pause between BX polls, ms (0: poll as fast as the device answers).
+  /// Pause between BX polls, ms (0: poll as fast as the device answers new frames; after a reply
+  /// that repeats the last frame, wait a quarter of the nominal frame period).
   int poll_interval_ms = 0;
   /// Passive tools: {tool name, .rom path}, loaded at every initialisation (PHRQ, PVWR, PINIT,
   /// PENA D) before the wired handles; the handle's samples carry the tool name.
@@ -165,7 +166,7 @@ class NdiClient final : public TrackerSource {
   void run();
   void initialise(ByteStream& s);
   void load_passive_tool(ByteStream& s, const std::string& tool, const std::string& rom_path);
-  void track_once(ByteStream& s);
+  bool track_once(ByteStream& s);  // true when the reply held a frame not seen before
   std::string raw_command(ByteStream& s, const std::string& line);
   std::string command(ByteStream& s, const std::string& line);
   void note_error(const std::string& what);
