@@ -44,6 +44,18 @@ void Session::draw_plan_panel() {
       ImGui::Text("%.3f x %.3f x %.3f mm", v.spacing_mm.x(), v.spacing_mm.y(), v.spacing_mm.z());
       if (!v.modality.empty()) ImGui::Text("Modality %s", v.modality.c_str());
     }
+    ImGui::Checkbox("show patient identifiers", &state_.show_identifiers);
+  }
+  {
+    // At the top, not under the history: the offer must be seen before any new work starts.
+    PlanState& p = state_.plan;
+    if (p.recover_ops) {  // an autosave newer than the saved plan: the work of a session that ended unsaved
+      const float w2 = button_width(2);
+      const std::string label = std::string("Recover unsaved plan (").append(std::to_string(*p.recover_ops))
+                                    .append(" operations, ").append(p.recover_time).append(")");
+      if (ImGui::Button(label.c_str(), ImVec2(button_width(1), bh))) plan_recover();
+      if (ImGui::Button("Discard", ImVec2(w2, bh))) plan_discard_autosave();
+    }
   }
 
   section("Bone surface");
@@ -427,12 +439,6 @@ void Session::draw_history_section(bool can_edit) {
   if (!can_edit) ImGui::BeginDisabled();
   if (ImGui::Button("Load plan", ImVec2(w2, bh))) plan_load(p.script_path);
   if (!can_edit) ImGui::EndDisabled();
-  if (p.recover_ops) {  // an autosave newer than the saved plan: the work of a session that ended unsaved
-    const std::string label = std::string("Recover unsaved plan (").append(std::to_string(*p.recover_ops))
-                                  .append(" operations, ").append(p.recover_time).append(")");
-    if (ImGui::Button(label.c_str(), ImVec2(button_width(1), bh))) plan_recover();
-    if (ImGui::Button("Discard", ImVec2(w2, bh))) plan_discard_autosave();
-  }
   if (!p.autosave_error.empty()) ImGui::TextWrapped("%s", p.autosave_error.c_str());
   if (!p.message.empty()) ImGui::TextWrapped("%s", p.message.c_str());
 }
