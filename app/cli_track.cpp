@@ -156,6 +156,14 @@ struct FrameDedupe {
 
 const char* kConnectWait = "no sample arrived";
 
+/// "orthoguide CMD: SOURCE: no sample arrived within S s (last error)" on stderr; returns exit code 1.
+int report_no_sample(og::nav::TrackerSource& src, const char* cmd, double waited_s) {
+  const std::string err = src.last_error();
+  std::cerr << "orthoguide " << cmd << ": " << src.description() << ": " << kConnectWait << " within " << waited_s << " s"
+            << (err.empty() ? "" : " (" + err + ")") << "\n";
+  return 1;
+}
+
 }  // namespace
 
 // ---- tracker-sim ----------------------------------------------------------------------------------
@@ -261,21 +269,13 @@ int cmd_track(int argc, char** argv) {
     if (src->state() == og::nav::SourceState::Finished && src->samples().size_approx() == 0) break;
     if (!got_sample && !reporter.connected && t >= connect_limit_s) {
       src->stop();
-      const std::string err = src->last_error();
-      std::cerr << "orthoguide track: " << src->description() << ": " << kConnectWait << " within " << connect_limit_s
-                << " s" << (err.empty() ? "" : " (" + err + ")") << "\n";
-      return 1;
+      return report_no_sample(*src, "track", connect_limit_s);
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(1));
   }
   src->stop();
   if (rec) rec->close();
-  if (!got_sample) {
-    const std::string err = src->last_error();
-    std::cerr << "orthoguide track: " << src->description() << ": " << kConnectWait << " within " << since_s(t0) << " s"
-              << (err.empty() ? "" : " (" + err + ")") << "\n";
-    return 1;
-  }
+  if (!got_sample) return report_no_sample(*src, "track", since_s(t0));
   return 0;
 }
 
@@ -474,20 +474,12 @@ int cmd_guide(int argc, char** argv) {
     if (src->state() == og::nav::SourceState::Finished && src->samples().size_approx() == 0) break;
     if (!got_sample && !reporter.connected && t >= connect_limit_s) {
       src->stop();
-      const std::string err = src->last_error();
-      std::cerr << "orthoguide guide: " << src->description() << ": " << kConnectWait << " within " << connect_limit_s
-                << " s" << (err.empty() ? "" : " (" + err + ")") << "\n";
-      return 1;
+      return report_no_sample(*src, "guide", connect_limit_s);
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(1));
   }
   src->stop();
-  if (!got_sample) {
-    const std::string err = src->last_error();
-    std::cerr << "orthoguide guide: " << src->description() << ": " << kConnectWait << " within " << since_s(t0) << " s"
-              << (err.empty() ? "" : " (" + err + ")") << "\n";
-    return 1;
-  }
+  if (!got_sample) return report_no_sample(*src, "guide", since_s(t0));
   return 0;
 }
 

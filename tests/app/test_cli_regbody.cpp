@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "../navigation/nav_test_support.h"
 #include "cli_test_support.h"
 #include "navigation/recording.h"
 
@@ -22,23 +23,8 @@ using og::nav::TrackerSample;
 
 std::string tmp(const std::string& name) { return og::test::cli_tmp("og_cli_regbody", name); }
 
-Eigen::Isometry3d pose(double angle, const Eigen::Vector3d& axis, const Eigen::Vector3d& t) {
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear() = Eigen::AngleAxisd(angle, axis.normalized()).toRotationMatrix();
-  T.translation() = t;
-  return T;
-}
-
-TrackerSample sample(const char* tool, const Eigen::Isometry3d& T, std::uint64_t frame, ToolStatus st = ToolStatus::Ok) {
-  TrackerSample s;
-  s.set_tool_name(tool);
-  s.set_T_tracker_tool(T.matrix());
-  s.device_frame = frame;
-  s.device_time_s = 0.02 * double(frame);
-  s.host_time_ns = 20'000'000LL * static_cast<std::int64_t>(frame);
-  s.status = st;
-  return s;
-}
+using og::test::pose;
+using og::test::sample;
 
 const Eigen::Vector3d kTip(-1.25, 0.75, 158.5);               // probe tip, probe frame (truth)
 const Eigen::Vector3d kPivot(35.0, -20.0, -1450.0);           // divot, tracker frame

@@ -22,37 +22,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-/// Runs `attempt` in a forked child and returns what it returned ("child failed" when it crashed).
-std::string in_child(const std::function<std::string()>& attempt) {
-  int fds[2];
-  if (::pipe(fds) != 0) return "pipe failed";
-  const pid_t child = ::fork();
-  if (child < 0) return "fork failed";
-  if (child == 0) {
-    ::close(fds[0]);
-    std::string r;
-    try {
-      r = attempt();
-    } catch (const std::exception& e) {
-      r = std::string("threw: ").append(e.what());
-    }
-    for (size_t off = 0; off < r.size();) {
-      const ssize_t n = ::write(fds[1], r.data() + off, r.size() - off);
-      if (n <= 0) break;
-      off += size_t(n);
-    }
-    ::_exit(0);
-  }
-  ::close(fds[1]);
-  std::string r;
-  char buf[512];
-  for (ssize_t n; (n = ::read(fds[0], buf, sizeof buf)) > 0;) r.append(buf, size_t(n));
-  ::close(fds[0]);
-  int status = 0;
-  if (::waitpid(child, &status, 0) != child || !WIFEXITED(status) || WEXITSTATUS(status) != 0) return "child failed";
-  return r;
-}
-
 /// The IoError message of saving `bytes` to `path` ("no error" when it succeeded).
 std::string save_error(const std::string& path, const std::string& bytes) {
   try {
@@ -85,7 +54,7 @@ TEST(FileIoFaults, AFullDiskSaysDiskFullKeepsTheOldFileAndLeavesNoTemporaryFile)
   const fs::path mnt = dir.path() / "small";
   fs::create_directories(mnt);
   // A private 64 KiB tmpfs in a child's own mount namespace (nothing outlives the child).
-  const std::string r = in_child([&]() -> std::string {
+  const std::string r = og::test::run_in_child([&]() -> std::string {
     if (::unshare(CLONE_NEWNS) != 0) return std::string("SKIP: unshare: ").append(std::strerror(errno));
     if (::mount(nullptr, "/", nullptr, MS_REC | MS_PRIVATE, nullptr) != 0)
       return std::string("SKIP: mount --make-rprivate: ").append(std::strerror(errno));
@@ -107,7 +76,7 @@ TEST(FileIoFaults, AFileSizeLimitSaysFileTooLargeAndKeepsTheOldFile) {
   og::test::TempFolder dir;
   const std::string target = dir.file("plan.ogplan");
   og::test::write_bytes(target, "old plan\n");
-  const std::string msg = in_child([&] {
+  const std::string msg = og::test::run_in_child([&] {
     ::signal(SIGXFSZ, SIG_IGN);  // else the kernel kills the process at the limit
     const rlimit lim{4096, 4096};
     ::setrlimit(RLIMIT_FSIZE, &lim);

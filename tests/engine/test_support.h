@@ -168,10 +168,10 @@ inline std::string argument_error_of(const std::function<void()>& f) {
   return "";
 }
 
-/// Runs `attempt` in a child process that has dropped root to nobody (uid/gid 65534) and returns
-/// what it returned; "SKIP: ..." when the child cannot drop root, "child failed" when it did not
-/// exit cleanly. For tests of permission errors, which root would not see.
-inline std::string run_as_nobody(const std::function<std::string()>& attempt) {
+/// Runs `attempt` in a forked child process and returns what it returned ("threw: ..." when it
+/// threw, "child failed" when the child did not exit cleanly). For tests of process-wide state:
+/// resource limits, mount namespaces, dropped privileges.
+inline std::string run_in_child(const std::function<std::string()>& attempt) {
   int fds[2];
   if (::pipe(fds) != 0) return "pipe failed";
   const pid_t child = ::fork();
@@ -179,10 +179,11 @@ inline std::string run_as_nobody(const std::function<std::string()>& attempt) {
   if (child == 0) {
     ::close(fds[0]);
     std::string result;
-    if (::setgroups(0, nullptr) != 0 || ::setgid(65534) != 0 || ::setuid(65534) != 0 || ::geteuid() == 0)
-      result = std::string("SKIP: cannot drop to uid 65534 (").append(std::strerror(errno)).append(")");
-    else
+    try {
       result = attempt();
+    } catch (const std::exception& e) {
+      result = std::string("threw: ").append(e.what());
+    }
     const char* p = result.data();
     size_t left = result.size();
     while (left > 0) {
@@ -201,6 +202,17 @@ inline std::string run_as_nobody(const std::function<std::string()>& attempt) {
   int status = 0;
   if (::waitpid(child, &status, 0) != child || !WIFEXITED(status) || WEXITSTATUS(status) != 0) return "child failed";
   return result;
+}
+
+/// Runs `attempt` in a child process that has dropped root to nobody (uid/gid 65534) and returns
+/// what it returned; "SKIP: ..." when the child cannot drop root, "child failed" when it did not
+/// exit cleanly. For tests of permission errors, which root would not see.
+inline std::string run_as_nobody(const std::function<std::string()>& attempt) {
+  return run_in_child([&attempt] {
+    if (::setgroups(0, nullptr) != 0 || ::setgid(65534) != 0 || ::setuid(65534) != 0 || ::geteuid() == 0)
+      return std::string("SKIP: cannot drop to uid 65534 (").append(std::strerror(errno)).append(")");
+    return attempt();
+  });
 }
 
 }  // namespace og::test

@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "nav_test_support.h"
 #include "../engine/test_support.h"
 #include "engine/error.h"
 #include "navigation/registration_body.h"
@@ -23,21 +24,8 @@ using og::nav::RegistrationBody;
 using og::nav::ToolStatus;
 using og::nav::TrackerSample;
 
-Eigen::Isometry3d pose(double angle, const Eigen::Vector3d& axis, const Eigen::Vector3d& t) {
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear() = Eigen::AngleAxisd(angle, axis.normalized()).toRotationMatrix();
-  T.translation() = t;
-  return T;
-}
-
-TrackerSample sample(const char* tool, const Eigen::Isometry3d& T, std::uint64_t frame, ToolStatus st = ToolStatus::Ok) {
-  TrackerSample s;
-  s.set_tool_name(tool);
-  s.set_T_tracker_tool(T.matrix());
-  s.device_frame = frame;
-  s.status = st;
-  return s;
-}
+using og::test::pose;
+using og::test::sample;
 
 const Eigen::Vector3d kTip(1.5, -2.0, 160.0);       // probe tip, probe frame
 const Eigen::Vector3d kFid(12.0, -30.0, 45.0);      // the fiducial, marker frame (truth)
