@@ -156,6 +156,17 @@ struct FrameDedupe {
 
 const char* kConnectWait = "no sample arrived";
 
+/// After one pass of a track / guide loop: go on, stop (time up or a replay drained), or give up
+/// because nothing has connected within connect_limit_s.
+enum class LoopStep { Continue, Stop, NothingConnected };
+LoopStep loop_step(og::nav::TrackerSource& src, const RunLimits& limits, double t_s, bool got_sample, bool connected,
+                   double connect_limit_s) {
+  if (limits.seconds && t_s >= *limits.seconds) return LoopStep::Stop;
+  if (src.state() == og::nav::SourceState::Finished && src.samples().size_approx() == 0) return LoopStep::Stop;
+  if (!got_sample && !connected && t_s >= connect_limit_s) return LoopStep::NothingConnected;
+  return LoopStep::Continue;
+}
+
 /// "orthoguide CMD: SOURCE: no sample arrived within S s (last error)" on stderr; returns exit code 1.
 int report_no_sample(og::nav::TrackerSource& src, const char* cmd, double waited_s) {
   const std::string err = src.last_error();
@@ -264,10 +275,9 @@ int cmd_track(int argc, char** argv) {
     std::cout.flush();
     reporter.poll(*src, "track");
     if (done) break;
-    const double t = since_s(t0);
-    if (limits.seconds && t >= *limits.seconds) break;
-    if (src->state() == og::nav::SourceState::Finished && src->samples().size_approx() == 0) break;
-    if (!got_sample && !reporter.connected && t >= connect_limit_s) {
+    const LoopStep step = loop_step(*src, limits, since_s(t0), got_sample, reporter.connected, connect_limit_s);
+    if (step == LoopStep::Stop) break;
+    if (step == LoopStep::NothingConnected) {
       src->stop();
       return report_no_sample(*src, "track", connect_limit_s);
     }
@@ -469,10 +479,9 @@ int cmd_guide(int argc, char** argv) {
     // The timer: no line for stale_ms (no new maxilla sample) -> evaluate now (a stale pose is invalid).
     if ((got_sample || reporter.connected) && og::nav::host_now_ns() - last_line_ns >= stale_ns) emit();
     if (done) break;
-    const double t = since_s(t0);
-    if (limits.seconds && t >= *limits.seconds) break;
-    if (src->state() == og::nav::SourceState::Finished && src->samples().size_approx() == 0) break;
-    if (!got_sample && !reporter.connected && t >= connect_limit_s) {
+    const LoopStep step = loop_step(*src, limits, since_s(t0), got_sample, reporter.connected, connect_limit_s);
+    if (step == LoopStep::Stop) break;
+    if (step == LoopStep::NothingConnected) {
       src->stop();
       return report_no_sample(*src, "guide", connect_limit_s);
     }
