@@ -174,7 +174,7 @@ void silence_gdcm() {
 // process) on files cut short inside their data set. So before GDCM sees a Part 10 file, we walk
 // its element structure (tags and lengths only) and refuse it when it ends inside an element.
 
-enum class Structure { kNotPart10, kComplete, kDirectory, kTruncated, kCorrupt };
+enum class Structure { kNotDicom, kComplete, kDirectory, kTruncated, kCorrupt };
 
 class StructureWalk {
  public:
@@ -187,7 +187,7 @@ class StructureWalk {
   /// Returns the verdict; `problem` says where a truncated or corrupt file goes wrong.
   Structure run(std::string& problem) {
     unsigned char pre[132];
-    if (size_ < 132 || !read(pre, 132) || std::memcmp(pre + 128, "DICM", 4) != 0) return Structure::kNotPart10;
+    if (size_ < 132 || !read(pre, 132) || std::memcmp(pre + 128, "DICM", 4) != 0) return bare(problem);
     // File meta information: explicit VR little endian, group 0002.
     std::string ts, sop_class;
     while (true) {
@@ -228,12 +228,39 @@ class StructureWalk {
     if (ts == "1.2.840.10008.1.2.1.99") return Structure::kComplete;        // deflated: zlib checks it
     const bool implicit = ts == "1.2.840.10008.1.2";
     const bool big = ts == "1.2.840.10008.1.2.2";
+    rle_ = ts == "1.2.840.10008.1.2.5";
     return verdict(problem, dataset(implicit, big, 0, size_, false), problem_);
   }
 
  private:
   enum class Step { kOk, kTruncated, kCorrupt, kUnknown };
   static constexpr uint32_t kUndefined = 0xffffffffu;
+
+  /// A file with no preamble and "DICM": at most a bare data set (old ACR-NEMA style files, some
+  /// writers). GDCM guesses its encoding and, on a truncated one, trips assertions that abort the
+  /// process (any cut of pydicom's ExplVR_LitEndNoMeta.dcm does), so such a file reaches GDCM only
+  /// when its whole structure walks cleanly here, in the encoding its first element shows.
+  Structure bare(std::string& problem) {
+    f_.clear();
+    seek(0);
+    unsigned char h[8];
+    if (size_ < 8 || !read(h, 8)) return Structure::kNotDicom;
+    const auto first_group = [](unsigned g) { return g == 0x0000 || g == 0x0002 || g == 0x0004 || g == 0x0008; };
+    const bool explicit_vr = valid_vr(char(h[4]), char(h[5]));
+    bool implicit = false, big = false;
+    if (explicit_vr && first_group(u16(h, false))) {
+    } else if (explicit_vr && first_group(u16(h, true))) {
+      big = true;
+    } else if (first_group(u16(h, false))) {
+      implicit = true;
+    } else {
+      return Structure::kNotDicom;  // a README, a thumbnail, ...
+    }
+    seek(0);
+    const Step s = dataset(implicit, big, 0, size_, false);
+    if (s == Step::kUnknown) return Structure::kNotDicom;
+    return verdict(problem, s, problem_);
+  }
 
   Structure verdict(std::string& problem, Step s, const std::string& why) {
     problem = why;
@@ -301,7 +328,10 @@ class StructureWalk {
       const unsigned group = u16(h, big), element = u16(h + 2, big);
       if (group == 0xfffe) {  // item delimiter: tag + 4-byte length, no VR
         if (element == 0xe00d && in_item) return Step::kOk;
-        return Step::kUnknown;
+        // An item or delimiter tag where a data element must be is invalid DICOM, and GDCM asserts
+        // on it (`TagField != Tag(0xfffe,0xe0dd)`, gdcmVR16ExplicitDataElement.txx), aborting.
+        problem_ = "item tag " + tag_text(group, element) + " where a data element must be (at byte " + std::to_string(pos) + ")";
+        return Step::kCorrupt;
       }
       uint32_t length = 0;
       bool nested_implicit = implicit, nested_big = big, sequence = false, may_nest = true;
@@ -309,7 +339,21 @@ class StructureWalk {
         length = u32(h + 4, big);
       } else {
         const char a = char(h[4]), b = char(h[5]);
-        if (!valid_vr(a, b)) return Step::kUnknown;  // not what we expect: let GDCM judge
+        if (!valid_vr(a, b)) {
+          // GDCM reads an element without a valid VR as implicit VR (a 4-byte length) and goes on
+          // (its ExplicitImplicitDataElement); walk it the same way, so that a length it would
+          // allocate before finding the file too short (up to 4 GiB) is caught here first.
+          length = u32(h + 4, big);
+          if (length == kUndefined) {  // GDCM reads on past it and may then allocate anything
+            problem_ = "element " + tag_text(group, element) + " at byte " + std::to_string(pos) +
+                       " has no valid value representation and an undefined length";
+            return Step::kCorrupt;
+          }
+          const uintmax_t value = tell();
+          if (value + length > limit) return overrun(group, element, pos, value - pos + length, limit);
+          seek(value + length);
+          continue;
+        }
         length = u16(h + 6, big);
         if (long_vr(a, b)) {
           if (pos + 12 > limit || !read(h + 8, 4)) return overrun(group, element, pos, 12, limit);
@@ -338,8 +382,32 @@ class StructureWalk {
     }
   }
 
+  /// An RLE frame's 64-byte header (PS3.5 G.5: the segment count, 1..15, and offsets that start
+  /// at 64, increase and stay inside the fragment). GDCM's RLE decoder trusts it: a bad count
+  /// (0x00100002 in fuzz_dicom crash-59a178d0) made it read far outside its buffer (SIGSEGV).
+  Step rle_header(uintmax_t at, uint32_t length) {
+    unsigned char h[64];
+    const auto bad = [&](const std::string& why) {
+      problem_ = "RLE frame at byte " + std::to_string(at) + ": " + why;
+      return Step::kCorrupt;
+    };
+    if (length < 64 || !read(h, 64)) return bad("shorter than its 64-byte header");
+    const uint32_t segments = u32(h, false);
+    if (segments < 1 || segments > 15) return bad("header says " + std::to_string(segments) + " segments (1 to 15 allowed)");
+    uint32_t previous = 0;
+    for (uint32_t k = 0; k < segments; ++k) {
+      const uint32_t offset = u32(h + 4 + 4 * k, false);
+      if ((k == 0 && offset != 64) || (k > 0 && offset <= previous) || offset >= length)
+        return bad("segment " + std::to_string(k + 1) + " starts at offset " + std::to_string(offset) +
+                   " (the first must start at 64, each after the one before, inside the " + std::to_string(length) + "-byte frame)");
+      previous = offset;
+    }
+    return Step::kOk;
+  }
+
   /// Items of a sequence (or encapsulated pixel data) up to its delimiter (`undefined`) or `limit`.
   Step items(bool implicit, bool big, int depth, unsigned group, unsigned element, uintmax_t limit, bool undefined) {
+    int fragment = 0;
     while (true) {
       const uintmax_t pos = tell();
       if (!undefined && pos >= limit) return Step::kOk;
@@ -356,6 +424,12 @@ class StructureWalk {
       if (!read(h, 8)) return Step::kUnknown;
       const unsigned g = u16(h, big), e = u16(h + 2, big);
       const uint32_t length = u32(h + 4, big);
+      if (g != 0xfffe && group == 0x7fe0 && undefined) {
+        // Fragments that stop without their delimiter: GDCM ends the pixel data there and reads on
+        // from this tag as the next element; so do we.
+        seek(pos);
+        return Step::kOk;
+      }
       if (g != 0xfffe) return Step::kUnknown;
       if (e == 0xe0dd && undefined) return Step::kOk;
       if (e != 0xe000) return Step::kUnknown;
@@ -370,6 +444,9 @@ class StructureWalk {
         if (!fragments) {
           const Step r = dataset(implicit, big, depth + 1, value + length, false);
           if (r != Step::kOk) return r;
+        } else if (rle_ && fragment++ > 0) {  // the first item is the basic offset table
+          const Step r = rle_header(value, length);
+          if (r != Step::kOk) return r;
         }
         seek(value + length);
       }
@@ -379,6 +456,7 @@ class StructureWalk {
   std::ifstream f_;
   uintmax_t size_ = 0;
   std::string problem_;
+  bool rle_ = false;  // the data set is RLE Lossless (1.2.840.10008.1.2.5)
 };
 
 Structure check_structure(const std::string& file, std::string& problem) {
@@ -423,8 +501,8 @@ struct Scan {
   }
 };
 
-/// Scans `files`; a file that looks like DICOM (has the "DICM" magic) but does not parse is an
-/// error naming it (rather than a silently missing slice).
+/// Scans `files`; a file that looks like DICOM (has the "DICM" magic, or starts like a bare data
+/// set) but does not parse is an error naming it (rather than a silently missing slice).
 std::unique_ptr<Scan> scan_files(const std::string& path, const std::vector<std::string>& files, bool is_folder) {
   silence_gdcm();
   auto scan = std::make_unique<Scan>();
@@ -441,6 +519,10 @@ std::unique_ptr<Scan> scan_files(const std::string& path, const std::vector<std:
     if (st == Structure::kTruncated) throw IoError(f, "truncated DICOM file: " + problem);
     if (st == Structure::kCorrupt) throw IoError(f, "corrupt DICOM file: " + problem);
     if (st == Structure::kDirectory) continue;  // DICOMDIR: an index, no images
+    if (st == Structure::kNotDicom) {           // not given to GDCM at all
+      if (!is_folder) throw IoError(path, "cannot be parsed as DICOM (not a DICOM file, or a truncated or corrupt one)");
+      continue;
+    }
     candidates.push_back(f);
     part10.push_back(st == Structure::kComplete);
   }
