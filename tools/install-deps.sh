@@ -10,8 +10,9 @@ packages=(
   build-essential cmake ninja-build ccache pkg-config git ca-certificates
   # fuzzing (tools/fuzz.sh, docs/bad-input.md): clang with libFuzzer and the sanitizer runtimes
   clang libclang-rt-14-dev
-  # engine
-  zlib1g-dev libgdcm-dev libgdcm-tools libeigen3-dev libmeshoptimizer-dev libtinygltf-dev libstb-dev
+  # engine (not libgdcm-tools: its pvrg-jpeg makes GDCM write the pixel data of a JPEG it cannot
+  # decode to /tmp and run pvrg-jpeg on it through system(); docs/safety.md)
+  zlib1g-dev libgdcm-dev libeigen3-dev libmeshoptimizer-dev libtinygltf-dev libstb-dev
   nlohmann-json3-dev libembree-dev
   # natural head position: OpenCV (marker detection, calibration, the solvePnP reference), EXIF
   libopencv-dev libexif-dev

@@ -69,7 +69,10 @@ HeadlessContext::~HeadlessContext() {
     eglMakeCurrent(d.display, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
     if (d.context != EGL_NO_CONTEXT) eglDestroyContext(d.display, d.context);
     if (d.surface != EGL_NO_SURFACE) eglDestroySurface(d.display, d.surface);
-    eglTerminate(d.display);
+    // No eglTerminate: the display is process-wide and stays initialised for the next context
+    // (eglInitialize on it is then a no-op). Terminating unloads Mesa's driver, which reloading
+    // costs every later context, and leaves the driver's own allocations behind in an unloaded
+    // module, which LeakSanitizer reports and no suppression can name.
   }
 }
 
