@@ -211,7 +211,7 @@ Eigen::Vector3d read_tip_file(const std::string& path, const std::string& probe)
   } catch (const nlohmann::json::parse_error& e) {
     throw og::IoError(path, std::string("not JSON: ").append(e.what()));
   }
-  if (!j.is_object() || j.value("format", std::string()) != "orthoguide-pivot")
+  if (!j.is_object() || !j.contains("format") || !j["format"].is_string() || j["format"].get<std::string>() != "orthoguide-pivot")
     throw og::IoError(path, "\"format\" is not \"orthoguide-pivot\" (write it with orthoguide pivot --out)");
   if (!j.contains("version") || !j["version"].is_number_integer() || j["version"].get<long long>() != 1)
     throw og::IoError(path, "\"version\" must be 1");

@@ -21,6 +21,8 @@ TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 suppressions=$PWD/tools/sa
   build/tests/og_navigation_tsan_tests --gtest_filter="$tsan_filter" --gtest_brief=1
 
 # Fuzzing, a short run in CI: every libFuzzer target (tests/fuzz, clang + ASan + UBSan, build-fuzz/)
-# for 5 s from its seed corpus; any crash, leak, UB or timeout fails the run. Longer runs and the
-# figures: docs/bad-input.md.
-tools/fuzz.sh -t 5 -b build-fuzz
+# for 5 s from its seed corpus; any crash, leak, UB or timeout fails the run. The seed is fixed so
+# that CI replays the start of a sequence checked clean for longer (docs/bad-input.md): a new
+# finding comes from a deliberate long run, not from a CI lottery. Longer runs and the figures:
+# docs/bad-input.md.
+tools/fuzz.sh -t 5 -s 1 -b build-fuzz

@@ -28,6 +28,7 @@ h2=bytearray(h); struct.pack_into('<8h',h2,40,3,-2,2,2,1,1,1,1); open('negative_
 h3=bytearray(h); struct.pack_into('<8h',h3,40,3,2,2,2,1,1,1,1); struct.pack_into('<8f',h3,76,1,float('nan'),1,1,1,1,1,1); open('nan_spacing.nii','wb').write(bytes(h3)+b'\0'*16)
 h4=bytearray(h); struct.pack_into('<8h',h4,40,3,2,2,2,1,1,1,1); struct.pack_into('<hh',h4,70,1536,128); open('dtype_float128.nii','wb').write(bytes(h4)+b'\0'*128)
 h5=bytearray(h); struct.pack_into('<8h',h5,40,3,2,2,2,1,1,1,1); open('truncated_voxels.nii','wb').write(bytes(h5)+b'\0'*3)
+open('tiny.nii','wb').write(bytes(h5)+b'\0'*16)
 PY
 for f in short huge_dims negative_dim nan_spacing dtype_float128 truncated_voxels; do row NIfTI "$f.nii" "$og" info "$f.nii"; done
 # InVesalius
@@ -71,4 +72,33 @@ for f in wrong_format inch cut; do row "navigation plan" "$f.json" "$og" guide -
 printf '\xff\xd8\xff\xe1\x00\x10Exif\x00\x00MM\x00\x2a\x00\x00\x00\x08' > exif_cut.jpg
 printf 'GIF89a' > not_photo.jpg
 for f in exif_cut not_photo; do row "photo (EXIF)" "$f.jpg" "$og" nhp solve --photo "$f.jpg" --volume short.nii; done
+# DICOM (the structure walk refuses these before GDCM allocates what their lengths claim)
+python3 - <<'PY'
+import struct
+def el(g, e, vr, val):
+    if len(val) % 2: val += b'\0'
+    return struct.pack('<HH', g, e) + vr + struct.pack('<H', len(val)) + val
+def part10(ts, ds):
+    meta = el(2, 0x10, b'UI', ts)
+    return b'\0' * 128 + b'DICM' + struct.pack('<HH', 2, 0) + b'UL' + struct.pack('<HI', 4, len(meta)) + meta + ds
+sop = el(8, 0x16, b'UI', b'1.2.840.10008.5.1.4.1.1.2')
+open('not_dicom.dcm', 'wb').write(b'hello')
+open('five_bytes.dcm', 'wb').write(bytes([8, 0, 0, 0, 0]))  # once aborted the process inside GDCM
+open('stray_delimiter.dcm', 'wb').write(part10(b'1.2.840.10008.1.2.1', sop + bytes([0xfe, 0xff, 0xdd, 0xe0, 0, 0, 0, 0]) + el(8, 0x60, b'CS', b'CT')))
+open('huge_length.dcm', 'wb').write(part10(b'1.2.840.10008.1.2.1', sop + bytes([8, 0x79, 0x1a, 0xd6, 0x0c, 0xb9, 0x6d, 0xae]) + b'\0' * 64))
+open('cut_meta.dcm', 'wb').write(part10(b'1.2.840.10008.1.2.1', b'')[:150])
+px = struct.pack('<HH', 0x7fe0, 0x10) + b'OW' + struct.pack('<HI', 0, 800) + b'\0' * 100
+open('cut_pixels.dcm', 'wb').write(part10(b'1.2.840.10008.1.2.1', sop + el(0x28, 0x10, b'US', struct.pack('<H', 20)) + el(0x28, 0x11, b'US', struct.pack('<H', 20)) + px))
+PY
+for f in not_dicom five_bytes huge_length stray_delimiter cut_meta cut_pixels; do row DICOM "$f.dcm" "$og" info "$f.dcm"; done
+# camera (orthoguide nhp calibrate --out)
+printf '{"width_px": 4000, "height_px": 3000, "f_px": 3200, "cx_px": 2000, "cy_px": 1500}' > cam_no_dist.json
+printf '{"width_px": 4000, "height_px": 3000, "f_px": -1, "cx_px": 2000, "cy_px": 1500, "distortion": [0,0,0,0,0]}' > cam_neg_f.json
+printf '{"width_px": 4000.5}' > cam_float_w.json
+convert -size 40x30 xc:gray grey.png  # imagemagick (install-deps.sh)
+for f in cam_no_dist cam_neg_f cam_float_w; do row camera "$f.json" "$og" nhp solve --photo grey.png --volume tiny.nii --camera "$f.json"; done
+# pivot tip (orthoguide pivot --out)
+printf '{"format":"orthoguide-pivot","version":1,"tool":"p","tip_probe_mm":[1,2]}' > tip2d.json
+printf '{"format":7,"version":1,"tool":"p","tip_probe_mm":[1,2,3]}' > tip_format.json
+for f in tip2d tip_format; do row "pivot tip" "$f.json" "$og" regbody --marker m --probe p --tip "$f.json" --point A=short_T.jsonl --out body.json; done
 rm -rf "$d"

@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include "engine/error.h"
+#include "navigation/chain_files.h"
 #include "navigation/recording.h"
 #include "navigation/registration_body.h"
 #include "navigation/scenario.h"
@@ -40,6 +41,12 @@ TEST(FuzzRegressions, RecordingNumberOverflow_crash_38047c3f) {
   const std::string path = temp_file("rec.jsonl", "{\"format\":\"orthoguide-tracker-recording\",\"version\":1e999}\n");
   EXPECT_THROW(og::nav::read_recording(path), og::IoError);
   ::unlink(path.c_str());
+}
+
+// The same input in the guide's registration and calibration files (fuzz_chain_files).
+TEST(FuzzRegressions, ChainFilesNumberOverflow_crash_38047c3f) {
+  EXPECT_THROW(og::nav::parse_registration_result(R"({"T_ct_tracker": [[1e999]]})", "reg.json"), og::IoError);
+  EXPECT_THROW(og::nav::parse_chain_calibration(R"({"version": 1e999})", "cal.json"), og::IoError);
 }
 
 }  // namespace
