@@ -73,3 +73,8 @@ if(TARGET og_navigation)
   add_executable(og_bench_guide bench_guide.cpp)
   target_link_libraries(og_bench_guide PRIVATE og_navigation og_planning og_warnings Threads::Threads)
 endif()
+
+# Reading DICOM in a child process (GDCM contained) against in process, on the sample series.
+add_executable(og_bench_dicom bench_dicom.cpp)
+target_link_libraries(og_bench_dicom PRIVATE og_engine og_warnings benchmark::benchmark)
+target_compile_definitions(og_bench_dicom PRIVATE OG_BENCH_DICOM_DEFAULT="${CMAKE_BINARY_DIR}/test-data/sample_dicom")

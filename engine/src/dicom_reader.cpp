@@ -38,6 +38,7 @@
 #include <utility>
 
 #include "engine/error.h"
+#include "engine/isolated.h"
 #include "engine/parallel.h"
 #include "engine/volume_io.h"
 
@@ -955,7 +956,9 @@ Grid order_frames(const std::string& path, std::vector<Frame>& frames, double si
 
 }  // namespace
 
-std::vector<DicomSeriesInfo> list_dicom_series(const std::string& folder) {
+namespace {
+
+std::vector<DicomSeriesInfo> list_dicom_series_here(const std::string& folder) {
   bool is_folder = false;
   const auto files = collect_files(folder, is_folder);
   const auto scan = scan_files(folder, files, is_folder);
@@ -963,7 +966,7 @@ std::vector<DicomSeriesInfo> list_dicom_series(const std::string& folder) {
   return group_series(*scan, files_of);
 }
 
-Volume read_dicom(const std::string& path, const std::string& series_uid) {
+Volume read_dicom_here(const std::string& path, const std::string& series_uid) {
   bool is_folder = false;
   const auto files = collect_files(path, is_folder);
   const auto scan = scan_files(path, files, is_folder);
@@ -1079,6 +1082,123 @@ Volume read_dicom(const std::string& path, const std::string& series_uid) {
   });
   for (const std::exception_ptr& failure : failures)
     if (failure) std::rethrow_exception(failure);
+  return v;
+}
+
+// --------------------------------------------------------------------------------------------
+// Isolation: GDCM runs in a child process (engine/isolated.h), its result comes back as bytes.
+
+class Packer {
+ public:
+  void text(const std::string& s) {
+    number(s.size());
+    out_.append(s);
+  }
+  void number(std::uint64_t n) { out_.append(reinterpret_cast<const char*>(&n), sizeof n); }
+  void real(double d) { out_.append(reinterpret_cast<const char*>(&d), sizeof d); }
+  void raw(const void* p, std::size_t n) { out_.append(static_cast<const char*>(p), n); }
+  std::string take() { return std::move(out_); }
+
+ private:
+  std::string out_;
+};
+
+class Unpacker {
+ public:
+  Unpacker(const std::string& in, const std::string& path) : in_(in), path_(path) {}
+  std::uint64_t number() {
+    std::uint64_t n = 0;
+    raw(&n, sizeof n);
+    return n;
+  }
+  double real() {
+    double d = 0;
+    raw(&d, sizeof d);
+    return d;
+  }
+  std::string text() {
+    const std::uint64_t n = number();
+    if (n > in_.size() - at_) throw IoError(path_, "the DICOM reader process sent a malformed result");
+    std::string s = in_.substr(at_, std::size_t(n));
+    at_ += std::size_t(n);
+    return s;
+  }
+  void raw(void* p, std::size_t n) {
+    if (n > in_.size() - at_) throw IoError(path_, "the DICOM reader process sent a malformed result");
+    std::memcpy(p, in_.data() + at_, n);
+    at_ += n;
+  }
+
+ private:
+  const std::string& in_;
+  const std::string& path_;
+  std::size_t at_ = 0;
+};
+
+IsolationLimits dicom_limits() {
+  IsolationLimits limits;
+  limits.memory_bytes = default_isolation_memory_bytes();
+  limits.crash_message = "the DICOM decoder (GDCM) crashed on this data: a corrupt or unsupported file";
+  return limits;
+}
+
+}  // namespace
+
+Volume read_dicom_in_process(const std::string& path, const std::string& series_uid) { return read_dicom_here(path, series_uid); }
+std::vector<DicomSeriesInfo> list_dicom_series_in_process(const std::string& folder) { return list_dicom_series_here(folder); }
+
+std::vector<DicomSeriesInfo> list_dicom_series(const std::string& folder) {
+  const std::string bytes = run_isolated(folder, [&] {
+    Packer p;
+    const auto series = list_dicom_series_here(folder);
+    p.number(series.size());
+    for (const DicomSeriesInfo& s : series) {
+      p.text(s.series_uid);
+      p.text(s.description);
+      p.text(s.modality);
+      p.number(std::uint64_t(s.image_count));
+    }
+    return p.take();
+  }, dicom_limits());
+  Unpacker u(bytes, folder);
+  std::vector<DicomSeriesInfo> series(std::size_t(u.number()));
+  for (DicomSeriesInfo& s : series) {
+    s.series_uid = u.text();
+    s.description = u.text();
+    s.modality = u.text();
+    s.image_count = int(u.number());
+  }
+  return series;
+}
+
+Volume read_dicom(const std::string& path, const std::string& series_uid) {
+  const std::string bytes = run_isolated(path, [&] {
+    const Volume v = read_dicom_here(path, series_uid);
+    Packer p;
+    for (int a = 0; a < 3; ++a) p.number(std::uint64_t(v.dims[std::size_t(a)]));
+    for (int a = 0; a < 3; ++a) p.real(v.spacing_mm[a]);
+    for (int a = 0; a < 3; ++a) p.real(v.origin_mm[a]);
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) p.real(v.direction(r, c));
+    for (const std::string* s : {&v.modality, &v.series_description, &v.series_uid, &v.source_format, &v.patient_name, &v.patient_id})
+      p.text(*s);
+    p.number(v.voxels.size());
+    p.raw(v.voxels.data(), v.voxels.size() * sizeof(int16_t));
+    return p.take();
+  }, dicom_limits());
+  Unpacker u(bytes, path);
+  Volume v;
+  for (int a = 0; a < 3; ++a) v.dims[std::size_t(a)] = int(u.number());
+  for (int a = 0; a < 3; ++a) v.spacing_mm[a] = u.real();
+  for (int a = 0; a < 3; ++a) v.origin_mm[a] = u.real();
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) v.direction(r, c) = u.real();
+  for (std::string* s : {&v.modality, &v.series_description, &v.series_uid, &v.source_format, &v.patient_name, &v.patient_id})
+    *s = u.text();
+  const std::uint64_t n = u.number();
+  if (n != v.voxel_count()) throw IoError(path, "the DICOM reader process sent a malformed result");
+  v.voxels.resize(std::size_t(n));
+  u.raw(v.voxels.data(), v.voxels.size() * sizeof(int16_t));
   return v;
 }
 

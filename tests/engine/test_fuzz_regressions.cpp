@@ -7,6 +7,7 @@
 #include <string>
 
 #include "engine/error.h"
+#include "engine/volume.h"
 #include "engine/volume_io.h"
 #include "test_support.h"
 
@@ -109,17 +110,18 @@ TEST(FuzzRegressions, DicomFragmentsWithoutDelimiter_oom_26b53d1f) {
 // fuzz_dicom crash-01e794bf: the 5 bytes 08 00 00 00 00 (no preamble): GDCM's scanner asserted
 // (`is.good()`, gdcmReader.cxx:479) and aborted the process: `orthoguide info` on the file or on a
 // folder holding it died with SIGABRT. Every cut of a bare (no preamble) explicit VR data set did
-// the same. A bare file now reaches GDCM only when its structure walks cleanly. Each attempt runs
-// in a child process, so that an abort fails the test rather than ending the test program.
+// the same. A bare file now reaches GDCM only when its structure walks cleanly. The cuts are read
+// in process (read_dicom_in_process: no isolation to hide an abort), each attempt in a child
+// process of the test, so that an abort fails the test rather than ending the test program.
 std::string refuse_every_cut(const std::string& whole, std::size_t step_after_300) {
   og::test::TempFolder dir;
   const std::string path = dir.file("cut.dcm");
   std::string failures;
   for (std::size_t n = 0; n < whole.size(); n += n < 300 ? 1 : step_after_300) {
     og::test::write_bytes(path, whole.substr(0, n));
-    const std::string got = og::test::run_in_child([&] {
+    const std::string got = og::test::run_in_child([&] {  // in process: the walk must stop GDCM's abort
       try {
-        og::read_dicom(path);
+        og::read_dicom_in_process(path);
         return std::string("accepted");
       } catch (const og::IoError&) {
         return std::string("IoError");
@@ -215,6 +217,45 @@ TEST(FuzzRegressions, DicomRleSegmentCount_crash_59a178d0) {
   });
   EXPECT_NE(got.find("corrupt DICOM file: RLE frame at byte"), std::string::npos) << got;
   EXPECT_NE(got.find("header says 1048578 segments (1 to 15 allowed)"), std::string::npos) << got;
+}
+
+// fuzz_dicom crash-abb19c79 (and 3 more of the same kind): (0002,0001) of undefined length in the
+// file meta information makes GDCM assert ("Should not happen", gdcmFileMetaInformation.cxx:425)
+// and abort. Not caught by the structure walk on purpose: this is the test that read_dicom's child
+// process contains a GDCM crash the walk does not foresee, and names the file and the signal.
+TEST(FuzzRegressions, DicomGdcmAbortIsContainedByTheReaderProcess_crash_abb19c79) {
+  const std::string meta = bytes({0x02, 0x00, 0x01, 0x00, 'O', 'B', 0, 0, 0xff, 0xff, 0xff, 0xff}) + std::string(16, '\xff') +
+                           dicom_element(0x0002, 0x0010, "UI", "1.2.840.10008.1.2.1");
+  std::string group_length = dicom_element(0x0002, 0x0000, "UL", "0123");
+  const auto meta_bytes = std::uint32_t(meta.size());
+  std::memcpy(&group_length[8], &meta_bytes, 4);
+  og::test::TempFolder dir;
+  const std::string path = dir.file("meta_undefined.dcm");
+  og::test::write_bytes(path, std::string(128, '\0') + "DICM" + group_length + meta + std::string(32, '\0'));
+
+  // In process, GDCM takes the process down (here a child of the test)...
+  EXPECT_EQ(og::test::run_in_child([&] {
+              try {
+                og::read_dicom_in_process(path);
+              } catch (const std::exception& e) {
+                return std::string("threw: ").append(e.what());
+              }
+              return std::string("accepted");
+            }),
+            "child failed");
+  // ...through every public entry it is an IoError naming the file, and this process goes on.
+  const std::string expected = path + ": the DICOM decoder (GDCM) crashed on this data: a corrupt or unsupported file "
+                                      "(signal 6, SIGABRT: Aborted)";
+  for (int entry = 0; entry < 3; ++entry) {
+    try {
+      if (entry == 0) og::read_dicom(path);
+      if (entry == 1) og::read_volume(path);
+      if (entry == 2) og::list_dicom_series(path);
+      ADD_FAILURE() << "entry " << entry << " accepted the file";
+    } catch (const og::IoError& e) {
+      EXPECT_EQ(std::string(e.what()), expected) << "entry " << entry;
+    }
+  }
 }
 
 }  // namespace

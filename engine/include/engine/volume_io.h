@@ -28,13 +28,24 @@ struct DicomSeriesInfo {
   int image_count = 0;
 };
 
-/// Lists the image series in a folder (recursively), without reading pixels.
+/// Lists the image series in a folder (recursively), without reading pixels. GDCM runs in a child
+/// process, as for read_dicom.
 std::vector<DicomSeriesInfo> list_dicom_series(const std::string& folder);
 
 /// Reads a DICOM series from a folder (or a single multi-slice or single-slice file) through GDCM:
 /// slices sorted along the slice normal by Image Position (Patient), rescale slope/intercept
 /// applied. Rejects gantry tilt, inconsistent spacing, mixed orientation or size, and folders with
 /// several series unless `series_uid` names one.
+///
+/// GDCM runs in a child process (engine/isolated.h): a file that makes it abort, crash or exhaust
+/// memory gives IoError(path, "the DICOM decoder (GDCM) crashed on this data ...") here, and the
+/// caller's process and memory are untouched. The child is capped at
+/// default_isolation_memory_bytes() of address space.
 Volume read_dicom(const std::string& path, const std::string& series_uid = "");
+
+/// read_dicom / list_dicom_series in this process, GDCM included (no child process): for the fuzz
+/// harness, which must see the coverage and the crashes, and for callers that isolate themselves.
+Volume read_dicom_in_process(const std::string& path, const std::string& series_uid = "");
+std::vector<DicomSeriesInfo> list_dicom_series_in_process(const std::string& folder);
 
 }  // namespace og

@@ -1,0 +1,36 @@
+#pragma once
+// Running third-party parsing that may crash in a child process. GDCM, built by Debian with its
+// assertions on, aborts, segfaults or allocates gigabytes on some corrupt files (docs/bad-input.md);
+// in a forked child such a file costs the child, and the caller gets an og::IoError naming the
+// file instead of losing the process and the plan in memory.
+#include <cstddef>
+#include <functional>
+#include <string>
+
+namespace og {
+
+/// What run_isolated does when the child does not return normally.
+struct IsolationLimits {
+  /// Address space the child may add to what the process maps already (RLIMIT_AS = mapped + this),
+  /// bytes; 0 = no cap. Not applied in sanitizer builds, whose shadow memory reserves terabytes.
+  std::size_t memory_bytes = 0;
+  /// Put before the signal in the error, e.g. "the DICOM reader crashed on this data".
+  std::string crash_message = "crashed";
+};
+
+/// Runs `work` in a child process (fork; the child ends with _exit, running no destructors or
+/// atexit handlers) and returns the bytes `work` returned. Thrown in the child and rethrown here
+/// with the same text: og::IoError (same path), og::ArgumentError; std::bad_alloc (the memory cap)
+/// becomes IoError(subject, "out of memory ..."), any other exception IoError(subject, what()).
+/// A child that dies by a signal or exits without a result: IoError(subject, crash_message + " (" +
+/// signal name + ")"). Throws IoError(subject, ...) too when fork or the pipe fails.
+/// The caller must not hold locks another thread needs in the child (the child is single-threaded
+/// until `work` starts threads of its own). Thread-safe: each call has its own child and pipe.
+std::string run_isolated(const std::string& subject, const std::function<std::string()>& work,
+                         const IsolationLimits& limits = {});
+
+/// The largest address space a child should take on this machine: 3/4 of physical memory (so that
+/// a hostile file cannot push the machine into the OOM killer), at least 1 GiB.
+std::size_t default_isolation_memory_bytes();
+
+}  // namespace og

@@ -1,0 +1,184 @@
+// run_isolated: fork, run the work in the child, send its bytes (or its error) back through a
+// pipe, and turn a child killed by a signal into an og::IoError.
+#include "engine/isolated.h"
+
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <fcntl.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstdio>
+#include <cstdint>
+#include <cstring>
+#include <new>
+#include <string>
+
+#include "engine/error.h"
+
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#define OG_ISOLATED_SANITIZED 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer) || __has_feature(memory_sanitizer)
+#define OG_ISOLATED_SANITIZED 1
+#endif
+#endif
+
+namespace og {
+
+namespace {
+
+// The child's message: one tag byte, then length-prefixed fields.
+enum Tag : char { kResult = 'R', kIoError = 'I', kArgumentError = 'A', kOutOfMemory = 'M', kOther = 'X' };
+
+void put_field(std::string& out, const std::string& field) {
+  const std::uint64_t n = field.size();
+  out.append(reinterpret_cast<const char*>(&n), sizeof n).append(field);
+}
+
+bool get_field(const std::string& in, std::size_t& at, std::string& field) {
+  std::uint64_t n = 0;
+  if (in.size() - at < sizeof n) return false;
+  std::memcpy(&n, in.data() + at, sizeof n);
+  at += sizeof n;
+  if (in.size() - at < n) return false;
+  field.assign(in, at, std::size_t(n));
+  at += std::size_t(n);
+  return true;
+}
+
+bool write_all(int fd, const char* p, std::size_t n) {
+  while (n > 0) {
+    const ssize_t w = ::write(fd, p, n);
+    if (w < 0 && errno == EINTR) continue;
+    if (w <= 0) return false;
+    p += w;
+    n -= std::size_t(w);
+  }
+  return true;
+}
+
+std::string signal_name(int sig) {
+  const char* abbrev = ::sigabbrev_np(sig);
+  const char* text = ::strsignal(sig);
+  return std::string("signal ").append(std::to_string(sig)).append(abbrev ? std::string(", SIG").append(abbrev) : "")
+      .append(text ? std::string(": ").append(text) : "");
+}
+
+[[noreturn]] void child_main(int fd, const std::function<std::string()>& work, const IsolationLimits& limits) {
+#ifndef OG_ISOLATED_SANITIZED
+  if (limits.memory_bytes > 0) {
+    // On top of what the process maps already (a GUI with Mesa and a loaded case maps gigabytes
+    // of address space it does not use), so that the cap bounds what `work` adds.
+    std::size_t mapped = 0;
+    if (std::FILE* f = std::fopen("/proc/self/statm", "r")) {
+      unsigned long pages = 0;
+      if (std::fscanf(f, "%lu", &pages) == 1) mapped = std::size_t(pages) * std::size_t(::sysconf(_SC_PAGESIZE));
+      std::fclose(f);
+    }
+    const rlimit cap{rlim_t(mapped + limits.memory_bytes), rlim_t(mapped + limits.memory_bytes)};
+    ::setrlimit(RLIMIT_AS, &cap);
+  }
+#else
+  (void)limits;  // no cap under sanitizers (isolated.h)
+#endif
+  std::string message;
+  try {
+    std::string result = work();
+    message.reserve(result.size() + 16);
+    message.push_back(kResult);
+    put_field(message, result);
+  } catch (const IoError& e) {
+    message.assign(1, kIoError);
+    put_field(message, e.path());
+    put_field(message, e.what());
+  } catch (const ArgumentError& e) {
+    message.assign(1, kArgumentError);
+    put_field(message, e.what());
+  } catch (const std::bad_alloc&) {
+    message.assign(1, kOutOfMemory);
+  } catch (const std::exception& e) {
+    message.assign(1, kOther);
+    put_field(message, e.what());
+  } catch (...) {
+    message.assign(1, kOther);
+    put_field(message, "unknown exception");
+  }
+  const bool sent = write_all(fd, message.data(), message.size());
+  ::close(fd);
+  ::_exit(sent ? 0 : 3);
+}
+
+}  // namespace
+
+std::size_t default_isolation_memory_bytes() {
+  const long pages = ::sysconf(_SC_PHYS_PAGES), page = ::sysconf(_SC_PAGESIZE);
+  const std::size_t gib = std::size_t(1) << 30;
+  if (pages <= 0 || page <= 0) return 4 * gib;
+  const std::size_t physical = std::size_t(pages) * std::size_t(page);
+  return std::max(gib, physical / 4 * 3);
+}
+
+std::string run_isolated(const std::string& subject, const std::function<std::string()>& work, const IsolationLimits& limits) {
+  int fds[2];
+  if (::pipe2(fds, O_CLOEXEC) != 0) throw IoError(subject, std::string("cannot create a pipe: ").append(std::strerror(errno)));
+  const pid_t child = ::fork();
+  if (child < 0) {
+    const int err = errno;
+    ::close(fds[0]);
+    ::close(fds[1]);
+    throw IoError(subject, std::string("cannot start the reader process: ").append(std::strerror(err)));
+  }
+  if (child == 0) {
+    ::close(fds[0]);
+    child_main(fds[1], work, limits);
+  }
+  ::close(fds[1]);
+  std::string in;
+  char buf[1 << 16];
+  while (true) {
+    const ssize_t n = ::read(fds[0], buf, sizeof buf);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) break;
+    in.append(buf, std::size_t(n));
+  }
+  ::close(fds[0]);
+  int status = 0;
+  while (::waitpid(child, &status, 0) < 0 && errno == EINTR) {
+  }
+  if (WIFSIGNALED(status))
+    throw IoError(subject, std::string(limits.crash_message).append(" (").append(signal_name(WTERMSIG(status))).append(")"));
+
+  std::size_t at = 1;
+  std::string a, b;
+  switch (in.empty() ? '\0' : in[0]) {
+    case kResult:
+      if (get_field(in, at, a) && WIFEXITED(status) && WEXITSTATUS(status) == 0) return a;
+      break;
+    case kIoError:
+      if (get_field(in, at, a) && get_field(in, at, b)) {
+        const std::string prefix = a + ": ";
+        throw IoError(a, b.rfind(prefix, 0) == 0 ? b.substr(prefix.size()) : b);
+      }
+      break;
+    case kArgumentError:
+      if (get_field(in, at, a)) throw ArgumentError(a);
+      break;
+    case kOutOfMemory:
+      throw IoError(subject, "out of memory while reading (the reader process may take " + std::to_string(limits.memory_bytes >> 20) +
+                                 " MiB more than this one; a corrupt file claiming huge sizes?)");
+    case kOther:
+      if (get_field(in, at, a)) throw IoError(subject, a);
+      break;
+    default:
+      break;
+  }
+  throw IoError(subject, std::string(limits.crash_message)
+                             .append(" (the reader process ended with exit status ")
+                             .append(std::to_string(WIFEXITED(status) ? WEXITSTATUS(status) : -1))
+                             .append(" and no result)"));
+}
+
+}  // namespace og
