@@ -422,8 +422,12 @@ TEST(CliTrack, TrackerSimOnAPtyAndSigtermExitsCleanly) {
   const auto r = run_cli("track --source " + sim.spec() + " --tool head --tool maxilla --frames 10 --json");
   EXPECT_EQ(r.code, 0) << r.out;
   EXPECT_EQ(json_lines(r.out).size(), 10u);
-  // SIGTERM: a clean exit 0 well before --seconds.
-  const auto t = run_cli("tracker-sim --scenario " + sc + " --ndi-tcp 0 --seconds 30 & P=$!; sleep 0.5; kill -TERM $P; wait $P");
+  // SIGTERM once it listens (so its handler is in place, however slow the machine): a clean exit 0
+  // well before --seconds.
+  const std::string out = cli_tmp("cli-track-sigterm", "sim.txt");
+  const auto t = run_cli("tracker-sim --scenario " + sc + " --ndi-tcp 0 --seconds 30 > " + out + " 2>&1 & P=$!; " +
+                         "for i in $(seq 600); do grep -q 'listening on' " + out + " && break; sleep 0.05; done; " +
+                         "kill -TERM $P; wait $P; rc=$?; cat " + out + "; exit $rc");
   EXPECT_EQ(t.code, 0) << t.out;
   EXPECT_NE(t.out.find("listening on 127.0.0.1:"), std::string::npos) << t.out;
 }
