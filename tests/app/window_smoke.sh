@@ -30,18 +30,13 @@ done
 [[ -n $display ]] || { echo "window_smoke: no virtual X display (Xvfb) could be started"; exit 1; }
 export DISPLAY=$display
 
-# Under AddressSanitizer (the asan preset sets ASAN_OPTIONS): Mesa's GLX path dlcloses its DRI
-# driver at glfwTerminate, which leaves two 56-byte blocks of the driver in an unloaded module, a
-# LeakSanitizer report that no suppression can name. Preloading the driver (after the ASan runtime,
-# which must come first) keeps it loaded, so its blocks stay reachable and any leak of ours is still
-# reported.
-preload=
-if [[ -n ${ASAN_OPTIONS:-} ]] && ldd "$bin" | grep -q libasan; then
-  driver=$(ls /usr/lib/*/dri/swrast_dri.so 2>/dev/null | head -1)
-  asan=$(ldd "$bin" | awk '/libasan/ { print $3 }')
-  [[ -n $driver && -n $asan ]] && preload="$asan $driver"
-fi
-LD_PRELOAD=$preload "$bin" >"$out/window.log" 2>&1 &
+# Under AddressSanitizer (the asan preset sets ASAN_OPTIONS) the windowed app runs without leak
+# detection: at its exit Mesa's GLX path dlcloses its DRI driver, leaving two 56-byte driver blocks
+# in an unloaded module (a report no suppression can name), and with the driver preloaded to keep
+# it, LeakSanitizer's own stop-the-world tracer crashed (signal 11) in one run of two. Memory
+# errors are still fatal here; leaks in the UI code are checked by og_app_tests (EGL, same code).
+if [[ -n ${ASAN_OPTIONS:-} ]]; then export ASAN_OPTIONS="$ASAN_OPTIONS:detect_leaks=0"; fi
+"$bin" >"$out/window.log" 2>&1 &
 app=$!
 # Wait for the window, then for the case to load (the bone surface text appears in the panel).
 for _ in $(seq 100); do xdotool search --name '^OrthoGuide$' >/dev/null 2>&1 && break; sleep 0.2; done
