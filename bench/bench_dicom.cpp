@@ -33,6 +33,12 @@ void BM_RunIsolatedEmpty(benchmark::State& state) {
 }
 BENCHMARK(BM_RunIsolatedEmpty)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(1.0);
 
+void BM_RunIsolatedTenMegabytes(benchmark::State& state) {
+  for (auto _ : state)
+    benchmark::DoNotOptimize(og::run_isolated("x", [] { return std::string(std::size_t(10) << 20, 'v'); }).size());
+}
+BENCHMARK(BM_RunIsolatedTenMegabytes)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(1.0);
+
 }  // namespace
 
 int main(int argc, char** argv) {

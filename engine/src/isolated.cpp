@@ -1,8 +1,10 @@
-// run_isolated: fork, run the work in the child, send its bytes (or its error) back through a
-// pipe, and turn a child killed by a signal into an og::IoError.
+// run_isolated: fork, run the work in the child, send its bytes (or its error) back through an
+// anonymous memory file, and turn a child killed by a signal into an og::IoError.
 #include "engine/isolated.h"
 
+#include <sys/mman.h>
 #include <sys/resource.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -122,32 +124,34 @@ std::size_t default_isolation_memory_bytes() {
 }
 
 std::string run_isolated(const std::string& subject, const std::function<std::string()>& work, const IsolationLimits& limits) {
-  int fds[2];
-  if (::pipe2(fds, O_CLOEXEC) != 0) throw IoError(subject, std::string("cannot create a pipe: ").append(std::strerror(errno)));
+  // The child writes its message into an anonymous memory file, read here once it has ended: one
+  // write and one read of the whole result, no reader racing the child, nothing on disk.
+  const int fd = ::memfd_create("orthoguide-isolated", MFD_CLOEXEC);
+  if (fd < 0) throw IoError(subject, std::string("cannot create the reader's result file: ").append(std::strerror(errno)));
   const pid_t child = ::fork();
   if (child < 0) {
     const int err = errno;
-    ::close(fds[0]);
-    ::close(fds[1]);
+    ::close(fd);
     throw IoError(subject, std::string("cannot start the reader process: ").append(std::strerror(err)));
   }
-  if (child == 0) {
-    ::close(fds[0]);
-    child_main(fds[1], work, limits);
-  }
-  ::close(fds[1]);
-  std::string in;
-  char buf[1 << 16];
-  while (true) {
-    const ssize_t n = ::read(fds[0], buf, sizeof buf);
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) break;
-    in.append(buf, std::size_t(n));
-  }
-  ::close(fds[0]);
+  if (child == 0) child_main(fd, work, limits);
   int status = 0;
   while (::waitpid(child, &status, 0) < 0 && errno == EINTR) {
   }
+  std::string in;
+  struct stat st {};
+  if (::fstat(fd, &st) == 0 && st.st_size > 0) {
+    in.resize(std::size_t(st.st_size));
+    std::size_t got = 0;
+    while (got < in.size()) {
+      const ssize_t n = ::pread(fd, in.data() + got, in.size() - got, off_t(got));
+      if (n < 0 && errno == EINTR) continue;
+      if (n <= 0) break;
+      got += std::size_t(n);
+    }
+    in.resize(got);
+  }
+  ::close(fd);
   if (WIFSIGNALED(status))
     throw IoError(subject, std::string(limits.crash_message).append(" (").append(signal_name(WTERMSIG(status))).append(")"));
 

@@ -23,9 +23,10 @@ struct IsolationLimits {
 /// with the same text: og::IoError (same path), og::ArgumentError; std::bad_alloc (the memory cap)
 /// becomes IoError(subject, "out of memory ..."), any other exception IoError(subject, what()).
 /// A child that dies by a signal or exits without a result: IoError(subject, crash_message + " (" +
-/// signal name + ")"). Throws IoError(subject, ...) too when fork or the pipe fails.
+/// signal name + ")"). Throws IoError(subject, ...) too when fork or the result file fails.
 /// The caller must not hold locks another thread needs in the child (the child is single-threaded
-/// until `work` starts threads of its own). Thread-safe: each call has its own child and pipe.
+/// until `work` starts threads of its own). Thread-safe: each call has its own child and result
+/// file (an anonymous memory file, memfd).
 std::string run_isolated(const std::string& subject, const std::function<std::string()>& work,
                          const IsolationLimits& limits = {});
 
