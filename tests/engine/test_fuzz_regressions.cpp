@@ -137,27 +137,27 @@ std::string pydicom_file(const std::string& name) {
   return og::test::read_bytes(path);  // python3-pydicom: tools/install-deps.sh
 }
 
+// read_dicom_in_process(path) in a child of the test (no reader isolation to hide a GDCM abort; the
+// child keeps an abort from ending the test program): the IoError's text, "accepted", or "child
+// failed" when it died.
+std::string dicom_error_in_child(const std::string& path) {
+  return og::test::run_in_child([&] {
+    try {
+      og::read_dicom_in_process(path);
+      return std::string("accepted");
+    } catch (const og::IoError& e) {
+      return std::string(e.what());
+    }
+  });
+}
+
 TEST(FuzzRegressions, DicomFiveBytesNoPreamble_crash_01e794bf) {
   og::test::TempFolder dir;
   const std::string path = dir.file("five.dcm");
   og::test::write_bytes(path, bytes({0x08, 0x00, 0x00, 0x00, 0x00}));
-  EXPECT_EQ(og::test::run_in_child([&] {
-              try {
-                og::read_dicom(path);
-                return std::string("accepted");
-              } catch (const og::IoError& e) {
-                return std::string(e.what());
-              }
-            }),
+  EXPECT_EQ(dicom_error_in_child(path),
             path + ": cannot be parsed as DICOM (not a DICOM file, or a truncated or corrupt one)");
-  EXPECT_EQ(og::test::run_in_child([&] {
-              try {
-                og::read_dicom(dir.path().string());
-                return std::string("accepted");
-              } catch (const og::IoError& e) {
-                return std::string(e.what());
-              }
-            }),
+  EXPECT_EQ(dicom_error_in_child(dir.path().string()),
             dir.path().string() + ": no DICOM images found (1 file looked at)");
 }
 
@@ -178,14 +178,7 @@ TEST(FuzzRegressions, DicomStrayDelimiter_crash_c7d14f66) {
   og::test::TempFolder dir;
   const std::string path = dir.file("stray.dcm");
   og::test::write_bytes(path, file);
-  EXPECT_EQ(og::test::run_in_child([&] {
-              try {
-                og::read_dicom(path);
-                return std::string("accepted");
-              } catch (const og::IoError& e) {
-                return std::string(e.what());
-              }
-            }),
+  EXPECT_EQ(dicom_error_in_child(path),
             path + ": corrupt DICOM file: item tag (fffe,e0dd) where a data element must be (at byte 206)");
 }
 
@@ -207,14 +200,7 @@ TEST(FuzzRegressions, DicomRleSegmentCount_crash_59a178d0) {
   og::test::TempFolder dir;
   const std::string path = dir.file("rle.dcm");
   og::test::write_bytes(path, file);
-  const std::string got = og::test::run_in_child([&] {
-    try {
-      og::read_dicom(path);
-      return std::string("accepted");
-    } catch (const og::IoError& e) {
-      return std::string(e.what());
-    }
-  });
+  const std::string got = dicom_error_in_child(path);
   EXPECT_NE(got.find("corrupt DICOM file: RLE frame at byte"), std::string::npos) << got;
   EXPECT_NE(got.find("header says 1048578 segments (1 to 15 allowed)"), std::string::npos) << got;
 }
