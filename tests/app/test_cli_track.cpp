@@ -331,20 +331,26 @@ TEST(CliGuide, DropoutGivesInvalidLinesThenValidAgain) {
                            " --head head --maxilla maxilla --seconds 2.5 --json");
     ASSERT_EQ(r.code, 0) << r.out;
     const auto lines = json_lines(r.out);
-    std::size_t first_invalid = lines.size(), valid_after = 0;
+    std::size_t first_invalid = lines.size(), valid_after = 0, not_visible = 0;
     for (std::size_t i = 0; i < lines.size(); ++i) {
       if (!lines[i]["valid"].get<bool>()) {
         EXPECT_FALSE(lines[i].contains("points")) << lines[i].dump();
         EXPECT_FALSE(lines[i].contains("latency_ms"));
         if (first_invalid == lines.size() && i > 0) first_invalid = i;
         if (first_invalid < lines.size()) {
-          EXPECT_NE(lines[i]["reason"].get<std::string>().find("not visible"), std::string::npos) << lines[i].dump();
+          // The dropout; or, on a machine too slow to keep up (a sanitizer build under load), a
+          // sample past the staleness limit, which must not give numbers either.
+          const std::string reason = lines[i]["reason"].get<std::string>();
+          const bool missing = reason.find("not visible") != std::string::npos;
+          not_visible += missing;
+          EXPECT_TRUE(missing || reason.find(" ms old (limit 100.0 ms)") != std::string::npos) << lines[i].dump();
         }
       } else if (first_invalid < lines.size()) {
         ++valid_after;
       }
     }
     ASSERT_LT(first_invalid, lines.size()) << r.out.substr(0, 3000);
+    EXPECT_GT(not_visible, 0u) << "the dropout was never reported";
     EXPECT_TRUE(lines[first_invalid - 1]["valid"].get<bool>());
     EXPECT_GT(valid_after, 20u);
   }
