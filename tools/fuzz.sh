@@ -27,8 +27,11 @@ fi
 cmake --build "$build" --target og_fuzz -j "$(nproc 2>/dev/null || echo 2)" >/dev/null || { echo "fuzz build failed" >&2; exit 1; }
 work=${work:-$(mktemp -d /tmp/og-fuzz.XXXXXX)}
 targets=("$@")
-if [[ ${#targets[@]} -eq 0 ]]; then
-  for f in tests/fuzz/fuzz_*.cpp; do n=$(basename "$f" .cpp); targets+=("${n#fuzz_}"); done
+if [[ ${#targets[@]} -eq 0 ]]; then  # every target but the hunt-only ones (run those by name)
+  for f in tests/fuzz/fuzz_*.cpp; do
+    grep -q '^// fuzz.sh: hunt-only' "$f" && continue
+    n=$(basename "$f" .cpp); targets+=("${n#fuzz_}")
+  done
 fi
 limit=(-max_total_time="$seconds")
 [[ -n $runs ]] && limit=(-runs="$runs")

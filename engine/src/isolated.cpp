@@ -12,6 +12,7 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <csignal>
 #include <cstdio>
 #include <cstdint>
 #include <cstring>
@@ -70,6 +71,10 @@ std::string signal_name(int sig) {
 }
 
 [[noreturn]] void child_main(int fd, const std::function<std::string()>& work, const IsolationLimits& limits) {
+  // A crash in the child ends the child, and only that: the handlers it inherited (a host's crash
+  // reporter, libFuzzer's, a sanitizer's) would report it, or write their artifacts, as this
+  // process's own. The parent names the signal.
+  for (const int sig : {SIGSEGV, SIGBUS, SIGABRT, SIGFPE, SIGILL}) std::signal(sig, SIG_DFL);
 #ifndef OG_ISOLATED_SANITIZED
   if (limits.memory_bytes > 0) {
     // On top of what the process maps already (a GUI with Mesa and a loaded case maps gigabytes

@@ -77,13 +77,9 @@ TEST(Isolated, ErrorsComeBackWithTheirTypeAndText) {
 TEST(Isolated, ACrashIsAnErrorNamingTheSignalAndThisProcessGoesOn) {
   og::IsolationLimits limits;
   limits.crash_message = "the decoder crashed";
-#ifdef OG_TEST_SANITIZED  // the sanitizer's SEGV handler reports, then aborts (abort_on_error=1) or exits 1
-  const std::string segv = io_error_text([] () -> std::string { std::raise(SIGSEGV); return "unreached"; }, limits);
-  EXPECT_EQ(segv.rfind("subject.dcm: the decoder crashed (", 0), 0u) << segv;
-#else
+  // (Also under a sanitizer, whose SEGV handler the child drops.)
   EXPECT_EQ(io_error_text([] () -> std::string { std::raise(SIGSEGV); return "unreached"; }, limits),
             "subject.dcm: the decoder crashed (signal 11, SIGSEGV: Segmentation fault)");
-#endif
   EXPECT_EQ(io_error_text([] () -> std::string { std::abort(); }, limits),
             "subject.dcm: the decoder crashed (signal 6, SIGABRT: Aborted)");
   EXPECT_EQ(io_error_text([] () -> std::string { ::_exit(7); }, limits),
