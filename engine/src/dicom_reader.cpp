@@ -956,9 +956,7 @@ Grid order_frames(const std::string& path, std::vector<Frame>& frames, double si
 
 }  // namespace
 
-namespace {
-
-std::vector<DicomSeriesInfo> list_dicom_series_here(const std::string& folder) {
+std::vector<DicomSeriesInfo> list_dicom_series_in_process(const std::string& folder) {
   bool is_folder = false;
   const auto files = collect_files(folder, is_folder);
   const auto scan = scan_files(folder, files, is_folder);
@@ -966,7 +964,7 @@ std::vector<DicomSeriesInfo> list_dicom_series_here(const std::string& folder) {
   return group_series(*scan, files_of);
 }
 
-Volume read_dicom_here(const std::string& path, const std::string& series_uid) {
+Volume read_dicom_in_process(const std::string& path, const std::string& series_uid) {
   bool is_folder = false;
   const auto files = collect_files(path, is_folder);
   const auto scan = scan_files(path, files, is_folder);
@@ -1088,52 +1086,7 @@ Volume read_dicom_here(const std::string& path, const std::string& series_uid) {
 // --------------------------------------------------------------------------------------------
 // Isolation: GDCM runs in a child process (engine/isolated.h), its result comes back as bytes.
 
-class Packer {
- public:
-  void text(const std::string& s) {
-    number(s.size());
-    out_.append(s);
-  }
-  void number(std::uint64_t n) { out_.append(reinterpret_cast<const char*>(&n), sizeof n); }
-  void real(double d) { out_.append(reinterpret_cast<const char*>(&d), sizeof d); }
-  void raw(const void* p, std::size_t n) { out_.append(static_cast<const char*>(p), n); }
-  std::string take() { return std::move(out_); }
-
- private:
-  std::string out_;
-};
-
-class Unpacker {
- public:
-  Unpacker(const std::string& in, const std::string& path) : in_(in), path_(path) {}
-  std::uint64_t number() {
-    std::uint64_t n = 0;
-    raw(&n, sizeof n);
-    return n;
-  }
-  double real() {
-    double d = 0;
-    raw(&d, sizeof d);
-    return d;
-  }
-  std::string text() {
-    const std::uint64_t n = number();
-    if (n > in_.size() - at_) throw IoError(path_, "the DICOM reader process sent a malformed result");
-    std::string s = in_.substr(at_, std::size_t(n));
-    at_ += std::size_t(n);
-    return s;
-  }
-  void raw(void* p, std::size_t n) {
-    if (n > in_.size() - at_) throw IoError(path_, "the DICOM reader process sent a malformed result");
-    std::memcpy(p, in_.data() + at_, n);
-    at_ += n;
-  }
-
- private:
-  const std::string& in_;
-  const std::string& path_;
-  std::size_t at_ = 0;
-};
+namespace {
 
 IsolationLimits dicom_limits() {
   IsolationLimits limits;
@@ -1144,13 +1097,10 @@ IsolationLimits dicom_limits() {
 
 }  // namespace
 
-Volume read_dicom_in_process(const std::string& path, const std::string& series_uid) { return read_dicom_here(path, series_uid); }
-std::vector<DicomSeriesInfo> list_dicom_series_in_process(const std::string& folder) { return list_dicom_series_here(folder); }
-
 std::vector<DicomSeriesInfo> list_dicom_series(const std::string& folder) {
   const std::string bytes = run_isolated(folder, [&] {
-    Packer p;
-    const auto series = list_dicom_series_here(folder);
+    ResultWriter p;
+    const auto series = list_dicom_series_in_process(folder);
     p.number(series.size());
     for (const DicomSeriesInfo& s : series) {
       p.text(s.series_uid);
@@ -1160,7 +1110,7 @@ std::vector<DicomSeriesInfo> list_dicom_series(const std::string& folder) {
     }
     return p.take();
   }, dicom_limits());
-  Unpacker u(bytes, folder);
+  ResultReader u(bytes);
   std::vector<DicomSeriesInfo> series(std::size_t(u.number()));
   for (DicomSeriesInfo& s : series) {
     s.series_uid = u.text();
@@ -1168,13 +1118,14 @@ std::vector<DicomSeriesInfo> list_dicom_series(const std::string& folder) {
     s.modality = u.text();
     s.image_count = int(u.number());
   }
+  if (!u.ok()) throw IoError(folder, "the DICOM reader process sent a malformed result");
   return series;
 }
 
 Volume read_dicom(const std::string& path, const std::string& series_uid) {
   const std::string bytes = run_isolated(path, [&] {
-    const Volume v = read_dicom_here(path, series_uid);
-    Packer p;
+    const Volume v = read_dicom_in_process(path, series_uid);
+    ResultWriter p;
     for (int a = 0; a < 3; ++a) p.number(std::uint64_t(v.dims[std::size_t(a)]));
     for (int a = 0; a < 3; ++a) p.real(v.spacing_mm[a]);
     for (int a = 0; a < 3; ++a) p.real(v.origin_mm[a]);
@@ -1186,7 +1137,7 @@ Volume read_dicom(const std::string& path, const std::string& series_uid) {
     p.raw(v.voxels.data(), v.voxels.size() * sizeof(int16_t));
     return p.take();
   }, dicom_limits());
-  Unpacker u(bytes, path);
+  ResultReader u(bytes);
   Volume v;
   for (int a = 0; a < 3; ++a) v.dims[std::size_t(a)] = int(u.number());
   for (int a = 0; a < 3; ++a) v.spacing_mm[a] = u.real();
@@ -1196,9 +1147,10 @@ Volume read_dicom(const std::string& path, const std::string& series_uid) {
   for (std::string* s : {&v.modality, &v.series_description, &v.series_uid, &v.source_format, &v.patient_name, &v.patient_id})
     *s = u.text();
   const std::uint64_t n = u.number();
-  if (n != v.voxel_count()) throw IoError(path, "the DICOM reader process sent a malformed result");
+  if (!u.ok() || n != v.voxel_count()) throw IoError(path, "the DICOM reader process sent a malformed result");
   v.voxels.resize(std::size_t(n));
   u.raw(v.voxels.data(), v.voxels.size() * sizeof(int16_t));
+  if (!u.ok()) throw IoError(path, "the DICOM reader process sent a malformed result");
   return v;
 }
 

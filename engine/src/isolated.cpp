@@ -16,6 +16,7 @@
 #include <cstdio>
 #include <cstdint>
 #include <cstring>
+#include <initializer_list>
 #include <new>
 #include <string>
 
@@ -36,20 +37,11 @@ namespace {
 // The child's message: one tag byte, then length-prefixed fields.
 enum Tag : char { kResult = 'R', kIoError = 'I', kArgumentError = 'A', kOutOfMemory = 'M', kOther = 'X' };
 
-void put_field(std::string& out, const std::string& field) {
-  const std::uint64_t n = field.size();
-  out.append(reinterpret_cast<const char*>(&n), sizeof n).append(field);
-}
-
-bool get_field(const std::string& in, std::size_t& at, std::string& field) {
-  std::uint64_t n = 0;
-  if (in.size() - at < sizeof n) return false;
-  std::memcpy(&n, in.data() + at, sizeof n);
-  at += sizeof n;
-  if (in.size() - at < n) return false;
-  field.assign(in, at, std::size_t(n));
-  at += std::size_t(n);
-  return true;
+// The tag byte, then the texts.
+std::string tagged(Tag tag, std::initializer_list<std::string> texts) {
+  ResultWriter w;
+  for (const std::string& t : texts) w.text(t);
+  return std::string(1, tag).append(w.take());
 }
 
 bool write_all(int fd, const char* p, std::size_t n) {
@@ -96,22 +88,19 @@ std::string signal_name(int sig) {
     std::string result = work();
     message.reserve(result.size() + 16);
     message.push_back(kResult);
-    put_field(message, result);
+    ResultWriter w;
+    w.text(result);
+    message.append(w.take());
   } catch (const IoError& e) {
-    message.assign(1, kIoError);
-    put_field(message, e.path());
-    put_field(message, e.what());
+    message = tagged(kIoError, {e.path(), e.what()});
   } catch (const ArgumentError& e) {
-    message.assign(1, kArgumentError);
-    put_field(message, e.what());
+    message = tagged(kArgumentError, {e.what()});
   } catch (const std::bad_alloc&) {
-    message.assign(1, kOutOfMemory);
+    message = tagged(kOutOfMemory, {});
   } catch (const std::exception& e) {
-    message.assign(1, kOther);
-    put_field(message, e.what());
+    message = tagged(kOther, {e.what()});
   } catch (...) {
-    message.assign(1, kOther);
-    put_field(message, "unknown exception");
+    message = tagged(kOther, {"unknown exception"});
   }
   const bool sent = write_all(fd, message.data(), message.size());
   ::close(fd);
@@ -119,6 +108,52 @@ std::string signal_name(int sig) {
 }
 
 }  // namespace
+
+bool isolation_caps_memory() {
+#ifdef OG_ISOLATED_SANITIZED
+  return false;
+#else
+  return true;
+#endif
+}
+
+void ResultWriter::text(const std::string& s) {
+  number(s.size());
+  out_.append(s);
+}
+void ResultWriter::number(std::uint64_t n) { raw(&n, sizeof n); }
+void ResultWriter::real(double d) { raw(&d, sizeof d); }
+void ResultWriter::raw(const void* p, std::size_t n) { out_.append(static_cast<const char*>(p), n); }
+
+std::string ResultReader::text() {
+  const std::uint64_t n = number();
+  if (!ok_ || n > in_.size() - at_) {
+    ok_ = false;
+    return "";
+  }
+  std::string s = in_.substr(at_, std::size_t(n));
+  at_ += std::size_t(n);
+  return s;
+}
+std::uint64_t ResultReader::number() {
+  std::uint64_t n = 0;
+  raw(&n, sizeof n);
+  return n;
+}
+double ResultReader::real() {
+  double d = 0;
+  raw(&d, sizeof d);
+  return d;
+}
+void ResultReader::raw(void* p, std::size_t n) {
+  if (!ok_ || at_ > in_.size() || n > in_.size() - at_) {
+    ok_ = false;
+    std::memset(p, 0, n);
+    return;
+  }
+  std::memcpy(p, in_.data() + at_, n);
+  at_ += n;
+}
 
 std::size_t default_isolation_memory_bytes() {
   const long pages = ::sysconf(_SC_PHYS_PAGES), page = ::sysconf(_SC_PAGESIZE);
@@ -160,27 +195,32 @@ std::string run_isolated(const std::string& subject, const std::function<std::st
   if (WIFSIGNALED(status))
     throw IoError(subject, std::string(limits.crash_message).append(" (").append(signal_name(WTERMSIG(status))).append(")"));
 
-  std::size_t at = 1;
-  std::string a, b;
+  ResultReader r(in, 1);
   switch (in.empty() ? '\0' : in[0]) {
-    case kResult:
-      if (get_field(in, at, a) && WIFEXITED(status) && WEXITSTATUS(status) == 0) return a;
+    case kResult: {
+      std::string result = r.text();
+      if (r.ok() && WIFEXITED(status) && WEXITSTATUS(status) == 0) return result;
       break;
-    case kIoError:
-      if (get_field(in, at, a) && get_field(in, at, b)) {
-        const std::string prefix = a + ": ";
-        throw IoError(a, b.rfind(prefix, 0) == 0 ? b.substr(prefix.size()) : b);
-      }
+    }
+    case kIoError: {
+      const std::string path = r.text(), what = r.text();
+      const std::string prefix = path + ": ";
+      if (r.ok()) throw IoError(path, what.rfind(prefix, 0) == 0 ? what.substr(prefix.size()) : what);
       break;
-    case kArgumentError:
-      if (get_field(in, at, a)) throw ArgumentError(a);
+    }
+    case kArgumentError: {
+      const std::string what = r.text();
+      if (r.ok()) throw ArgumentError(what);
       break;
+    }
     case kOutOfMemory:
       throw IoError(subject, "out of memory while reading (the reader process may take " + std::to_string(limits.memory_bytes >> 20) +
                                  " MiB more than this one; a corrupt file claiming huge sizes?)");
-    case kOther:
-      if (get_field(in, at, a)) throw IoError(subject, a);
+    case kOther: {
+      const std::string what = r.text();
+      if (r.ok()) throw IoError(subject, what);
       break;
+    }
     default:
       break;
   }

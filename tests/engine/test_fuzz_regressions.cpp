@@ -107,31 +107,6 @@ TEST(FuzzRegressions, DicomFragmentsWithoutDelimiter_oom_26b53d1f) {
   expect_refused_first(file, {"truncated", "(1200,5321)", "4278190169 bytes"});
 }
 
-// fuzz_dicom crash-01e794bf: the 5 bytes 08 00 00 00 00 (no preamble): GDCM's scanner asserted
-// (`is.good()`, gdcmReader.cxx:479) and aborted the process: `orthoguide info` on the file or on a
-// folder holding it died with SIGABRT. Every cut of a bare (no preamble) explicit VR data set did
-// the same. A bare file now reaches GDCM only when its structure walks cleanly. The cuts are read
-// in process (read_dicom_in_process: no isolation to hide an abort), each attempt in a child
-// process of the test, so that an abort fails the test rather than ending the test program.
-std::string refuse_every_cut(const std::string& whole, std::size_t step_after_300) {
-  og::test::TempFolder dir;
-  const std::string path = dir.file("cut.dcm");
-  std::string failures;
-  for (std::size_t n = 0; n < whole.size(); n += n < 300 ? 1 : step_after_300) {
-    og::test::write_bytes(path, whole.substr(0, n));
-    const std::string got = og::test::run_in_child([&] {  // in process: the walk must stop GDCM's abort
-      try {
-        og::read_dicom_in_process(path);
-        return std::string("accepted");
-      } catch (const og::IoError&) {
-        return std::string("IoError");
-      }
-    });
-    if (got != "IoError") failures.append(" ").append(std::to_string(n)).append(":").append(got);
-  }
-  return failures;
-}
-
 std::string pydicom_file(const std::string& name) {
   const std::string path = "/usr/lib/python3/dist-packages/pydicom/data/test_files/" + name;
   return og::test::read_bytes(path);  // python3-pydicom: tools/install-deps.sh
@@ -149,6 +124,24 @@ std::string dicom_error_in_child(const std::string& path) {
       return std::string(e.what());
     }
   });
+}
+
+// fuzz_dicom crash-01e794bf: the 5 bytes 08 00 00 00 00 (no preamble): GDCM's scanner asserted
+// (`is.good()`, gdcmReader.cxx:479) and aborted the process: `orthoguide info` on the file or on a
+// folder holding it died with SIGABRT. Every cut of a bare (no preamble) explicit VR data set did
+// the same. A bare file now reaches GDCM only when its structure walks cleanly. The cuts are read
+// in process (read_dicom_in_process: no isolation to hide an abort), each attempt in a child
+// process of the test, so that an abort fails the test rather than ending the test program.
+std::string refuse_every_cut(const std::string& whole, std::size_t step_after_300) {
+  og::test::TempFolder dir;
+  const std::string path = dir.file("cut.dcm");
+  std::string failures;
+  for (std::size_t n = 0; n < whole.size(); n += n < 300 ? 1 : step_after_300) {
+    og::test::write_bytes(path, whole.substr(0, n));
+    const std::string got = dicom_error_in_child(path);  // in process: the walk must stop GDCM's abort
+    if (got == "accepted" || got == "child failed") failures.append(" ").append(std::to_string(n)).append(":").append(got);
+  }
+  return failures;
 }
 
 TEST(FuzzRegressions, DicomFiveBytesNoPreamble_crash_01e794bf) {

@@ -13,14 +13,6 @@
 #include "engine/error.h"
 #include "engine/isolated.h"
 
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
-#define OG_TEST_SANITIZED 1
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
-#define OG_TEST_SANITIZED 1
-#endif
-#endif
-
 namespace {
 
 using og::IoError;
@@ -96,9 +88,7 @@ TEST(Isolated, ACrashIsAnErrorNamingTheSignalAndThisProcessGoesOn) {
 }
 
 TEST(Isolated, TheMemoryCapTurnsAHugeAllocationIntoAnError) {
-#ifdef OG_TEST_SANITIZED
-  GTEST_SKIP() << "sanitizer build: RLIMIT_AS is not applied (shadow memory), as isolated.h says";
-#else
+  if (!og::isolation_caps_memory()) GTEST_SKIP() << "sanitizer build: RLIMIT_AS is not applied (shadow memory), as isolated.h says";
   og::IsolationLimits limits;
   limits.memory_bytes = std::size_t(512) << 20;
   const std::string text = io_error_text([] {
@@ -112,7 +102,6 @@ TEST(Isolated, TheMemoryCapTurnsAHugeAllocationIntoAnError) {
   std::vector<char> ballast(std::size_t(768) << 20, 2);
   EXPECT_EQ(run_isolated("x", [] { return std::to_string(std::vector<char>(std::size_t(64) << 20, 1).back()); }, limits), "1");
   EXPECT_EQ(ballast.back(), 2);
-#endif
 }
 
 TEST(Isolated, TheDefaultCapIsThreeQuartersOfMemoryAndAtLeastOneGiB) {

@@ -4,6 +4,7 @@
 // in a forked child such a file costs the child, and the caller gets an og::IoError naming the
 // file instead of losing the process and the plan in memory.
 #include <cstddef>
+#include <cstdint>
 #include <functional>
 #include <string>
 
@@ -25,10 +26,49 @@ struct IsolationLimits {
 /// A child that dies by a signal or exits without a result: IoError(subject, crash_message + " (" +
 /// signal name + ")"). Throws IoError(subject, ...) too when fork or the result file fails.
 /// The caller must not hold locks another thread needs in the child (the child is single-threaded
-/// until `work` starts threads of its own). Thread-safe: each call has its own child and result
+/// until `work` starts threads of its own). Known hazard of fork without exec: a lock another
+/// thread holds at the moment of fork stays held in the child. glibc's malloc is fork-safe; GCC
+/// 12's ASan allocator is not: under ASan a child that allocates while another thread was starting
+/// up can deadlock, and the parent then waits for ever (seen once, in Isolated.ACrash..., under
+/// ASan). Fork plus exec of a helper would have no such hazard. Thread-safe: each call has its own child and result
 /// file (an anonymous memory file, memfd).
 std::string run_isolated(const std::string& subject, const std::function<std::string()>& work,
                          const IsolationLimits& limits = {});
+
+/// Whether IsolationLimits::memory_bytes is applied in this build (it is not under sanitizers).
+bool isolation_caps_memory();
+
+/// The bytes a `work` returns, built field by field: length-prefixed texts, 64-bit numbers,
+/// doubles, raw blocks; ResultReader reads them back in the same order (run_isolated's own message
+/// to the parent is built the same way).
+class ResultWriter {
+ public:
+  void text(const std::string& s);
+  void number(std::uint64_t n);
+  void real(double d);
+  void raw(const void* p, std::size_t n);
+  std::string take() { return std::move(out_); }
+
+ private:
+  std::string out_;
+};
+
+/// Reads what a ResultWriter wrote, from byte `at` of `in` (which must outlive it). Reading past
+/// the end gives zeros / "" and makes ok() false for good.
+class ResultReader {
+ public:
+  explicit ResultReader(const std::string& in, std::size_t at = 0) : in_(in), at_(at) {}
+  std::string text();
+  std::uint64_t number();
+  double real();
+  void raw(void* p, std::size_t n);
+  bool ok() const { return ok_; }
+
+ private:
+  const std::string& in_;
+  std::size_t at_;
+  bool ok_ = true;
+};
 
 /// The largest address space a child should take on this machine: 3/4 of physical memory (so that
 /// a hostile file cannot push the machine into the OOM killer), at least 1 GiB.
