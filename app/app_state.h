@@ -19,9 +19,7 @@
 #include "planning/plan_replay.h"
 #include "planning/plan_script.h"
 #include "nhp/solve.h"
-#include "navigation/ring_buffer.h"
-#include "navigation/tracker_source.h"
-#include "navigation/transform_chain.h"
+#include "navigation/guidance_session.h"
 #include "navigation/usb_devices.h"
 #include "planning/plan_export.h"
 
@@ -155,82 +153,34 @@ struct NhpState {
   std::string message;
 };
 
-/// One row of Navigate mode's tool table (rebuilt every frame from the latest samples).
-struct NavToolRow {
-  std::string name;
-  nav::ToolStatus status = nav::ToolStatus::Missing;  ///< of its newest sample
-  double rate_hz = 0;      ///< device frames per host second over the last >= 0.5 s (0 = not yet known)
-  double age_ms = 0;       ///< now - its newest sample's host time
-  bool stale = false;      ///< age beyond the chain's limit (the tool stopped updating)
-};
-
-/// Fiducials collected with the probe (Navigate mode's registration without a registration file).
-struct NavCollect {
-  bool active = false;                                  ///< collection started (tip and CT fiducials loaded)
-  std::string tip_path = "probe-tip.json";              ///< typed: `orthoguide pivot --out`
-  Eigen::Vector3d tip_probe_mm = Eigen::Vector3d::Zero();  ///< the loaded tip, probe frame
-  std::vector<std::string> names;                       ///< the CT fiducials, in the file's order
-  std::vector<Eigen::Vector3d> ct_mm;                   ///< their CT positions
-  std::string reference;                                ///< the registration-body tool the points are relative to ("" = tracker frame)
-  std::vector<std::optional<Eigen::Vector3d>> p_mm;     ///< per fiducial: the averaged tip (reference frame), once recorded
-  std::vector<std::size_t> frames;                      ///< per fiducial: frames averaged
-  int excluded = -1;                                    ///< fiducial left out of the fit (-1 = none)
-  int recording = -1;                                   ///< fiducial being averaged now (-1 = none)
-  std::vector<Eigen::Vector3d> acc;                     ///< its tip positions so far
-  std::int64_t first_ns = 0, last_frame_ns = 0;         ///< host times of its first / last accepted frame
-  std::optional<double> fre_mm;                         ///< after >= 3 (used) recorded
-  std::vector<std::optional<double>> residual_mm;       ///< per fiducial (recorded ones)
-  std::vector<std::pair<std::string, double>> tre_mm;   ///< predicted TRE per point of interest (plan, initial positions)
-  std::optional<Eigen::Isometry3d> T_ct_ref;            ///< the fit: CT from the reference (tracker or body marker)
-  double average_s = 0.5;                               ///< how long one Record averages (host seconds of valid frames)
-};
-
-/// Navigate mode: tracker source, tools and their roles, plan, registration, the captured
-/// calibration (eq. 12-14) and the live guidance (eq. 15). Every number comes from og_navigation.
+/// Navigate mode: the typed setup, the guidance session (tracker, roles, plan, registration,
+/// captures, readings: every rule and number is og_navigation's GuidanceSession, the same one
+/// `orthoguide guide` runs), this frame's view of it, and the session recording.
 struct NavState {
-  /// Tool roles, in NavState::roles order.
-  enum Role { kHead = 0, kMaxilla = 1, kProbe = 2, kRegBody = 3, kRoleCount = 4 };
   std::string source_text = "ndi-tcp:192.168.1.10";        ///< a parse_source_spec text
   std::string tool_names_text = "head,maxilla,probe,registration-body";  ///< NDI port handles in PHSR order
   std::string settings_path;                                ///< navigate.json remembering the typed source ("" = none: tests)
   std::vector<nav::UsbDevice> usb_devices;                  ///< USB-serial adapters found by the last Refresh
   bool usb_listed = false;                                  ///< Refresh has run (or ran at first show)
   std::string usb_message;                                  ///< why the list is empty or failed
-  std::string source_description;                           ///< of the open source ("" = none)
-  nav::SourceState source_state = nav::SourceState::Idle;   ///< last seen state of the open source
-  std::string source_error;                                 ///< its last error
-  bool injected = false;                                    ///< samples come from nav_inject (tests), no source
-  nav::LatestPerTool latest;                                ///< newest sample per tool
-  std::map<std::string, std::pair<std::uint64_t, std::int64_t>> rate_window;  ///< per tool: device frame, host ns at window start
-  std::map<std::string, double> rate_hz;                    ///< per tool: last measured rate
-  std::vector<NavToolRow> tools;                            ///< the table, sorted by name
-  std::array<std::string, kRoleCount> roles;                ///< tool name per role ("" = not assigned)
-  // Plan.
-  std::string plan_path = "navigation-plan.json";           ///< typed
-  std::optional<plan::NavigationPlan> plan;                 ///< the plan navigated
-  std::string plan_from;                                    ///< "the current plan" or the file
-  std::string segment = "maxilla";                          ///< the tracked segment
-  // Registration (eq. 12).
-  std::string registration_path = "registration.json";     ///< typed
-  std::string registration_from;                            ///< the loaded file ("" = none)
-  std::optional<Eigen::Isometry3d> T_ct_tracker;            ///< from a point registration
-  std::optional<Eigen::Isometry3d> T_ct_maxR_loaded;        ///< or directly (registration body)
-  std::optional<double> fre_mm;                             ///< the file's FRE, when it has one
-  std::vector<std::pair<std::string, double>> residuals_mm; ///< the file's fiducial residuals
-  std::string body_path = "registration-body.json";         ///< typed: a registration-body file (orthoguide regbody)
-  std::string ct_fiducials_path = "fiducials-ct.csv";       ///< typed: the CT fiducials, name,x,y,z mm
-  NavCollect collect;                                       ///< probe fiducial collection
-  // Calibration captured at the two touches.
-  std::optional<nav::ChainCalibration> calibration;         ///< T_ct_maxR, T_maxR_head set; T_head_maxPi once captured
-  bool maxilla_captured = false;                            ///< T_head_maxPi captured (eq. 13)
+  nav::GuidanceSession guidance;                            ///< the workflow
+  // Typed file names.
+  std::string plan_path = "navigation-plan.json";
+  std::string plan_from;                                    ///< "the current plan" or the file ("" = none)
+  std::string registration_path = "registration.json";     ///< orthoguide register --out
+  std::string body_path = "registration-body.json";         ///< orthoguide regbody
+  std::string ct_fiducials_path = "fiducials-ct.csv";       ///< the CT fiducials, name,x,y,z mm
+  std::string tip_path = "probe-tip.json";                  ///< orthoguide pivot --out
+  // This frame's view of the session (nav_update).
+  std::vector<nav::ToolRow> tools;                          ///< the tool table, sorted by name
+  nav::GuidanceReading reading;                             ///< this frame's evaluation
+  std::optional<nav::HoldProgress> hold;                    ///< the hold-still measurement in progress
+  std::string not_tracking;                                 ///< "" unless navigating and the reading is invalid: the banner's reason
   bool confirm_intermediate = false;                        ///< the "intermediate splint mounted?" question is up
-  std::optional<nav::TransformChain> chain;                 ///< built once everything is captured
-  nav::ChainResult result;                                  ///< this frame's evaluation
-  std::string not_tracking;                                 ///< "" when tracking, else the banner's reason
-  std::optional<std::int64_t> latency_ns;                   ///< now - newest used sample's host time
   std::array<float, 3> thresholds_mm{0.5f, 1.0f, 2.0f};     ///< green < t0 <= yellow < t1 <= orange < t2 <= red
   std::optional<std::int64_t> clock_override_ns;            ///< fixed "now" (tests, snapshots)
   bool scroll_to_top = false;                               ///< scroll the panel to its top once (snapshots)
+  bool scroll_to_capture = false;                           ///< scroll the panel to its Capture section once (snapshots)
   // Session recording (samples + events, next to each other in one folder per session).
   std::string record_root;                                  ///< where session folders go ("" = none set: no recording)
   std::string recording_folder;                             ///< the folder being written ("" = not recording)

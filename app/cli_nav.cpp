@@ -25,7 +25,9 @@
 #include "cli.h"
 #include "engine/error.h"
 #include "engine/file_io.h"
+#include "navigation/chain_files.h"
 #include "navigation/fiducials.h"
+#include "navigation/guidance_session.h"
 #include "navigation/recording.h"
 #include "navigation/registration.h"
 #include "navigation/registration_body.h"
@@ -39,12 +41,6 @@ using og::cli::UsageError;
 
 using og::nav::NamedPoint;
 using og::nav::read_points_csv;
-
-std::string join(const std::vector<std::string>& v) {
-  std::string s;
-  for (const auto& x : v) s.append(s.empty() ? "" : ", ").append(x);
-  return s;
-}
 
 std::string fixed(double v, int prec) {
   char buf[64];
@@ -63,8 +59,9 @@ int cmd_register(int argc, char** argv) {
   if (body_arg && body_arg->empty()) throw UsageError("--body needs a file name (BODY.json from orthoguide regbody)");
   if (!body_arg && (!trk_arg || trk_arg->empty()))
     throw UsageError("needs --tracker FID_TRK.csv (the same fiducials in the tracker frame) or --body BODY.json");
+  if (const auto out = a.value("out"); out && out->empty()) throw UsageError("--out needs a file name");
   const bool with_body = body_arg.has_value();
-  const std::string* trk_path = with_body ? &*body_arg : &*trk_arg;
+  const std::string& trk_path = with_body ? *body_arg : *trk_arg;
   const auto ct = read_points_csv(*ct_path);
   std::vector<NamedPoint> trk;
   std::string marker_tool;
@@ -73,163 +70,65 @@ int cmd_register(int argc, char** argv) {
     marker_tool = body.marker_tool;
     for (const auto& f : body.fiducials) trk.push_back({f.name, f.p_marker_mm});
   } else {
-    trk = read_points_csv(*trk_path);
+    trk = read_points_csv(trk_path);
   }
-  const char* const T_name = with_body ? "T_ct_maxR" : "T_ct_tracker";
+  const std::string exclude = a.value("exclude").value_or("");
+  if (!exclude.empty() && std::none_of(ct.begin(), ct.end(), [&](const NamedPoint& p) { return p.name == exclude; }))
+    throw UsageError("--exclude: no fiducial named '" + exclude + "' in " + *ct_path);
+  std::vector<NamedPoint> targets;
+  if (const auto tp = a.value("targets")) targets = read_points_csv(*tp);
 
-  // Pair by name, in the CT file's order.
-  std::map<std::string, Eigen::Vector3d> trk_by_name;
-  for (const auto& p : trk) trk_by_name[p.name] = p.p_mm;
-  std::vector<std::string> missing, extra;
-  for (const auto& p : ct)
-    if (!trk_by_name.count(p.name)) missing.push_back(p.name);
-  for (const auto& p : trk) {
-    bool found = false;
-    for (const auto& q : ct) found = found || q.name == p.name;
-    if (!found) extra.push_back(p.name);
-  }
-  if (!missing.empty() || !extra.empty()) {
-    std::string problem = "fiducials do not match " + *ct_path + ":";
-    if (!missing.empty()) problem.append(" missing here: ").append(join(missing)).append(extra.empty() ? "" : ";");
-    if (!extra.empty()) problem.append(" not in the CT file: ").append(join(extra));
-    throw og::IoError(*trk_path, problem);
-  }
-  std::vector<Eigen::Vector3d> fixed_ct, moving_trk;
-  for (const auto& p : ct) {
-    fixed_ct.push_back(p.p_mm);
-    moving_trk.push_back(trk_by_name[p.name]);
-  }
-
-  std::size_t excluded = og::nav::Registration::npos;
-  if (const auto ex = a.value("exclude")) {
-    for (std::size_t i = 0; i < ct.size(); ++i)
-      if (ct[i].name == *ex) excluded = i;
-    if (excluded == og::nav::Registration::npos) throw UsageError("--exclude: no fiducial named '" + *ex + "' in " + *ct_path);
-  }
-  const std::size_t n_used = ct.size() - (excluded == og::nav::Registration::npos ? 0 : 1);
-  if (n_used < 3)
-    throw og::IoError(*ct_path, std::string("needs at least 3 fiducials for a registration, ").append(std::to_string(n_used)).append(" used"));
-
-  og::nav::Registration reg;
+  // The guidance session's registration: paired by name, missing and extra names refused.
+  og::nav::GuidanceSession session;
+  const og::nav::RegistrationState* st = nullptr;
   try {
-    reg = excluded == og::nav::Registration::npos ? og::nav::register_points(fixed_ct, moving_trk)
-                                                  : og::nav::register_points_excluding(fixed_ct, moving_trk, excluded);
+    st = &session.register_named_points(ct, trk, with_body, marker_tool, trk_path, exclude, *ct_path);
+  } catch (const og::nav::FiducialMismatch& e) {
+    throw og::IoError(trk_path, e.what());
   } catch (const og::ArgumentError& e) {
     throw og::IoError(*ct_path, e.what());
   }
-
-  // FLE from FRE (Fitzpatrick: <FRE^2> = (1 - 2/N) FLE^2), so FLE^2 = FRE^2 N / (N - 2).
-  const double N = static_cast<double>(n_used);
-  const double fle_rms_mm = reg.fre_rms_mm * std::sqrt(N / (N - 2.0));
-  std::vector<NamedPoint> targets;
-  std::vector<double> tre_mm;
-  if (const auto tp = a.value("targets")) {
-    targets = read_points_csv(*tp);
-    std::vector<Eigen::Vector3d> used_ct;
-    for (std::size_t i = 0; i < ct.size(); ++i)
-      if (i != excluded) used_ct.push_back(fixed_ct[i]);
-    for (const auto& t : targets) {
-      try {
-        tre_mm.push_back(og::nav::predicted_tre_mm(used_ct, fle_rms_mm, t.p_mm));
-      } catch (const og::ArgumentError& e) {
-        throw og::IoError(*tp, std::string("target '").append(t.name).append("': ").append(e.what()));
-      }
+  og::nav::RegistrationResult r = st->result;
+  const og::nav::NamedRegistration& fit = *st->fit;
+  r.ct_fiducials_file = *ct_path;
+  r.moving_file = trk_path;
+  for (const auto& t : targets) {
+    try {
+      r.targets.push_back({t.name, t.p_mm, fit.predicted_tre_mm(t.p_mm)});
+    } catch (const og::ArgumentError& e) {
+      throw og::IoError(*a.value("targets"), std::string("target '").append(t.name).append("': ").append(e.what()));
     }
   }
-
-  nlohmann::json j;
-  j["format"] = "orthoguide-registration";
-  j["version"] = 1;
-  j["ct_fiducials"] = *ct_path;
-  if (with_body) {
-    j["body"] = *trk_path;
-    j["marker_tool"] = marker_tool;
-  } else {
-    j["tracker_fiducials"] = *trk_path;
-  }
-  j["fiducials_used"] = n_used;
-  j["excluded"] = excluded == og::nav::Registration::npos ? nlohmann::json(nullptr) : nlohmann::json(ct[excluded].name);
-  j["fre_rms_mm"] = reg.fre_rms_mm;
-  j["fle_rms_mm_estimate"] = fle_rms_mm;
-  j["worst"] = ct[reg.worst_index].name;
-  j["worst_residual_mm"] = reg.residual_mm[reg.worst_index];
-  j["residuals"] = nlohmann::json::array();
-  for (std::size_t i = 0; i < ct.size(); ++i)
-    j["residuals"].push_back({{"name", ct[i].name}, {"residual_mm", reg.residual_mm[i]}, {"used", i != excluded}});
-  j[T_name] = nlohmann::json::array();
-  for (int r = 0; r < 4; ++r) {
-    nlohmann::json row = nlohmann::json::array();
-    for (int c = 0; c < 4; ++c) row.push_back(reg.T_ct_tracker.matrix()(r, c));
-    j[T_name].push_back(row);
-  }
-  j["targets"] = nlohmann::json::array();
-  for (std::size_t i = 0; i < targets.size(); ++i)
-    j["targets"].push_back({{"name", targets[i].name},
-                            {"p_ct_mm", {targets[i].p_mm.x(), targets[i].p_mm.y(), targets[i].p_mm.z()}},
-                            {"predicted_tre_mm", tre_mm[i]}});
-
-  if (const auto out = a.value("out")) {
-    if (out->empty()) throw UsageError("--out needs a file name");
-    og::write_file_atomic(*out, j.dump(2).append("\n"));
-  }
+  if (const auto out = a.value("out")) og::nav::write_registration_result(*out, r);
   if (a.flag("json")) {
-    std::cout << j.dump(2) << "\n";
+    std::cout << og::nav::format_registration_result(r);
     return 0;
   }
-  std::cout << "registration of " << n_used << " fiducials"
-            << (excluded == og::nav::Registration::npos ? std::string() : std::string(" (excluded: ").append(ct[excluded].name).append(")"))
-            << "\nFRE (RMS): " << fixed(reg.fre_rms_mm, 3) << " mm   FLE estimate: " << fixed(fle_rms_mm, 3) << " mm\n"
+  const char* const T_name = with_body ? "T_ct_maxR" : "T_ct_tracker";
+  const Eigen::Isometry3d& T = fit.fit.T_ct_tracker;
+  const std::size_t worst = fit.fit.worst_index;
+  std::cout << "registration of " << fit.used() << " fiducials"
+            << (fit.excluded.empty() ? std::string() : std::string(" (excluded: ").append(fit.excluded).append(")"))
+            << "\nFRE (RMS): " << fixed(fit.fit.fre_rms_mm, 3) << " mm   FLE estimate: " << fixed(fit.fle_rms_mm, 3) << " mm\n"
             << "residuals, mm:\n";
-  for (std::size_t i = 0; i < ct.size(); ++i)
-    std::cout << "  " << ct[i].name << "  " << fixed(reg.residual_mm[i], 3) << (i == excluded ? "  (excluded)" : "")
-              << (i == reg.worst_index ? "  (worst)" : "") << "\n";
-  std::cout << "worst fiducial: " << ct[reg.worst_index].name << " (" << fixed(reg.residual_mm[reg.worst_index], 3) << " mm)\n"
+  for (std::size_t i = 0; i < fit.names.size(); ++i)
+    std::cout << "  " << fit.names[i] << "  " << fixed(fit.fit.residual_mm[i], 3) << (fit.names[i] == fit.excluded ? "  (excluded)" : "")
+              << (i == worst ? "  (worst)" : "") << "\n";
+  std::cout << "worst fiducial: " << fit.names[worst] << " (" << fixed(fit.fit.residual_mm[worst], 3) << " mm)\n"
             << T_name << (with_body ? std::string(" (CT from marker '").append(marker_tool).append("' at registration)") : std::string())
             << ":\n";
-  for (int r = 0; r < 4; ++r) {
+  for (int row = 0; row < 4; ++row) {
     std::cout << " ";
-    for (int c = 0; c < 4; ++c) std::cout << " " << fixed(reg.T_ct_tracker.matrix()(r, c), c == 3 ? 3 : 6);
+    for (int c = 0; c < 4; ++c) std::cout << " " << fixed(T.matrix()(row, c), c == 3 ? 3 : 6);
     std::cout << "\n";
   }
-  if (!targets.empty()) {
+  if (!r.targets.empty()) {
     std::cout << "predicted TRE, mm:\n";
-    for (std::size_t i = 0; i < targets.size(); ++i) std::cout << "  " << targets[i].name << "  " << fixed(tre_mm[i], 3) << "\n";
+    for (const auto& t : r.targets) std::cout << "  " << t.name << "  " << fixed(t.predicted_tre_mm, 3) << "\n";
   }
   if (const auto out = a.value("out")) std::cout << "written: " << *out << "\n";
   return 0;
 }
-
-namespace {
-
-nlohmann::json vec_json(const Eigen::Vector3d& v) { return nlohmann::json::array({v.x(), v.y(), v.z()}); }
-
-// The probe tip of a pivot file written by `orthoguide pivot --out`, checked against `probe`.
-Eigen::Vector3d read_tip_file(const std::string& path, const std::string& probe) {
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(og::read_whole_file(path));
-  } catch (const nlohmann::json::parse_error& e) {
-    throw og::IoError(path, std::string("not JSON: ").append(e.what()));
-  }
-  if (!j.is_object() || !j.contains("format") || !j["format"].is_string() || j["format"].get<std::string>() != "orthoguide-pivot")
-    throw og::IoError(path, "\"format\" is not \"orthoguide-pivot\" (write it with orthoguide pivot --out)");
-  if (!j.contains("version") || !j["version"].is_number_integer() || j["version"].get<long long>() != 1)
-    throw og::IoError(path, "\"version\" must be 1");
-  if (!j.contains("tool") || !j["tool"].is_string()) throw og::IoError(path, "missing field \"tool\"");
-  if (j["tool"].get<std::string>() != probe)
-    throw og::IoError(path, std::string("tip calibrated for tool '").append(j["tool"].get<std::string>()).append("', not --probe '").append(probe).append("'"));
-  const auto it = j.find("tip_probe_mm");
-  if (it == j.end() || !it->is_array() || it->size() != 3) throw og::IoError(path, "\"tip_probe_mm\" must be an array of 3 numbers");
-  Eigen::Vector3d tip;
-  for (int k = 0; k < 3; ++k) {
-    const auto& v = (*it)[static_cast<std::size_t>(k)];
-    if (!v.is_number() || !std::isfinite(v.get<double>())) throw og::IoError(path, "\"tip_probe_mm\" must be an array of 3 finite numbers");
-    tip[k] = v.get<double>();
-  }
-  return tip;
-}
-
-}  // namespace
 
 int cmd_pivot(int argc, char** argv) {
   const auto a = og::cli::parse(argc, argv, 2, {"json"}, {"recording", "tool", "out"});
@@ -255,19 +154,9 @@ int cmd_pivot(int argc, char** argv) {
   }
   double worst = 0.0;
   for (double d : r.residual_mm) worst = std::max(worst, d);
-  nlohmann::json j;
-  j["format"] = "orthoguide-pivot";
-  j["version"] = 1;
-  j["recording"] = *rec_path;
-  j["tool"] = *tool;
-  j["poses"] = poses.size();
-  j["tip_probe_mm"] = vec_json(r.tip_probe_mm);
-  j["pivot_tracker_mm"] = vec_json(r.pivot_tracker_mm);
-  j["rms_mm"] = r.rms_mm;
-  j["max_residual_mm"] = worst;
-  if (const auto out = a.value("out")) og::write_file_atomic(*out, j.dump(2).append("\n"));
+  if (const auto out = a.value("out")) og::nav::write_probe_tip(*out, *tool, r, poses.size(), *rec_path);
   if (a.flag("json")) {
-    std::cout << j.dump(2) << "\n";
+    std::cout << og::nav::format_probe_tip(*tool, r, poses.size(), *rec_path);
     return 0;
   }
   auto v3 = [](const Eigen::Vector3d& v) { return fixed(v.x(), 3) + " " + fixed(v.y(), 3) + " " + fixed(v.z(), 3); };
@@ -322,7 +211,7 @@ int cmd_regbody(int argc, char** argv) {
   og::nav::RegistrationBody body;
   body.marker_tool = *marker;
   body.probe_tool = *probe;
-  body.tip_probe_mm = read_tip_file(*tip_path, *probe);
+  body.tip_probe_mm = og::nav::read_probe_tip_for(*tip_path, *probe).tip_probe_mm;
   for (const auto& [name, rec_path] : named) {
     const auto rec = og::nav::read_recording(rec_path);
     try {

@@ -19,10 +19,10 @@
 #include "engine/error.h"
 #include "engine/file_io.h"
 #include "navigation/chain_files.h"
+#include "navigation/guidance_session.h"
 #include "navigation/recording.h"
 #include "navigation/scenario.h"
 #include "navigation/tracker_source.h"
-#include "navigation/transform_chain.h"
 #include "planning/plan_export.h"
 
 namespace og::app {
@@ -98,6 +98,14 @@ og::nav::SourceSpec source_arg(const og::cli::Args& a) {
   }
 }
 
+/// --igtl-resolution-ms MS: the OpenIGTLink tracking-data resolution asked for (0 = do not ask).
+int igtl_resolution_arg(const og::cli::Args& a) {
+  if (!a.value("igtl-resolution-ms")) return og::nav::kIgtlDefaultResolutionMs;
+  const double ms = *a.number("igtl-resolution-ms", 0, 10000);
+  if (ms != std::floor(ms)) throw UsageError("--igtl-resolution-ms needs a whole number of ms, got '" + *a.value("igtl-resolution-ms") + "'");
+  return static_cast<int>(ms);
+}
+
 /// --frames N and --seconds S (at most one).
 struct RunLimits {
   std::optional<std::uint64_t> frames;
@@ -125,17 +133,18 @@ json matrix_json(const Eigen::Matrix4d& m) {
   return rows;
 }
 
-/// Reports state changes of `src` on stderr (with its last error).
+/// Reports changes of `src`'s state on stderr (with its last error): "connected, waiting for the
+/// first sample" until one has arrived, then "tracking" (og::nav::source_state_text).
 struct StateReporter {
-  og::nav::SourceState last = og::nav::SourceState::Idle;
+  std::string last = og::nav::state_name(og::nav::SourceState::Idle);
   bool connected = false;
-  void poll(const og::nav::TrackerSource& src, const char* cmd) {
+  void poll(const og::nav::TrackerSource& src, bool any_sample, const char* cmd) {
     const og::nav::SourceState s = src.state();
     if (s == og::nav::SourceState::Tracking) connected = true;
-    if (s == last) return;
-    last = s;
-    std::string line = std::string("orthoguide ").append(cmd).append(": ").append(src.description()).append(": ")
-                           .append(og::nav::state_name(s));
+    const std::string text = og::nav::source_state_text(s, any_sample);
+    if (text == last) return;
+    last = text;
+    std::string line = std::string("orthoguide ").append(cmd).append(": ").append(src.description()).append(": ").append(text);
     const std::string err = src.last_error();
     if (!err.empty() && s != og::nav::SourceState::Tracking) line.append(" (").append(err).append(")");
     std::cerr << line << "\n";
@@ -159,20 +168,22 @@ const char* kConnectWait = "no sample arrived";
 /// After one pass of a track / guide loop: go on, stop (time up or a replay drained), or give up
 /// because nothing has connected within connect_limit_s.
 enum class LoopStep { Continue, Stop, NothingConnected };
-LoopStep loop_step(og::nav::TrackerSource& src, const RunLimits& limits, double t_s, bool got_sample, bool connected,
-                   double connect_limit_s) {
+LoopStep loop_step(const og::nav::TrackerSource& src, std::size_t pending, const RunLimits& limits, double t_s, bool got_sample,
+                   bool connected, double connect_limit_s) {
   if (limits.seconds && t_s >= *limits.seconds) return LoopStep::Stop;
-  if (src.state() == og::nav::SourceState::Finished && src.samples().size_approx() == 0) return LoopStep::Stop;
+  if (src.state() == og::nav::SourceState::Finished && pending == 0) return LoopStep::Stop;
   if (!got_sample && !connected && t_s >= connect_limit_s) return LoopStep::NothingConnected;
   return LoopStep::Continue;
 }
 
 /// "orthoguide CMD: SOURCE: no sample arrived within S s (last error)" on stderr; returns exit code 1.
-int report_no_sample(og::nav::TrackerSource& src, const char* cmd, double waited_s) {
-  const std::string err = src.last_error();
-  std::cerr << "orthoguide " << cmd << ": " << src.description() << ": " << kConnectWait << " within " << waited_s << " s"
+int report_no_sample_text(const std::string& description, const std::string& err, const char* cmd, double waited_s) {
+  std::cerr << "orthoguide " << cmd << ": " << description << ": " << kConnectWait << " within " << waited_s << " s"
             << (err.empty() ? "" : " (" + err + ")") << "\n";
   return 1;
+}
+int report_no_sample(const og::nav::TrackerSource& src, const char* cmd, double waited_s) {
+  return report_no_sample_text(src.description(), src.last_error(), cmd, waited_s);
 }
 
 }  // namespace
@@ -222,13 +233,14 @@ int cmd_tracker_sim(int argc, char** argv) {
 int cmd_track(int argc, char** argv) {
   ToolArgs ta = split_tool_args(argc, argv);
   const auto a = og::cli::parse(static_cast<int>(ta.rest.size()), ta.rest.data(), 2, {"json", "fast"},
-                                {"source", "frames", "seconds", "record"});
+                                {"source", "frames", "seconds", "record", "igtl-resolution-ms"});
   if (!a.positional.empty()) throw UsageError("unexpected argument '" + a.positional.front() + "'");
   const og::nav::SourceSpec spec = source_arg(a);
   const RunLimits limits = run_limits(a);
   og::nav::SourceOptions options;
   add_tools(ta.tools, options);
   options.replay_max_speed = a.flag("fast");
+  options.igtl_request_tracking_data_ms = igtl_resolution_arg(a);
   const bool as_json = a.flag("json");
   std::unique_ptr<og::nav::TrackerSource> src = og::nav::open_source(spec, options);
   std::unique_ptr<og::nav::RecordingWriter> rec;
@@ -273,9 +285,9 @@ int cmd_track(int argc, char** argv) {
       if (limits.frames && lines >= *limits.frames) done = true;
     }
     std::cout.flush();
-    reporter.poll(*src, "track");
+    reporter.poll(*src, got_sample, "track");
     if (done) break;
-    const LoopStep step = loop_step(*src, limits, since_s(t0), got_sample, reporter.connected, connect_limit_s);
+    const LoopStep step = loop_step(*src, src->samples().size_approx(), limits, since_s(t0), got_sample, reporter.connected, connect_limit_s);
     if (step == LoopStep::Stop) break;
     if (step == LoopStep::NothingConnected) {
       src->stop();
@@ -293,24 +305,18 @@ int cmd_track(int argc, char** argv) {
 
 namespace {
 
-bool usable(const og::nav::TrackerSample& s) {
-  return s.status == og::nav::ToolStatus::Ok || s.status == og::nav::ToolStatus::PartiallyOutOfVolume;
-}
-
-Eigen::Isometry3d iso(const og::nav::TrackerSample& s) {
-  Eigen::Isometry3d T;
-  T.matrix() = s.T_tracker_tool_matrix();
-  return T;
-}
-
-/// Head and maxilla from the same instant: the same device frame, else (no frame numbers)
-/// host times within 20 ms.
-bool same_instant(const og::nav::TrackerSample& a, const og::nav::TrackerSample& b) {
-  if (a.device_frame != 0 && b.device_frame != 0) return a.device_frame == b.device_frame;
-  return std::llabs(a.host_time_ns - b.host_time_ns) <= 20'000'000;
-}
-
 json vec_json(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
+
+const char* hold_kind_key(og::nav::HoldKind k) {
+  switch (k) {
+    case og::nav::HoldKind::RegistrationPose: return "registration_pose";
+    case og::nav::HoldKind::InitialMaxilla: return "initial_maxilla";
+    case og::nav::HoldKind::BothCaptures: return "both";
+    case og::nav::HoldKind::Fiducial: return "fiducial";
+    case og::nav::HoldKind::Measure: return "measure";
+  }
+  return "hold";
+}
 
 }  // namespace
 
@@ -318,7 +324,8 @@ int cmd_guide(int argc, char** argv) {
   ToolArgs ta = split_tool_args(argc, argv);
   const auto a = og::cli::parse(static_cast<int>(ta.rest.size()), ta.rest.data(), 2, {"json", "fast"},
                                 {"plan", "registration", "source", "head", "maxilla", "segment", "calibration",
-                                 "init-after-s", "save-calibration", "stale-ms", "frames", "seconds"});
+                                 "init-after-s", "save-calibration", "stale-ms", "frames", "seconds", "average-ms", "record",
+                                 "igtl-resolution-ms"});
   if (!a.positional.empty()) throw UsageError("unexpected argument '" + a.positional.front() + "'");
   const auto plan_path = a.value("plan");
   if (!plan_path) throw UsageError("--plan NAVPLAN.json is required");
@@ -330,6 +337,7 @@ int cmd_guide(int argc, char** argv) {
   const og::nav::SourceSpec spec = source_arg(a);
   const RunLimits limits = run_limits(a);
   const double stale_ms = a.value("stale-ms") ? *a.number("stale-ms", 1, 60000) : 100.0;
+  const double average_ms = a.value("average-ms") ? *a.number("average-ms", 0, 10000) : 500.0;
   std::optional<double> init_after_s;
   if (a.value("init-after-s")) init_after_s = *a.number("init-after-s", 0, 1e6);
   const auto cal_path = a.value("calibration");
@@ -339,117 +347,115 @@ int cmd_guide(int argc, char** argv) {
   if (!cal_path && !reg_path) throw UsageError("--registration REG.json is required (unless --calibration CAL.json is given)");
   const bool as_json = a.flag("json");
 
-  const og::plan::NavigationPlan plan = og::plan::read_navigation_plan(*plan_path);
-  std::string segment;
-  if (const auto s = a.value("segment")) {
-    if (!plan.find_segment(*s)) {
-      std::string names;
-      for (const auto& seg : plan.segments) names.append(names.empty() ? "" : ", ").append(seg.name);
-      throw UsageError("--segment '" + *s + "': the plan has no such segment (it has: " + names + ")");
-    }
-    segment = *s;
-  } else if (plan.find_segment("maxilla")) {
-    segment = "maxilla";
-  } else if (plan.segments.size() == 1) {
-    segment = plan.segments.front().name;
-  } else {
-    throw UsageError("--segment NAME is required: the plan has " + std::to_string(plan.segments.size()) +
-                     " segments and none is named 'maxilla'");
+  // The guidance session: the same rules as Navigate mode (navigation/guidance_session.h).
+  og::nav::GuidanceOptions go;
+  go.max_age_ns = static_cast<std::int64_t>(stale_ms * 1e6);
+  go.hold.window_ns = static_cast<std::int64_t>(average_ms * 1e6);
+  og::nav::GuidanceSession session(go);
+  session.set_role(og::nav::Role::Head, *head_name);
+  session.set_role(og::nav::Role::Maxilla, *maxilla_name);
+  const std::string segment_arg = a.value("segment").value_or("");
+  try {
+    session.set_plan(og::plan::read_navigation_plan(*plan_path), segment_arg);
+  } catch (const og::ArgumentError& e) {
+    throw UsageError(std::string("--segment ").append(e.what()));
   }
-  std::optional<og::nav::ChainCalibration> calibration;
-  og::nav::RegistrationResult reg;
-  if (cal_path) calibration = og::nav::read_chain_calibration(*cal_path);
-  else reg = og::nav::read_registration_result(*reg_path);
+  if (session.segment().empty())
+    throw UsageError("--segment NAME is required: the plan has " + std::to_string(session.plan()->segments.size()) +
+                     " segments and none is named 'maxilla'");
+  if (cal_path) session.set_calibration(og::nav::read_chain_calibration(*cal_path));
+  else session.set_registration(og::nav::read_registration_result(*reg_path), *reg_path);
+  (void)session.take_events();
 
   og::nav::SourceOptions options;
   add_tools(ta.tools, options);
   if (options.tool_names.empty()) options.tool_names = {*head_name, *maxilla_name};
   options.replay_max_speed = a.flag("fast");
+  options.igtl_request_tracking_data_ms = igtl_resolution_arg(a);
   std::unique_ptr<og::nav::TrackerSource> src = og::nav::open_source(spec, options);
-
-  og::nav::ChainOptions chain_options;
-  chain_options.max_age_ns = static_cast<std::int64_t>(stale_ms * 1e6);
-  std::optional<og::nav::TransformChain> chain;
-  if (calibration) chain.emplace(*calibration, plan, segment, chain_options);
+  const og::nav::TrackerSource& source = *src;
+  std::unique_ptr<og::nav::RecordingWriter> rec;
+  if (const auto r = a.value("record")) {
+    if (r->empty()) throw UsageError("--record needs a file name");
+    rec = std::make_unique<og::nav::RecordingWriter>(*r, src->description());
+  }
 
   install_stop_signals();
   const double connect_limit_s = limits.seconds ? *limits.seconds : 10.0;
-  src->start();
+  session.connect(std::move(src));
   const auto t0 = std::chrono::steady_clock::now();
   StateReporter reporter;
-  FrameDedupe dedupe;
-  std::optional<og::nav::TrackerSample> head, maxilla;
-  // Registration-time samples (first frame with both markers valid).
-  std::optional<og::nav::TrackerSample> head_reg, max_reg;
-  std::int64_t reg_time_ns = 0;
   std::uint64_t lines = 0;
   std::int64_t last_line_ns = og::nav::host_now_ns();
-  bool got_sample = false, done = false;
-  const std::int64_t stale_ns = chain_options.max_age_ns;
+  std::optional<std::int64_t> registration_pose_ns;  // when the registration pose was captured
+  bool got_sample = false, done = false, saved = false;
+  const std::int64_t stale_ns = go.max_age_ns;
 
-  const auto try_calibrate = [&]() {
-    if (chain || !head || !maxilla || !usable(*head) || !usable(*maxilla) || !same_instant(*head, *maxilla)) return;
-    if (!head_reg) {
-      head_reg = head;
-      max_reg = maxilla;
-      reg_time_ns = std::max(head->host_time_ns, maxilla->host_time_ns);
+  const auto print = [&](const json& j) {
+    std::cout << j.dump() << "\n";
+    std::cout.flush();
+  };
+  // Capture events: stderr for people, a JSON line with --json (a run can be replayed from them).
+  const auto report_events = [&]() {
+    for (const og::nav::GuidanceEvent& e : session.take_events()) {
+      if (e.kind == "capture_registration_pose" || e.kind == "capture_both") registration_pose_ns = e.host_time_ns;
+      std::cerr << "orthoguide guide: " << e.message << "\n";
+      if (as_json)
+        print({{"event", e.kind}, {"message", e.message}, {"host_time_ns", e.host_time_ns}, {"samples", e.samples},
+               {"frames", e.frames}, {"device_frames", {e.first_frame, e.last_frame}}, {"sd_mm", e.sd_mm}, {"drift_mm", e.drift_mm}});
     }
-    if (init_after_s && static_cast<double>(std::max(head->host_time_ns, maxilla->host_time_ns) - reg_time_ns) <
-                            *init_after_s * 1e9)
-      return;
-    og::nav::ChainCalibration c;
-    if (reg.T_ct_tracker) {
-      c = og::nav::calibrate_chain(*reg.T_ct_tracker, iso(*max_reg), iso(*head_reg), iso(*head), iso(*maxilla));
-    } else {
-      c.T_ct_maxR = *reg.T_ct_maxR;
-      c.T_maxR_head = og::nav::relative_pose(iso(*max_reg), iso(*head_reg));
-      c.T_head_maxPi = og::nav::relative_pose(iso(*head), iso(*maxilla));
+    if (session.chain() && !saved) {
+      saved = true;
+      if (const auto save = a.value("save-calibration")) og::nav::write_chain_calibration(*save, *session.calibration());
     }
-    calibration = c;
-    chain.emplace(c, plan, segment, chain_options);
-    if (const auto save = a.value("save-calibration")) og::nav::write_chain_calibration(*save, c);
-    std::cerr << "orthoguide guide: calibrated (" << (init_after_s ? "splint exchange after " + std::to_string(*init_after_s) + " s" : "one frame") << ")\n";
+  };
+  // The captures, made from the stream: the registration pose as soon as both markers are in view
+  // (with the initial maxilla from the same hold unless --init-after-s), then the initial maxilla
+  // --init-after-s later. A refused hold (moved, out of view) is asked again.
+  const auto auto_capture = [&](std::int64_t now) {
+    if (cal_path || session.chain() || session.hold()) return;
+    if (!session.current_pose(*head_name, now) || !session.current_pose(*maxilla_name, now)) return;
+    og::nav::HoldKind kind;
+    if (!session.registration_pose_captured()) kind = init_after_s ? og::nav::HoldKind::RegistrationPose : og::nav::HoldKind::BothCaptures;
+    else if (init_after_s && registration_pose_ns && double(now - *registration_pose_ns) >= *init_after_s * 1e9)
+      kind = og::nav::HoldKind::InitialMaxilla;
+    else return;
+    std::string why;
+    if (!session.request_capture(kind, now, &why)) return;  // window 0: the newest frame was not usable; next sample
+    if (as_json) print({{"event", "capture_requested"}, {"kind", hold_kind_key(kind)}, {"host_time_ns", now}, {"samples", session.samples_ingested()}});
+    report_events();
   };
 
-  const auto emit = [&]() {
-    const std::int64_t now = og::nav::host_now_ns();
+  const auto emit = [&](std::int64_t now) {
+    const og::nav::GuidanceReading r = session.evaluate(now);
     json j;
     j["host_time_ns"] = now;
-    if (!chain) {
-      j["valid"] = false;
-      j["reason"] = head_reg && init_after_s ? "calibrating: waiting for the intermediate splint (--init-after-s)"
-                                             : "calibrating: waiting for both markers valid in the same frame";
+    j["samples"] = session.samples_ingested();
+    j["valid"] = r.valid();
+    if (!r.valid()) {
+      j["reason"] = r.reason;
     } else {
-      std::optional<og::nav::PoseSample> h, m;
-      if (head) h = og::nav::pose_sample(*head);
-      if (maxilla) m = og::nav::pose_sample(*maxilla);
-      const og::nav::ChainResult r = chain->evaluate(h, m, now);
-      j["valid"] = r.valid();
-      if (!r.valid()) {
-        j["reason"] = r.reason;
-      } else {
-        json pts = json::array();
-        for (const auto& p : r.reading->points)
-          pts.push_back({{"name", p.name}, {"dx_mm", p.delta_anat_mm.x()}, {"dy_mm", p.delta_anat_mm.y()},
-                         {"dz_mm", p.delta_anat_mm.z()}, {"distance_mm", p.distance_mm}});
-        j["points"] = pts;
-        j["residual"] = {{"translation_anat_mm", vec_json(r.reading->residual.translation_anat_mm)},
-                         {"translation_mm", r.reading->residual.translation_mm},
-                         {"rotation_deg", r.reading->residual.rotation_deg}};
-        j["latency_ms"] = static_cast<double>(now - maxilla->host_time_ns) / 1e6;
-      }
+      json pts = json::array();
+      for (const auto& p : r.reading->points)
+        pts.push_back({{"name", p.name}, {"dx_mm", p.delta_anat_mm.x()}, {"dy_mm", p.delta_anat_mm.y()},
+                       {"dz_mm", p.delta_anat_mm.z()}, {"distance_mm", p.distance_mm}});
+      j["points"] = pts;
+      j["residual"] = {{"translation_anat_mm", vec_json(r.reading->residual.translation_anat_mm)},
+                       {"translation_mm", r.reading->residual.translation_mm},
+                       {"rotation_deg", r.reading->residual.rotation_deg}};
+      j["latency_ms"] = static_cast<double>(*r.latency_ns) / 1e6;
     }
     if (as_json) {
-      std::cout << j.dump() << "\n";
-    } else if (!j["valid"].get<bool>()) {
-      std::cout << "invalid: " << j["reason"].get<std::string>() << "\n";
+      print(j);
+    } else if (!r.valid()) {
+      std::cout << "invalid: " << r.reason << "\n";
     } else {
       char buf[128];
-      std::snprintf(buf, sizeof buf, "residual %.2f mm %.2f deg  latency %.1f ms", j["residual"]["translation_mm"].get<double>(),
-                    j["residual"]["rotation_deg"].get<double>(), j["latency_ms"].get<double>());
+      std::snprintf(buf, sizeof buf, "residual %.2f mm %.2f deg  latency %.1f ms", r.reading->residual.translation_mm,
+                    r.reading->residual.rotation_deg, static_cast<double>(*r.latency_ns) / 1e6);
       std::string line = buf;
-      for (const auto& p : j["points"]) {
-        std::snprintf(buf, sizeof buf, "  %s %.2f mm", p["name"].get<std::string>().c_str(), p["distance_mm"].get<double>());
+      for (const auto& p : r.reading->points) {
+        std::snprintf(buf, sizeof buf, "  %s %.2f mm", p.name.c_str(), p.distance_mm);
         line += buf;
       }
       std::cout << line << "\n";
@@ -461,34 +467,36 @@ int cmd_guide(int argc, char** argv) {
   };
 
   while (!done && !g_stop.load()) {
-    og::nav::TrackerSample s;
-    while (!done && src->samples().try_pop(s)) {
+    // Sample by sample: the session takes it, then captures and one line per maxilla sample.
+    session.poll(og::nav::host_now_ns(), [&](const og::nav::TrackerSample& s) {
       got_sample = true;
-      if (dedupe.repeated(s)) continue;
-      if (s.name() == *head_name) {
-        head = s;
-        try_calibrate();
-      } else if (s.name() == *maxilla_name) {
-        maxilla = s;
-        try_calibrate();
-        emit();
-      }
-    }
-    reporter.poll(*src, "guide");
+      if (rec) rec->write(s);
+      if (done) return;
+      report_events();
+      if (s.name() != *head_name && s.name() != *maxilla_name) return;
+      const std::int64_t now = og::nav::host_now_ns();
+      auto_capture(now);
+      if (s.name() == *maxilla_name) emit(now);
+    });
+    report_events();  // holds given up by the poll
+    reporter.poll(source, got_sample, "guide");
     if (done) break;
     // The timer: no line for stale_ms (no new maxilla sample) -> evaluate now (a stale pose is invalid).
-    if ((got_sample || reporter.connected) && og::nav::host_now_ns() - last_line_ns >= stale_ns) emit();
+    if ((got_sample || reporter.connected) && og::nav::host_now_ns() - last_line_ns >= stale_ns) emit(og::nav::host_now_ns());
     if (done) break;
-    const LoopStep step = loop_step(*src, limits, since_s(t0), got_sample, reporter.connected, connect_limit_s);
+    const LoopStep step = loop_step(source, session.pending_samples(), limits, since_s(t0), got_sample, reporter.connected, connect_limit_s);
     if (step == LoopStep::Stop) break;
     if (step == LoopStep::NothingConnected) {
-      src->stop();
-      return report_no_sample(*src, "guide", connect_limit_s);
+      const std::string description = source.description(), last_error = source.last_error();
+      session.disconnect();
+      return report_no_sample_text(description, last_error, "guide", connect_limit_s);
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(1));
   }
-  src->stop();
-  if (!got_sample) return report_no_sample(*src, "guide", since_s(t0));
+  const std::string description = source.description(), last_error = source.last_error();
+  session.disconnect();
+  if (rec) rec->close();
+  if (!got_sample) return report_no_sample_text(description, last_error, "guide", since_s(t0));
   return 0;
 }
 

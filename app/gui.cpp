@@ -211,7 +211,8 @@ void snapshots(const std::vector<SnapshotOptions>& list) {
       session.focus_selected();
       ps.selected_segment = -1;
       session.state().view.camera.pan(0, -0.18f * float(o.height), float(o.height));
-      session.state().nav.scroll_to_top = true;
+      session.state().nav.scroll_to_top = o.nav != NavScene::Capturing;
+      session.state().nav.scroll_to_capture = o.nav == NavScene::Capturing;
     }
     if (!o.select_segment.empty()) {
       session.focus_selected();
@@ -242,7 +243,8 @@ void stage_nav_scene(Session& session, NavScene scene) {
   n.usb_devices = {ftdi};
   if (scene == NavScene::None) return;
   session.nav_use_current_plan();
-  if (!n.plan || !n.plan->find_segment("maxilla")) throw std::runtime_error("navigate snapshots need a plan with a maxilla");
+  const auto& staged_plan = n.guidance.plan();
+  if (!staged_plan || !staged_plan->find_segment("maxilla")) throw std::runtime_error("navigate snapshots need a plan with a maxilla");
   if (scene == NavScene::Disconnected) return;
   // The scenario (tracker frame, mm): head and marker poses, the registration.
   Isometry3d T_ct_tracker = Isometry3d::Identity();
@@ -261,7 +263,7 @@ void stage_nav_scene(Session& session, NavScene scene) {
   // its shaft going anterior and up; its tracker pose follows the head.
   const Isometry3d T_ct_head = T_ct_tracker * T_tracker_head;
   Isometry3d T_ct_probe = Isometry3d::Identity();
-  for (const auto& p : n.plan->points)
+  for (const auto& p : staged_plan->points)
     if (p.segment == "maxilla") {
       const Vector3d d = Vector3d(0, -1, 0.6).normalized();
       T_ct_probe.linear() = Eigen::Quaterniond::FromTwoVectors(Vector3d::UnitZ(), d).toRotationMatrix();
@@ -292,54 +294,69 @@ void stage_nav_scene(Session& session, NavScene scene) {
     session.nav_update();
   };
   const std::int64_t t0 = 1'000'000'000'000;
+  // The tools held still for 0.6 s at 60 Hz: the hold-still window (0.5 s) fills.
+  auto hold_still = [&](std::int64_t t_ns, const Isometry3d& head, const Isometry3d& marker, const Isometry3d& probe, int frames) {
+    std::int64_t t = t_ns;
+    for (int k = 0; k < frames; ++k, t += 16'666'667) {
+      inject("head", head, t, nav::ToolStatus::Ok);
+      inject("maxilla", marker, t, nav::ToolStatus::Ok);
+      inject("probe", probe, t, nav::ToolStatus::Ok);
+      ++frame;
+    }
+    n.clock_override_ns = t;
+    session.nav_update();
+  };
   instant(t0, T_tracker_head, T_tracker_maxR, nav::ToolStatus::Ok);
   if (scene == NavScene::Collecting) {
     // Six CT fiducials around the maxilla's points; four recorded with the probe (tracker frame,
-    // 0.5 s at 60 Hz each, small known errors), the fourth 1.6 mm off and excluded.
-    NavCollect& c = n.collect;
-    c.active = true;
-    c.tip_probe_mm = Vector3d(0, 0, -160);
+    // each held still for the window at 60 Hz, small known errors), the fourth 1.6 mm off and
+    // excluded.
     Vector3d centre = Vector3d::Zero();
-    for (const auto& p : n.plan->points) centre += p.initial_ct_mm;
-    if (!n.plan->points.empty()) centre /= double(n.plan->points.size());
+    for (const auto& p : staged_plan->points) centre += p.initial_ct_mm;
+    if (!staged_plan->points.empty()) centre /= double(staged_plan->points.size());
     const Vector3d offsets[6] = {{-30, -15, -10}, {30, -15, -10}, {-25, 10, 15}, {25, 10, 15}, {0, -25, 20}, {0, 20, -20}};
-    for (int i = 0; i < 6; ++i) {
-      c.names.push_back("F" + std::to_string(i + 1));
-      c.ct_mm.push_back(centre + offsets[i]);
-    }
-    c.p_mm.assign(6, std::nullopt);
-    c.frames.assign(6, 0);
-    c.residual_mm.assign(6, std::nullopt);
-    n.roles[NavState::kProbe] = "probe";
+    std::vector<nav::NamedPoint> ct;
+    for (int i = 0; i < 6; ++i) ct.push_back({"F" + std::to_string(i + 1), centre + offsets[i]});
+    n.guidance.set_role(nav::Role::Probe, "probe");
+    const nav::ProbeTip tip{"probe", Vector3d(0, 0, -160)};
+    n.guidance.start_collection(tip, ct);
     const Vector3d errors[4] = {{0.15, -0.1, 0.05}, {-0.1, 0.2, 0.1}, {0.05, 0.1, -0.25}, {1.2, -0.8, 0.7}};
     std::int64_t t = t0 + 100'000'000;
     for (int i = 0; i < 4; ++i) {
+      n.clock_override_ns = t;
       if (!session.nav_collect_record()) throw std::runtime_error(n.message);
-      const Vector3d p_tracker = T_ct_tracker.inverse() * (c.ct_mm[size_t(i)] + errors[i]);
+      const Vector3d p_tracker = T_ct_tracker.inverse() * (ct[size_t(i)].p_mm + errors[i]);
       Isometry3d T = T_tracker_probe;
-      T.translation() = p_tracker - T.linear() * c.tip_probe_mm;
-      for (int k = 0; k < 40 && c.recording >= 0; ++k, t += 16'666'667) {
-        inject("head", T_tracker_head, t, nav::ToolStatus::Ok);
-        inject("maxilla", T_tracker_maxR, t, nav::ToolStatus::Ok);
-        inject("probe", T, t, nav::ToolStatus::Ok);
-        ++frame;
-      }
+      T.translation() = p_tracker - T.linear() * tip.tip_probe_mm;
+      hold_still(t, T_tracker_head, T_tracker_maxR, T, 37);
+      if (n.guidance.collection()->recorded() != size_t(i + 1)) throw std::runtime_error(n.message);
+      t += 1'000'000'000;
     }
     session.nav_collect_toggle_exclude(3);
-    n.clock_override_ns = t;
     session.nav_update();
     return;
   }
-  session.nav_set_registration(T_ct_tracker, std::nullopt, 0.31,
-                               {{"F1", 0.22}, {"F2", 0.35}, {"F3", 0.28}, {"F4", 0.41}, {"F5", 0.19}, {"F6", 0.33}},
-                               "registration.json");
+  nav::RegistrationResult reg;
+  reg.T_ct_tracker = T_ct_tracker;
+  reg.fre_rms_mm = 0.31;
+  const double residuals[6] = {0.22, 0.35, 0.28, 0.41, 0.19, 0.33};
+  for (int i = 0; i < 6; ++i) reg.residuals.push_back({"F" + std::to_string(i + 1), residuals[i], true});
+  session.nav_set_registration(reg, "registration.json");
   if (scene == NavScene::Registration) return;
   if (!session.nav_capture_registration()) throw std::runtime_error(n.message);
+  if (scene == NavScene::Capturing) {  // 0.3 s into the 0.5 s hold
+    hold_still(t0 + 20'000'000, T_tracker_head, T_tracker_maxR, T_tracker_probe, 19);
+    return;
+  }
+  hold_still(t0 + 20'000'000, T_tracker_head, T_tracker_maxR, T_tracker_probe, 37);
+  if (!n.guidance.registration_pose_captured()) throw std::runtime_error(n.message);
   instant(t0 + 3'000'000'000, T_tracker_head, T_tracker_maxPi, nav::ToolStatus::Ok);
   if (!session.nav_capture_maxilla()) throw std::runtime_error(n.message);
+  hold_still(t0 + 3'020'000'000, T_tracker_head, T_tracker_maxPi, T_tracker_probe, 37);
+  if (!n.guidance.chain()) throw std::runtime_error(n.message);
   // Now: the patient's head turned a little (it cancels) and the maxilla moved by the plan's move
   // (plus 2 mm along CT +x when out of tolerance).
-  Isometry3d T_now_init = n.plan->find_segment("maxilla")->T_plan_init;
+  Isometry3d T_now_init = staged_plan->find_segment("maxilla")->T_plan_init;
   if (scene == NavScene::OutOfTolerance) T_now_init = Eigen::Translation3d(2.5, 0, 0) * T_now_init;
   Isometry3d patient = Isometry3d::Identity();
   patient.linear() = AngleAxisd(0.05, Vector3d::UnitZ()).toRotationMatrix();

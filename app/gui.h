@@ -39,7 +39,7 @@ int run_window(const std::string& case_path);
 /// no tracker; the registration loaded (its residuals shown); tracking with the maxilla at its plan;
 /// tracking 2.5 mm off (CT +x: beyond the default 2 mm red line, not on it); the maxilla marker
 /// missing; the samples 250 ms old.
-enum class NavScene { None, Disconnected, Registration, WithinTolerance, OutOfTolerance, ToolMissing, Stale, Collecting };
+enum class NavScene { None, Disconnected, Registration, Capturing, WithinTolerance, OutOfTolerance, ToolMissing, Stale, Collecting };
 
 struct SnapshotOptions {
   std::string volume;               ///< case to open

@@ -117,20 +117,21 @@ class Session {
   void nhp_pair_selected(int ct_index);                 ///< manual pairing: the selected photo marker is CT marker ct_index
   nhp::CameraModel nhp_camera() const;                  ///< from the panel's fields and the photo
 
-  /// Navigate mode (session_nav.cpp). Connect opens the typed source (disconnecting first) and
-  /// starts it; Disconnect stops it and forgets the samples (the calibration stays, so a
-  /// reconnection resumes guidance). nav_update runs every frame: drains the source into the
-  /// latest-sample table, rebuilds the tool table and the roles, evaluates the chain.
+  /// Navigate mode (session_nav.cpp): the typed setup, the recording and the event log around
+  /// NavState::guidance, which holds every rule. Connect opens the typed source (disconnecting
+  /// first) and starts it; Disconnect stops it and forgets the samples (the calibration stays, so
+  /// a reconnection resumes guidance). nav_update runs every frame: polls the session, takes its
+  /// events (messages, log, recording), rebuilds the tool table and evaluates.
   void nav_connect();
   void nav_disconnect();
-  /// Uses `path` as the settings file and reads it: {"source": TEXT, "tools": TEXT} fill the typed
-  /// fields. A missing file is fine; a bad one is ignored with a message naming it (never throws).
+  /// Uses `path` as the settings file and reads it (nav::parse_nav_settings): "source" and "tools"
+  /// fill the typed fields. A missing file is fine; a bad one is ignored with a message naming it.
   void nav_use_settings(const std::string& path);
   /// Writes the typed source and tool names to NavState::settings_path atomically (nothing when it
   /// is ""); a failure only sets the message.
   void nav_save_settings();
   /// Starts recording into a new folder <record_root>/session-YYYYMMDD-HHMMSS[-N]/ holding
-  /// samples.ogrec (RecordingWriter: every sample drained or injected) and events.jsonl (one JSON
+  /// samples.ogrec (RecordingWriter: every sample the session keeps) and events.jsonl (one JSON
   /// object per line: host_time_ns, event, details). False with a message when record_root is ""
   /// or the folder cannot be made. Stopping closes both files.
   bool nav_start_recording();
@@ -149,32 +150,34 @@ class Session {
   void nav_use_current_plan();
   void nav_load_plan(const std::string& path);
   void nav_set_plan(plan::NavigationPlan p, const std::string& from);
-  /// Reads a registration JSON ("T_ct_tracker" or "T_ct_maxR", 4 rows of 4; optional
-  /// "fre_rms_mm" and "residuals") and drops any captured calibration.
+  /// Tracks `segment` of the plan (a message when it has none such).
+  void nav_select_segment(const std::string& segment);
+  /// Reads a registration file (nav::read_registration_result) and uses it; drops the captures.
   void nav_load_registration(const std::string& path);
-  void nav_set_registration(std::optional<Eigen::Isometry3d> T_ct_tracker, std::optional<Eigen::Isometry3d> T_ct_maxR,
-                            std::optional<double> fre_mm, std::vector<std::pair<std::string, double>> residuals_mm,
-                            const std::string& from);
+  /// Uses `r` (from `from`): the message says what comes next.
+  void nav_set_registration(nav::RegistrationResult r, const std::string& from);
   /// The preoperative registration without probing: the registration body's fiducials (marker
-  /// frame, read_registration_body) paired by name with the CT fiducials (name,x,y,z CSV, in its
-  /// order), register_points -> T_ct_maxR (FRE and residuals shown); the body's marker tool takes
-  /// the registration-body role. False (with the reason in message, naming the file) on any error.
+  /// frame) paired by name with the CT fiducials (name,x,y,z CSV) through the session's
+  /// register_named -> T_ct_maxR; the body's marker tool takes the registration-body role. False
+  /// (with the reason in message, naming the file) on any error.
   bool nav_register_body(const std::string& body_path, const std::string& ct_path);
-  /// Probe collection: start (reads collect.tip_path and ct_fiducials_path; the points are taken
-  /// relative to the registration-body role's marker, or in the tracker frame when none is
-  /// assigned); record the next unrecorded fiducial in the CT file's order (averages the tip over
-  /// collect.average_s of valid probe (+ marker) frames, finished in nav_update); exclude/include
-  /// one (refits); accept (-> nav_set_registration) or redo (clears the points).
+  /// Probe collection (the session's): start (reads tip_path and ct_fiducials_path); record the
+  /// next fiducial (a hold-still measurement; a second touch cancels it); exclude / include one;
+  /// accept (-> the registration) or redo.
   bool nav_collect_start();
   bool nav_collect_record();
   void nav_collect_toggle_exclude(int index);
   bool nav_collect_accept();
   void nav_collect_redo();
-  /// Eq. 12 at the "Capture registration pose" touch: T_ct_maxR and T_maxR_head from the head and
-  /// registration-marker samples (the registration body's tool when assigned, else the maxilla marker).
+  /// Eq. 12 at the "Capture registration pose" touch: starts the hold (head reference and
+  /// registration marker, one device frame at a time). False with the reason in message.
   bool nav_capture_registration();
-  /// Eq. 13 at the "Capture initial maxilla" touch: T_head_maxPi, then the chain is built.
+  /// Eq. 13 at the "Capture initial maxilla" touch: starts the hold; the chain follows.
   bool nav_capture_maxilla();
+  /// The "Measure" touch: an averaged reading over the hold-still window.
+  bool nav_measure();
+  /// The hold-still window, seconds (0 = one frame).
+  void nav_set_hold_window(double seconds);
 
   /// Camera: a standard view fitted to the bone, or a fit keeping the direction.
   void set_standard_view(StandardView v);
@@ -246,13 +249,10 @@ class Session {
   /// none) and sets table_h to the table's height (0 when none).
   float draw_nav_overlay(float x, float y, float w, float h, float& table_h);
   void add_nav_scene(gfx::Scene3D& scene, std::string& key) const;  // ui_nav.cpp: segments, points, tools in the CT frame
-  void nav_rebuild_chain();
-  std::unique_ptr<nav::TrackerSource> nav_source_;
   std::unique_ptr<nav::RecordingWriter> nav_recorder_;
   std::unique_ptr<std::ofstream> nav_events_;
   void nav_record(const nav::TrackerSample& s);
-  void nav_collect_sample(const nav::TrackerSample& s);  // a probe frame for the fiducial being averaged
-  void nav_collect_fit();                                // FRE, residuals, TRE from the recorded points
+  void nav_take_event(const nav::GuidanceEvent& e);  // a session event: message, log, recording
   /// Loads the tool models (once): NavState roles' order, from $OG_TOOL_MODELS_DIR or assets/tools.
   void nav_load_tool_models();
   std::array<gfx::MeshId, 4> nav_tool_gpu_{-1, -1, -1, -1};

@@ -1,8 +1,7 @@
-// Navigate mode, the session side: the tracker source, the per-tool table and roles, the plan, the
-// registration, the two capture touches (eq. 12-14) and the live evaluation (eq. 15). Every number
-// is computed by og_navigation (TransformChain, relative_pose, ct_from_registration_marker).
-#include <algorithm>
-#include <cctype>
+// Navigate mode, the session side: the typed setup and its settings file, the recording and
+// event log, and the calls into NavState::guidance (nav::GuidanceSession), which holds every
+// navigation rule: freshness, roles, registration, probe collection, captures of one device frame
+// averaged while held still, and the live evaluation (eq. 12-15). `orthoguide guide` runs the same.
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -16,24 +15,12 @@
 #include "engine/mesh_io.h"
 #include "navigation/chain_files.h"
 #include "navigation/fiducials.h"
-#include "navigation/ndi_device.h"
-#include "navigation/registration.h"
 #include "navigation/registration_body.h"
 #include "planning/plan_export.h"
 #include "session.h"
 
 namespace og::app {
 namespace {
-
-constexpr std::int64_t kMaxAgeNs = nav::ChainOptions{}.max_age_ns;
-
-// The source a spec names. (navigation's open_source is being written; until it is, the NDI
-// kinds are built here, behind this one function.)
-std::unique_ptr<nav::TrackerSource> open_nav_source(const nav::SourceSpec& spec, const std::vector<std::string>& tools) {
-  nav::SourceOptions options;
-  options.tool_names = tools;
-  return nav::open_source(spec, options);
-}
 
 std::vector<std::string> split_names(const std::string& text) {
   std::vector<std::string> out;
@@ -44,44 +31,6 @@ std::vector<std::string> split_names(const std::string& text) {
     if (b != std::string::npos) out.push_back(item.substr(b, e - b + 1));
   }
   return out;
-}
-
-// A tool's sample usable for a capture: seen, tracked, not older (or newer) than the chain's limit.
-std::optional<Eigen::Isometry3d> fresh_pose(const NavState& n, const std::string& tool, std::int64_t now_ns,
-                                            const char* role, std::string& why) {
-  if (tool.empty()) {
-    why = std::string(role).append(": no tool assigned");
-    return std::nullopt;
-  }
-  const auto r = n.latest.find(tool, now_ns);
-  if (!r) {
-    why = std::string(role).append(" '").append(tool).append("': not seen");
-    return std::nullopt;
-  }
-  const nav::PoseSample p = nav::pose_sample(r->sample);
-  if (p.status != nav::ToolStatus::Ok && p.status != nav::ToolStatus::PartiallyOutOfVolume) {
-    why = std::string(role).append(" '").append(tool).append("': not visible");
-    return std::nullopt;
-  }
-  if (std::llabs(r->age_ns) > kMaxAgeNs) {
-    why = std::string(role).append(" '").append(tool).append("': sample too old");
-    return std::nullopt;
-  }
-  return p.T_tracker_tool;
-}
-
-void update_rate(NavState& n, const nav::TrackerSample& s) {
-  const std::string name(s.name());
-  auto it = n.rate_window.find(name);
-  if (it == n.rate_window.end() || s.device_frame < it->second.first || s.host_time_ns < it->second.second) {
-    n.rate_window[name] = {s.device_frame, s.host_time_ns};
-    return;
-  }
-  const std::int64_t dt = s.host_time_ns - it->second.second;
-  if (dt >= 500'000'000) {
-    n.rate_hz[name] = double(s.device_frame - it->second.first) * 1e9 / double(dt);
-    it->second = {s.device_frame, s.host_time_ns};
-  }
 }
 
 }  // namespace
@@ -97,14 +46,9 @@ void Session::nav_use_settings(const std::string& path) {
   n.settings_path = path;
   if (path.empty() || !std::filesystem::exists(path)) return;
   try {
-    const nlohmann::json j = nlohmann::json::parse(read_whole_file(path));
-    if (!j.is_object()) throw IoError(path, "expected a JSON object");
-    for (const char* key : {"source", "tools"})
-      if (j.contains(key) && !j[key].is_string()) throw IoError(path, std::string(key).append(": expected a string"));
-    if (j.contains("source")) n.source_text = j["source"].get<std::string>();
-    if (j.contains("tools")) n.tool_names_text = j["tools"].get<std::string>();
-  } catch (const nlohmann::json::exception& e) {
-    n.message = std::string("Settings ignored: ").append(path).append(": not JSON (").append(e.what()).append(")");
+    const nav::NavSettings s = nav::parse_nav_settings(read_whole_file(path), path);
+    if (s.source) n.source_text = *s.source;
+    if (s.tools) n.tool_names_text = *s.tools;
   } catch (const std::exception& e) {
     n.message = std::string("Settings ignored: ").append(e.what());
   }
@@ -116,8 +60,7 @@ void Session::nav_save_settings() {
   try {
     const std::filesystem::path dir = std::filesystem::path(n.settings_path).parent_path();
     if (!dir.empty()) std::filesystem::create_directories(dir);
-    const nlohmann::json j = {{"source", n.source_text}, {"tools", n.tool_names_text}};
-    write_file_atomic(n.settings_path, j.dump(2).append("\n"));
+    write_file_atomic(n.settings_path, nav::format_nav_settings({n.source_text, n.tool_names_text}));
   } catch (const std::exception& e) {
     n.message = std::string("Settings not saved: ").append(n.settings_path).append(": ").append(e.what());
   }
@@ -152,7 +95,8 @@ bool Session::nav_start_recording() {
     for (int k = 2; std::filesystem::exists(folder); ++k)
       folder = std::filesystem::path(n.record_root) / std::string(stamp).append("-").append(std::to_string(k));
     std::filesystem::create_directories(folder);
-    const std::string description = n.source_description.empty() ? std::string(n.injected ? "test samples" : "none") : n.source_description;
+    const std::string description = n.guidance.source() ? n.guidance.source()->description()
+                                                        : std::string(n.guidance.any_sample() ? "test samples" : "none");
     nav_recorder_ = std::make_unique<nav::RecordingWriter>((folder / "samples.ogrec").string(), description);
     const std::string events = (folder / "events.jsonl").string();
     nav_events_ = std::make_unique<std::ofstream>(events, std::ios::trunc);
@@ -225,91 +169,79 @@ void Session::nav_connect() {
   try {
     const nav::SourceSpec spec = nav::parse_source_spec(n.source_text);
     nav_save_settings();  // a text that parses is remembered, whether or not the device answers
-    nav_source_ = open_nav_source(spec, split_names(n.tool_names_text));
-    nav_source_->start();
-    n.source_description = nav_source_->description();
-    n.source_state = nav_source_->state();
-    n.injected = false;
-    n.message = "Connecting to " + n.source_description;
-    nav_event("connect", {{"source", n.source_description}});
+    nav::SourceOptions options;
+    options.tool_names = split_names(n.tool_names_text);
+    n.guidance.connect(nav::open_source(spec, options));
+    n.message = "Connecting to " + n.guidance.source()->description();
+    nav_event("connect", {{"source", n.guidance.source()->description()}});
   } catch (const std::exception& e) {
-    nav_source_.reset();
     n.message = std::string("Not connected: ").append(e.what());
   }
 }
 
 void Session::nav_disconnect() {
   NavState& n = state_.nav;
-  if (nav_source_) {
-    nav_source_->stop();
-    nav_source_.reset();
-    n.message = "Disconnected from " + n.source_description;
-    nav_event("disconnect", {{"source", n.source_description}});
+  if (const nav::TrackerSource* src = n.guidance.source()) {
+    const std::string description = src->description();
+    n.message = "Disconnected from " + description;
+    nav_event("disconnect", {{"source", description}});
   }
-  n.source_description.clear();
-  n.source_state = nav::SourceState::Idle;
-  n.source_error.clear();
-  // No sample of the old session may look current.
-  n.latest.clear();
-  n.rate_window.clear();
-  n.rate_hz.clear();
+  n.guidance.disconnect();  // no sample of the old connection may look current
   n.tools.clear();
 }
 
 void Session::nav_inject(const nav::TrackerSample& sample) {
-  state_.nav.injected = true;
-  nav_record(sample);
-  state_.nav.latest.update(sample);
-  nav_collect_sample(sample);
-  update_rate(state_.nav, sample);
+  if (state_.nav.guidance.ingest(sample)) nav_record(sample);
+}
+
+void Session::nav_take_event(const nav::GuidanceEvent& e) {
+  NavState& n = state_.nav;
+  n.message = e.message;
+  nlohmann::json d = {{"message", e.message}};
+  if (!e.name.empty()) d["name"] = e.name;
+  if (e.frames) {
+    d["frames"] = e.frames;
+    d["device_frames"] = {e.first_frame, e.last_frame};
+    d["sd_mm"] = e.sd_mm;
+    d["drift_mm"] = e.drift_mm;
+  }
+  if (e.kind == "fiducial_recorded" && n.guidance.collection())
+    for (size_t i = 0; i < n.guidance.collection()->ct.size(); ++i)
+      if (n.guidance.collection()->ct[i].name == e.name && n.guidance.collection()->p_mm[i]) {
+        const Eigen::Vector3d& p = *n.guidance.collection()->p_mm[i];
+        d["p_mm"] = {p.x(), p.y(), p.z()};
+      }
+  if (e.kind == "registration" && n.guidance.registration()) {
+    const nav::RegistrationState& r = *n.guidance.registration();
+    d["from"] = r.from;
+    d["kind"] = r.marker_frame() ? "T_ct_maxR" : "T_ct_tracker";
+    if (r.result.fre_rms_mm) d["fre_rms_mm"] = *r.result.fre_rms_mm;
+  }
+  // Guidance starts: the recording first, so that it holds the capture that started it.
+  const bool guiding = e.kind == "capture_initial_maxilla" || e.kind == "capture_both";
+  if (guiding && n.guidance.chain() && n.record_on_guidance && n.recording_folder.empty() && !n.record_root.empty() &&
+      nav_start_recording())
+    n.message = e.message + " Recording to " + n.recording_folder;
+  nav_event(e.kind == "registration" ? "registration_accepted" : e.kind, d);
 }
 
 void Session::nav_update() {
   NavState& n = state_.nav;
-  if (nav_source_) {
-    nav::TrackerSample s;
-    while (nav_source_->samples().try_pop(s)) {
-      nav_record(s);
-      n.latest.update(s);
-      nav_collect_sample(s);
-      update_rate(n, s);
-    }
-    n.source_state = nav_source_->state();
-    n.source_error = nav_source_->last_error();
-  }
+  nav::GuidanceSession& g = n.guidance;
   const std::int64_t now = nav_now_ns();
-  n.tools.clear();
-  for (const nav::ToolReading& r : n.latest.all(now)) {
-    NavToolRow row;
-    row.name = std::string(r.sample.name());
-    row.status = r.sample.status;
-    const auto it = n.rate_hz.find(row.name);
-    row.rate_hz = it == n.rate_hz.end() ? 0.0 : it->second;
-    row.age_ms = double(r.age_ns) * 1e-6;
-    row.stale = std::llabs(r.age_ns) > kMaxAgeNs;
-    n.tools.push_back(std::move(row));
-  }
-  // Roles: a role nobody assigned takes the first seen tool whose name says what it is.
-  static const char* const kKeys[NavState::kRoleCount][3] = {
-      {"head", "ref", "skull"}, {"max", "splint", "maxilla"}, {"probe", "pointer", "stylus"}, {"reg", "body", "fiducial"}};
-  for (int role = 0; role < NavState::kRoleCount; ++role) {
-    std::string& assigned = n.roles[size_t(role)];
-    if (!assigned.empty()) continue;
-    for (const NavToolRow& t : n.tools) {
-      if (std::find(n.roles.begin(), n.roles.end(), t.name) != n.roles.end()) continue;
-      std::string lower = t.name;
-      std::transform(lower.begin(), lower.end(), lower.begin(), [](unsigned char c) { return char(std::tolower(c)); });
-      if (std::any_of(std::begin(kKeys[role]), std::end(kKeys[role]), [&](const char* k) { return lower.find(k) != std::string::npos; })) {
-        assigned = t.name;
-        break;
-      }
-    }
-  }
-  // Events (when recording): contact with the source, threshold edits, the banner (on exit).
-  const bool tracking = nav_source_ && n.source_state == nav::SourceState::Tracking;
-  if (nav_source_ && tracking != n.last_tracking) {
-    nlohmann::json d = {{"state", nav::state_name(n.source_state)}};
-    if (!n.source_error.empty()) d["error"] = n.source_error;
+  g.poll(now, [this](const nav::TrackerSample& s) { nav_record(s); });
+  g.assign_roles_by_name();
+  for (const nav::GuidanceEvent& e : g.take_events()) nav_take_event(e);
+  n.tools = g.tools(now);
+  n.hold = g.hold();
+  n.reading = g.evaluate(now);
+  n.not_tracking = n.reading.navigating && !n.reading.valid() ? n.reading.reason : "";
+  // Events (when recording): contact with the source, threshold edits, the banner.
+  const nav::TrackerSource* src = g.source();
+  const bool tracking = src && src->state() == nav::SourceState::Tracking;
+  if (src && tracking != n.last_tracking) {
+    nlohmann::json d = {{"state", nav::state_name(src->state())}};
+    if (const std::string err = src->last_error(); !err.empty()) d["error"] = err;
     nav_event(tracking ? "contact" : "lost_contact", d);
   }
   n.last_tracking = tracking;
@@ -317,43 +249,11 @@ void Session::nav_update() {
     nav_event("thresholds", {{"thresholds_mm", {n.thresholds_mm[0], n.thresholds_mm[1], n.thresholds_mm[2]}}});
     n.last_thresholds_mm = n.thresholds_mm;
   }
-  struct BannerEvents {
-    Session& s;
-    ~BannerEvents() {
-      NavState& st = s.state_.nav;
-      if (st.not_tracking == st.last_banner) return;
-      if (st.not_tracking.empty()) s.nav_event("banner_cleared", {{"was", st.last_banner}});
-      else s.nav_event("banner_shown", {{"banner", "NOT TRACKING"}, {"reason", st.not_tracking}});
-      st.last_banner = st.not_tracking;
-    }
-  } banner_events{*this};
-  // Guidance.
-  n.result = {};
-  n.latency_ns.reset();
-  n.not_tracking.clear();
-  if (!n.chain) return;
-  if (!n.injected && !nav_source_) {
-    n.not_tracking = "no tracker connected";
-    return;
+  if (n.not_tracking != n.last_banner) {
+    if (n.not_tracking.empty()) nav_event("banner_cleared", {{"was", n.last_banner}});
+    else nav_event("banner_shown", {{"banner", "NOT TRACKING"}, {"reason", n.not_tracking}});
+    n.last_banner = n.not_tracking;
   }
-  if (nav_source_ && n.source_state != nav::SourceState::Tracking) {
-    n.not_tracking = std::string("lost connection (").append(nav::state_name(n.source_state)).append(")");
-    if (!n.source_error.empty()) n.not_tracking.append(": ").append(n.source_error);
-    return;
-  }
-  auto pose_of = [&](const std::string& tool) -> std::optional<nav::PoseSample> {
-    if (tool.empty()) return std::nullopt;
-    const auto r = n.latest.find(tool, now);
-    if (!r) return std::nullopt;
-    return nav::pose_sample(r->sample);
-  };
-  const auto head = pose_of(n.roles[NavState::kHead]), maxilla = pose_of(n.roles[NavState::kMaxilla]);
-  n.result = n.chain->evaluate(head, maxilla, now);
-  if (!n.result.valid()) {
-    n.not_tracking = n.result.reason;
-    return;
-  }
-  n.latency_ns = now - std::min(head->host_time_ns, maxilla->host_time_ns);
 }
 
 void Session::nav_use_current_plan() {
@@ -378,52 +278,37 @@ void Session::nav_load_plan(const std::string& path) {
 
 void Session::nav_set_plan(plan::NavigationPlan p, const std::string& from) {
   NavState& n = state_.nav;
-  if (!p.find_segment(n.segment) && !p.segments.empty()) n.segment = p.find_segment("maxilla") ? "maxilla" : p.segments.front().name;
-  n.plan = std::move(p);
+  // Keep the tracked segment the operator chose, when the new plan has it.
+  const std::string keep = n.guidance.segment();
+  const std::string segment = p.find_segment(keep) ? keep : "";
+  n.guidance.set_plan(std::move(p), segment);
   n.plan_from = from;
-  n.message = "Plan: " + from + ", tracked segment " + n.segment;
-  nav_rebuild_chain();
+  n.message = n.guidance.segment().empty() ? "Plan: " + from + ": choose the tracked segment."
+                                           : "Plan: " + from + ", tracked segment " + n.guidance.segment() + ".";
 }
 
-void Session::nav_rebuild_chain() {
-  NavState& n = state_.nav;
-  n.chain.reset();
-  if (!n.plan || !n.calibration || !n.maxilla_captured) return;
+void Session::nav_select_segment(const std::string& segment) {
   try {
-    n.chain.emplace(*n.calibration, *n.plan, n.segment);
+    state_.nav.guidance.select_segment(segment);
   } catch (const std::exception& e) {
-    n.message = std::string("Guidance not started: ").append(e.what());
+    state_.nav.message = std::string("Segment not tracked: ").append(e.what());
   }
 }
 
 void Session::nav_load_registration(const std::string& path) {
   try {
-    const nav::RegistrationResult r = nav::read_registration_result(path);
-    std::vector<std::pair<std::string, double>> residuals;
-    for (const nav::RegistrationResidual& e : r.residuals) residuals.emplace_back(e.name, e.residual_mm);
-    nav_set_registration(r.T_ct_tracker, r.T_ct_maxR, r.fre_rms_mm, std::move(residuals), path);
+    nav_set_registration(nav::read_registration_result(path), path);
   } catch (const std::exception& e) {
     state_.nav.message = std::string("Registration not loaded: ").append(e.what());
   }
 }
 
-void Session::nav_set_registration(std::optional<Eigen::Isometry3d> T_ct_tracker, std::optional<Eigen::Isometry3d> T_ct_maxR,
-                                   std::optional<double> fre_mm, std::vector<std::pair<std::string, double>> residuals_mm,
-                                   const std::string& from) {
+void Session::nav_set_registration(nav::RegistrationResult r, const std::string& from) {
   NavState& n = state_.nav;
-  n.T_ct_tracker = T_ct_tracker;
-  n.T_ct_maxR_loaded = T_ct_maxR;
-  n.fre_mm = fre_mm;
-  n.residuals_mm = std::move(residuals_mm);
-  n.registration_from = from;
-  n.calibration.reset();
-  n.maxilla_captured = false;
   n.confirm_intermediate = false;
-  n.chain.reset();
-  n.message = "Registration loaded. Next: capture the registration pose (registration splint on).";
-  nlohmann::json d = {{"from", from}, {"kind", T_ct_maxR ? "T_ct_maxR" : "T_ct_tracker"}};
-  if (fre_mm) d["fre_rms_mm"] = *fre_mm;
-  nav_event("registration_accepted", d);
+  n.guidance.set_registration(std::move(r), from);
+  for (const nav::GuidanceEvent& e : n.guidance.take_events()) nav_take_event(e);
+  n.message = "Registration loaded. Next: " + n.guidance.next_step() + ".";
 }
 
 bool Session::nav_register_body(const std::string& body_path, const std::string& ct_path) {
@@ -431,29 +316,16 @@ bool Session::nav_register_body(const std::string& body_path, const std::string&
   try {
     const nav::RegistrationBody body = nav::read_registration_body(body_path);
     const std::vector<nav::NamedPoint> ct = nav::read_points_csv(ct_path);
-    std::vector<Eigen::Vector3d> fixed_ct, moving_marker;
-    std::string missing;
-    for (const nav::NamedPoint& p : ct) {
-      const auto it = std::find_if(body.fiducials.begin(), body.fiducials.end(), [&](const nav::BodyFiducial& f) { return f.name == p.name; });
-      if (it == body.fiducials.end()) {
-        missing.append(missing.empty() ? "" : ", ").append(p.name);
-        continue;
-      }
-      fixed_ct.push_back(p.p_mm);
-      moving_marker.push_back(it->p_marker_mm);
-    }
-    if (!missing.empty()) throw IoError(body_path, std::string("fiducials: no ").append(missing).append(" (named in ").append(ct_path).append(")"));
-    nav::Registration reg;
+    std::vector<nav::NamedPoint> moving;
+    for (const nav::BodyFiducial& f : body.fiducials) moving.push_back({f.name, f.p_marker_mm});
     try {
-      reg = nav::register_points(fixed_ct, moving_marker);
+      n.guidance.register_named_points(ct, moving, true, body.marker_tool, std::string(body_path).append(" + ").append(ct_path), "", ct_path);
     } catch (const ArgumentError& e) {
-      throw IoError(ct_path, e.what());
+      throw IoError(body_path, e.what());
     }
-    std::vector<std::pair<std::string, double>> residuals;
-    for (size_t i = 0; i < ct.size(); ++i) residuals.emplace_back(ct[i].name, reg.residual_mm[i]);
-    nav_set_registration(std::nullopt, reg.T_ct_tracker, reg.fre_rms_mm, std::move(residuals),
-                         std::string(body_path).append(" + ").append(ct_path));
-    if (!body.marker_tool.empty()) n.roles[NavState::kRegBody] = body.marker_tool;
+    for (const nav::GuidanceEvent& e : n.guidance.take_events()) nav_take_event(e);
+    n.confirm_intermediate = false;
+    n.message = "Registration made. Next: " + n.guidance.next_step() + ".";
     return true;
   } catch (const std::exception& e) {
     n.message = std::string("Registration not made: ").append(e.what());
@@ -463,32 +335,13 @@ bool Session::nav_register_body(const std::string& body_path, const std::string&
 
 bool Session::nav_collect_start() {
   NavState& n = state_.nav;
-  NavCollect& c = n.collect;
   try {
-    const nav::ProbeTip tip = nav::read_probe_tip(c.tip_path);
-    const std::vector<nav::NamedPoint> ct = nav::read_points_csv(n.ct_fiducials_path);
-    if (ct.size() < 3) throw IoError(n.ct_fiducials_path, "needs at least 3 fiducials");
-    const std::string keep_tip = c.tip_path;
-    const double keep_average = c.average_s;
-    c = NavCollect{};
-    c.tip_path = keep_tip;
-    c.average_s = keep_average;
-    c.tip_probe_mm = tip.tip_probe_mm;
-    for (const nav::NamedPoint& p : ct) {
-      c.names.push_back(p.name);
-      c.ct_mm.push_back(p.p_mm);
-    }
-    c.p_mm.assign(ct.size(), std::nullopt);
-    c.frames.assign(ct.size(), 0);
-    c.residual_mm.assign(ct.size(), std::nullopt);
-    c.reference = n.roles[NavState::kRegBody];
-    if (n.roles[NavState::kProbe].empty()) n.roles[NavState::kProbe] = tip.tool;
-    c.active = true;
-    n.message = std::string("Collecting ").append(std::to_string(ct.size())).append(" fiducials with '").append(n.roles[NavState::kProbe])
-                    .append(c.reference.empty() ? "' in the tracker frame" : std::string("' relative to '").append(c.reference).append("'"));
+    n.guidance.start_collection(nav::read_probe_tip(n.tip_path), nav::read_points_csv(n.ct_fiducials_path));
+    const nav::ProbeCollection& c = *n.guidance.collection();
+    n.message = std::string("Collecting ").append(std::to_string(c.ct.size())).append(" fiducials with '").append(c.probe_tool)
+                    .append(c.reference_tool.empty() ? "' in the tracker frame" : std::string("' relative to '").append(c.reference_tool).append("'"));
     return true;
   } catch (const std::exception& e) {
-    c.active = false;
     n.message = std::string("Collection not started: ").append(e.what());
     return false;
   }
@@ -496,211 +349,100 @@ bool Session::nav_collect_start() {
 
 bool Session::nav_collect_record() {
   NavState& n = state_.nav;
-  NavCollect& c = n.collect;
-  if (!c.active) {
-    n.message = "Start the collection first.";
-    return false;
-  }
-  if (c.recording >= 0) {  // a second touch cancels
-    c.recording = -1;
-    c.acc.clear();
+  const auto hold = n.guidance.hold();
+  if (hold && hold->kind == nav::HoldKind::Fiducial) {  // a second touch cancels
+    n.guidance.cancel_hold();
     n.message = "Recording cancelled.";
     return false;
   }
-  int next = -1;
-  for (size_t i = 0; i < c.p_mm.size() && next < 0; ++i)
-    if (!c.p_mm[i]) next = int(i);
-  if (next < 0) {
-    n.message = "All fiducials are recorded: accept or redo.";
+  std::string why;
+  if (!n.guidance.record_next_fiducial(nav_now_ns(), &why)) {
+    n.message = "Not recording: " + why + ".";
     return false;
   }
-  c.recording = next;
-  c.acc.clear();
-  c.first_ns = c.last_frame_ns = 0;
-  n.message = "Recording " + c.names[size_t(next)] + ": hold the probe tip in the divot.";
+  if (const auto h = n.guidance.hold()) n.message = "Recording " + h->what + ": hold the probe tip still in the divot.";
+  for (const nav::GuidanceEvent& e : n.guidance.take_events()) nav_take_event(e);  // window 0: done at once
   return true;
 }
 
-void Session::nav_collect_sample(const nav::TrackerSample& s) {
-  NavState& n = state_.nav;
-  NavCollect& c = n.collect;
-  if (!c.active || c.recording < 0 || s.name() != n.roles[NavState::kProbe]) return;
-  auto usable = [](const nav::TrackerSample& t) {
-    return t.status == nav::ToolStatus::Ok || t.status == nav::ToolStatus::PartiallyOutOfVolume;
-  };
-  if (!usable(s)) return;
-  Eigen::Isometry3d T_ref_tracker = Eigen::Isometry3d::Identity();
-  if (!c.reference.empty()) {
-    // The marker's sample of the same instant (same device frame, else within 20 ms).
-    const auto r = n.latest.find(c.reference, s.host_time_ns);
-    if (!r || !usable(r->sample)) return;
-    const bool same = s.device_frame != 0 && r->sample.device_frame != 0 ? r->sample.device_frame == s.device_frame
-                                                                          : std::llabs(r->age_ns) <= 20'000'000;
-    if (!same) return;
-    Eigen::Isometry3d T_tracker_ref;
-    T_tracker_ref.matrix() = r->sample.T_tracker_tool_matrix();
-    T_ref_tracker = T_tracker_ref.inverse();
-  }
-  Eigen::Isometry3d T_tracker_probe;
-  T_tracker_probe.matrix() = s.T_tracker_tool_matrix();
-  if (c.acc.empty()) c.first_ns = s.host_time_ns;
-  c.last_frame_ns = s.host_time_ns;
-  c.acc.push_back(T_ref_tracker * T_tracker_probe * c.tip_probe_mm);
-  if (double(c.last_frame_ns - c.first_ns) * 1e-9 < c.average_s) return;
-  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-  for (const Eigen::Vector3d& p : c.acc) mean += p;
-  mean /= double(c.acc.size());
-  const size_t i = size_t(c.recording);
-  c.p_mm[i] = mean;
-  c.frames[i] = c.acc.size();
-  c.recording = -1;
-  c.acc.clear();
-  n.message = std::string("Recorded ").append(c.names[i]).append(" (").append(std::to_string(c.frames[i])).append(" frames)");
-  nav_event("fiducial_recorded", {{"name", c.names[i]}, {"frames", c.frames[i]}, {"p_mm", {mean.x(), mean.y(), mean.z()}}});
-  nav_collect_fit();
-}
-
-void Session::nav_collect_fit() {
-  NavState& n = state_.nav;
-  NavCollect& c = n.collect;
-  c.fre_mm.reset();
-  c.T_ct_ref.reset();
-  c.tre_mm.clear();
-  c.residual_mm.assign(c.names.size(), std::nullopt);
-  std::vector<size_t> idx;
-  std::vector<Eigen::Vector3d> fixed, moving, used_ct;
-  size_t excluded = nav::Registration::npos;
-  for (size_t i = 0; i < c.p_mm.size(); ++i) {
-    if (!c.p_mm[i]) continue;
-    if (int(i) == c.excluded) excluded = idx.size();
-    else used_ct.push_back(c.ct_mm[i]);
-    idx.push_back(i);
-    fixed.push_back(c.ct_mm[i]);
-    moving.push_back(*c.p_mm[i]);
-  }
-  if (used_ct.size() < 3) return;
-  try {
-    const nav::Registration reg = excluded == nav::Registration::npos ? nav::register_points(fixed, moving)
-                                                                      : nav::register_points_excluding(fixed, moving, excluded);
-    c.fre_mm = reg.fre_rms_mm;
-    c.T_ct_ref = reg.T_ct_tracker;
-    for (size_t k = 0; k < idx.size(); ++k) c.residual_mm[idx[k]] = reg.residual_mm[k];
-    // FLE from FRE (Fitzpatrick: <FRE^2> = (1 - 2/N) FLE^2), as `orthoguide register` does.
-    const double N = double(used_ct.size());
-    const double fle = reg.fre_rms_mm * std::sqrt(N / (N - 2.0));
-    if (n.plan)
-      for (const auto& p : n.plan->points) c.tre_mm.emplace_back(p.name, nav::predicted_tre_mm(used_ct, fle, p.initial_ct_mm));
-  } catch (const std::exception& e) {
-    n.message = std::string("No fit yet: ").append(e.what());
-  }
-}
-
 void Session::nav_collect_toggle_exclude(int index) {
-  NavCollect& c = state_.nav.collect;
-  if (index < 0 || size_t(index) >= c.names.size()) return;
-  c.excluded = c.excluded == index ? -1 : index;
-  nav_event(c.excluded == index ? "fiducial_excluded" : "fiducial_included", {{"name", c.names[size_t(index)]}});
-  nav_collect_fit();
+  NavState& n = state_.nav;
+  const auto& c = n.guidance.collection();
+  if (!c || index < 0 || size_t(index) >= c->ct.size()) return;
+  const std::string name = c->ct[size_t(index)].name;
+  const bool was = c->excluded == name;
+  n.guidance.toggle_exclude(size_t(index));
+  nav_event(was ? "fiducial_included" : "fiducial_excluded", {{"name", name}});
 }
 
 bool Session::nav_collect_accept() {
   NavState& n = state_.nav;
-  NavCollect& c = n.collect;
-  if (!c.active || !c.T_ct_ref || !c.fre_mm) {
-    n.message = "Record at least 3 fiducials first.";
+  std::string why;
+  if (!n.guidance.accept_collection(&why)) {
+    n.message = "Not accepted: " + why + ".";
     return false;
   }
-  std::vector<std::pair<std::string, double>> residuals;
-  for (size_t i = 0; i < c.names.size(); ++i)
-    if (c.residual_mm[i]) residuals.emplace_back(c.names[i] + (int(i) == c.excluded ? " (excluded)" : ""), *c.residual_mm[i]);
-  const std::string from = std::string("probe collection (").append(c.reference.empty() ? "tracker frame" : c.reference).append(")");
-  const bool body = !c.reference.empty();
-  const Eigen::Isometry3d T = *c.T_ct_ref;
-  const double fre = *c.fre_mm;
-  c.active = false;
-  nav_set_registration(body ? std::nullopt : std::optional<Eigen::Isometry3d>(T), body ? std::optional<Eigen::Isometry3d>(T) : std::nullopt,
-                       fre, std::move(residuals), from);
+  for (const nav::GuidanceEvent& e : n.guidance.take_events()) nav_take_event(e);
+  n.confirm_intermediate = false;
+  n.message = "Registration accepted. Next: " + n.guidance.next_step() + ".";
   return true;
 }
 
 void Session::nav_collect_redo() {
-  NavCollect& c = state_.nav.collect;
-  c.p_mm.assign(c.names.size(), std::nullopt);
-  c.frames.assign(c.names.size(), 0);
-  c.residual_mm.assign(c.names.size(), std::nullopt);
-  c.excluded = c.recording = -1;
-  c.acc.clear();
-  c.fre_mm.reset();
-  c.T_ct_ref.reset();
-  c.tre_mm.clear();
+  state_.nav.guidance.redo_collection();
   nav_event("collection_redo");
   state_.nav.message = "Collection cleared: record the fiducials again.";
 }
 
-bool Session::nav_capture_registration() {
-  NavState& n = state_.nav;
-  if (!n.T_ct_tracker && !n.T_ct_maxR_loaded) {
-    n.message = "Load a registration first.";
-    return false;
-  }
-  const std::int64_t now = nav_now_ns();
-  const std::string& reg_tool = n.roles[NavState::kRegBody].empty() ? n.roles[NavState::kMaxilla] : n.roles[NavState::kRegBody];
+namespace {
+// Starts capture `kind` now: the message says to hold still, or why not.
+bool request_capture(NavState& n, nav::HoldKind kind, std::int64_t now, const char* hold_text) {
   std::string why;
-  const auto head = fresh_pose(n, n.roles[NavState::kHead], now, "head reference", why);
-  const auto maxR = head ? fresh_pose(n, reg_tool, now, "registration marker", why) : std::nullopt;
-  if (!head || !maxR) {
-    n.message = "Not captured: " + why;
+  if (!n.guidance.request_capture(kind, now, &why)) {
+    n.message = "Not captured: " + why + ".";
     return false;
   }
-  try {
-    nav::ChainCalibration c;
-    c.T_ct_maxR = n.T_ct_maxR_loaded ? *n.T_ct_maxR_loaded : nav::ct_from_registration_marker(*n.T_ct_tracker, *maxR);
-    c.T_maxR_head = nav::relative_pose(*maxR, *head);
-    n.calibration = c;
-  } catch (const std::exception& e) {
-    n.message = std::string("Not captured: ").append(e.what());
-    return false;
-  }
-  n.maxilla_captured = false;
-  n.chain.reset();
-  n.message = "Registration pose captured. Next: mount the intermediate splint, capture the initial maxilla.";
-  nav_event("capture_registration_pose", {{"head", n.roles[NavState::kHead]}, {"marker", reg_tool}});
+  n.message = hold_text;
   return true;
+}
+}  // namespace
+
+bool Session::nav_capture_registration() {
+  const bool ok = request_capture(state_.nav, nav::HoldKind::RegistrationPose, nav_now_ns(),
+                                  "Hold still: capturing the registration pose (head reference and registration marker).");
+  for (const nav::GuidanceEvent& e : state_.nav.guidance.take_events()) nav_take_event(e);
+  return ok;
 }
 
 bool Session::nav_capture_maxilla() {
+  state_.nav.confirm_intermediate = false;
+  const bool ok = request_capture(state_.nav, nav::HoldKind::InitialMaxilla, nav_now_ns(),
+                                  "Hold still: capturing the initial maxilla (head reference and maxilla marker).");
+  for (const nav::GuidanceEvent& e : state_.nav.guidance.take_events()) nav_take_event(e);
+  return ok;
+}
+
+bool Session::nav_measure() {
   NavState& n = state_.nav;
-  n.confirm_intermediate = false;
-  if (!n.calibration) {
-    n.message = "Capture the registration pose first.";
-    return false;
-  }
-  if (!n.plan) {
-    n.message = "Choose the plan first.";
-    return false;
-  }
-  const std::int64_t now = nav_now_ns();
   std::string why;
-  const auto head = fresh_pose(n, n.roles[NavState::kHead], now, "head reference", why);
-  const auto maxPi = head ? fresh_pose(n, n.roles[NavState::kMaxilla], now, "maxilla marker", why) : std::nullopt;
-  if (!head || !maxPi) {
-    n.message = "Not captured: " + why;
+  if (!n.guidance.request_measure(nav_now_ns(), &why)) {
+    n.message = "Not measured: " + why + ".";
     return false;
   }
-  n.calibration->T_head_maxPi = nav::relative_pose(*head, *maxPi);
-  n.maxilla_captured = true;
-  nav_rebuild_chain();
-  if (!n.chain) {
-    n.maxilla_captured = false;
-    return false;
-  }
-  n.message = "Initial maxilla captured: guidance running.";
-  if (n.record_on_guidance && n.recording_folder.empty() && !n.record_root.empty()) nav_start_recording();
-  nav_event("capture_initial_maxilla", {{"head", n.roles[NavState::kHead]}, {"maxilla", n.roles[NavState::kMaxilla]}});
+  n.message = "Hold still: measuring.";
+  for (const nav::GuidanceEvent& e : n.guidance.take_events()) nav_take_event(e);
   return true;
 }
 
-const char* const kToolModelFiles[NavState::kRoleCount] = {"head_reference.glb", "maxilla_marker.glb", "probe.glb",
+void Session::nav_set_hold_window(double seconds) {
+  try {
+    state_.nav.guidance.set_hold_window_ns(static_cast<std::int64_t>(std::llround(seconds * 1e9)));
+  } catch (const std::exception& e) {
+    state_.nav.message = e.what();
+  }
+}
+
+const char* const kToolModelFiles[nav::kRoleCount] = {"head_reference.glb", "maxilla_marker.glb", "probe.glb",
                                                            "registration_body.glb"};
 
 void Session::nav_load_tool_models() {
@@ -709,10 +451,10 @@ void Session::nav_load_tool_models() {
   const char* env = std::getenv("OG_TOOL_MODELS_DIR");
   const std::string dir = env && *env ? std::string(env) : std::string(OG_ASSET_DIR).append("/tools");
   std::string missing;
-  for (int i = 0; i < NavState::kRoleCount; ++i) {
+  for (size_t i = 0; i < nav::kRoleCount; ++i) {
     const std::string path = dir + "/" + kToolModelFiles[i];
     try {
-      nav_tool_gpu_[size_t(i)] = renderer_.upload(read_glb(path));
+      nav_tool_gpu_[i] = renderer_.upload(read_glb(path));
     } catch (const std::exception& e) {
       missing.append(missing.empty() ? "" : "; ").append(e.what());
     }

@@ -217,8 +217,8 @@ void Session::draw_status_bar(float x, float y, float w, float h) {
     else
       ImGui::TextUnformatted("Frame: CT (patient LPS)");
     ImGui::SameLine(0, 30 * state_.ui.scale);
-    ImGui::TextDisabled("Tracker: %s", state_.nav.source_description.empty() ? (state_.nav.injected ? "test samples" : "not connected")
-                                                                               : nav::state_name(state_.nav.source_state));
+    const nav::GuidanceSession& g = state_.nav.guidance;
+    ImGui::TextDisabled("Tracker: %s", g.source() ? g.source_state().c_str() : g.any_sample() ? "test samples" : "not connected");
     if (!c.error.empty()) {
       ImGui::SameLine(0, 30 * state_.ui.scale);
       ImGui::TextColored(ImVec4(1.0f, 0.45f, 0.4f, 1.0f), "Error: %s", c.error.c_str());

@@ -1,6 +1,7 @@
 // Navigate mode, the UI side: the setup panel (tracker, tools, roles, plan, registration, the two
-// capture touches, thresholds), the banner and the guidance table over the 3D view, and the
-// tracked segment and points in the 3D scene. Numbers come from NavState (session_nav.cpp).
+// capture touches and the hold-still progress, the measurement, thresholds), the banner and the
+// guidance table over the 3D view, and the tracked segment and points in the 3D scene. Every
+// number comes from NavState::guidance (nav::GuidanceSession) through session_nav.cpp.
 #include <imgui.h>
 
 #include <algorithm>
@@ -28,8 +29,11 @@ ImVec4 tolerance_color(double d_mm, const std::array<float, 3>& t) {
   return kRed;
 }
 
-const char* status_word(const NavToolRow& r) {
-  if (r.stale) return "not updating";
+// A tool whose status gives a pose but whose newest sample is not current has stopped updating.
+bool stale(const nav::ToolRow& r) { return !r.problem.empty() && nav::status_gives_pose(r.status); }
+
+const char* status_word(const nav::ToolRow& r) {
+  if (stale(r)) return "not updating";
   switch (r.status) {
     case nav::ToolStatus::Ok: return "visible";
     case nav::ToolStatus::PartiallyOutOfVolume: return "edge of volume";
@@ -40,8 +44,8 @@ const char* status_word(const NavToolRow& r) {
   return "missing";
 }
 
-ImVec4 status_color(const NavToolRow& r) {
-  if (r.stale) return kGrey;
+ImVec4 status_color(const nav::ToolRow& r) {
+  if (stale(r)) return kGrey;
   switch (r.status) {
     case nav::ToolStatus::Ok: return kGreen;
     case nav::ToolStatus::PartiallyOutOfVolume: return kYellow;
@@ -50,15 +54,31 @@ ImVec4 status_color(const NavToolRow& r) {
   }
 }
 
-const char* const kRoleNames[NavState::kRoleCount] = {"Head reference", "Maxilla marker", "Probe", "Registration body"};
+const char* const kRoleNames[nav::kRoleCount] = {"Head reference", "Maxilla marker", "Probe", "Registration body"};
+
+// The hold-still progress: "Hold still... 0.30 of 0.50 s", a bar, full width.
+void hold_bar(const nav::HoldProgress& h, float width, float height) {
+  char b[128];
+  std::snprintf(b, sizeof b, "Hold still... %.2f of %.2f s (%zu frames)", h.elapsed_s, h.window_s, h.frames);
+  ImGui::PushStyleColor(ImGuiCol_PlotHistogram, ImVec4(0.62f, 0.45f, 0.04f, 1.0f));  // amber: white text reads on it
+  ImGui::ProgressBar(h.window_s > 0 ? float(std::min(1.0, h.elapsed_s / h.window_s)) : 1.0f, ImVec2(width, height), b);
+  ImGui::PopStyleColor();
+}
 
 ImU32 u32(const ImVec4& c) { return ImGui::ColorConvertFloat4ToU32(c); }
+
+// v rounded to the 0.1 mm shown, so that a value that rounds to zero reads "+0.0", never "-0.0".
+double shown_1(double v) {
+  const double r = std::round(v * 10.0) / 10.0;
+  return r == 0.0 ? 0.0 : r;
+}
 
 }  // namespace
 
 void Session::draw_navigate_panel() {
   const float s = state_.ui.scale, bh = 52 * s;
   NavState& n = state_.nav;
+  const nav::GuidanceSession& g = n.guidance;
   if (n.scroll_to_top) {
     ImGui::SetScrollY(0);
     n.scroll_to_top = false;
@@ -80,14 +100,15 @@ void Session::draw_navigate_panel() {
   if (ImGui::Button("Connect", ImVec2(w2, bh))) nav_connect();
   ImGui::SameLine();
   if (ImGui::Button("Disconnect", ImVec2(w2, bh))) nav_disconnect();
-  if (n.injected && n.source_description.empty()) ImGui::TextColored(kYellow, "Test samples (no device)");
-  else if (n.source_description.empty()) ImGui::TextColored(kGrey, "Disconnected");
+  if (!g.source() && g.any_sample()) ImGui::TextColored(kYellow, "Test samples (no device)");
+  else if (!g.source()) ImGui::TextColored(kGrey, "Disconnected");
   else {
-    const bool ok = n.source_state == nav::SourceState::Tracking;
-    ImGui::TextColored(ok ? kGreen : kOrange, "%s: %s", n.source_description.c_str(), nav::state_name(n.source_state));
-    if (!ok && !n.source_error.empty()) {
+    const bool ok = g.source()->state() == nav::SourceState::Tracking && g.any_sample();
+    ImGui::TextColored(ok ? kGreen : kOrange, "%s: %s", g.source()->description().c_str(), g.source_state().c_str());
+    const std::string err = g.source()->last_error();
+    if (g.source()->state() != nav::SourceState::Tracking && !err.empty()) {
       ImGui::PushTextWrapPos(0.0f);
-      ImGui::TextColored(kOrange, "%s", n.source_error.c_str());
+      ImGui::TextColored(kOrange, "%s", err.c_str());
       ImGui::PopTextWrapPos();
     }
   }
@@ -112,7 +133,7 @@ void Session::draw_navigate_panel() {
     ImGui::TableSetupColumn("Hz");
     ImGui::TableSetupColumn("age ms");
     ImGui::TableHeadersRow();
-    for (const NavToolRow& r : n.tools) {
+    for (const nav::ToolRow& r : n.tools) {
       ImGui::TableNextRow();
       ImGui::TableNextColumn();
       ImGui::TextUnformatted(r.name.c_str());
@@ -130,14 +151,15 @@ void Session::draw_navigate_panel() {
   section("Roles");
   {
     TallFrames tall(bh);
-    for (int role = 0; role < NavState::kRoleCount; ++role) {
-      std::string& v = n.roles[size_t(role)];
-      ImGui::PushID(role);
+    for (size_t role = 0; role < nav::kRoleCount; ++role) {
+      const nav::Role r = nav::Role(role);
+      const std::string& v = g.role(r);
+      ImGui::PushID(int(role));
       ImGui::SetNextItemWidth(button_width(2));
       if (ImGui::BeginCombo(kRoleNames[role], v.empty() ? "(none)" : v.c_str())) {
-        if (ImGui::Selectable("(none)", v.empty())) v.clear();
-        for (const NavToolRow& t : n.tools)
-          if (ImGui::Selectable(t.name.c_str(), v == t.name)) v = t.name;
+        if (ImGui::Selectable("(none)", v.empty())) n.guidance.set_role(r, "");
+        for (const nav::ToolRow& t : n.tools)
+          if (ImGui::Selectable(t.name.c_str(), v == t.name)) n.guidance.set_role(r, t.name);
         ImGui::EndCombo();
       }
       ImGui::PopID();
@@ -150,16 +172,13 @@ void Session::draw_navigate_panel() {
   if (!state_.plan.result) ImGui::EndDisabled();
   text_field("##navplan", "navigation-plan.json", n.plan_path, button_width(1), bh);
   if (ImGui::Button("Load plan file", ImVec2(button_width(1), bh))) nav_load_plan(n.plan_path);
-  if (n.plan) {
+  if (g.plan()) {
     ImGui::TextWrapped("Plan: %s", n.plan_from.c_str());
     TallFrames tall(bh);
     ImGui::SetNextItemWidth(button_width(2));
-    if (ImGui::BeginCombo("tracked segment", n.segment.c_str())) {
-      for (const auto& sg : n.plan->segments)
-        if (ImGui::Selectable(sg.name.c_str(), sg.name == n.segment)) {
-          n.segment = sg.name;
-          nav_rebuild_chain();
-        }
+    if (ImGui::BeginCombo("tracked segment", g.segment().empty() ? "(choose)" : g.segment().c_str())) {
+      for (const auto& sg : g.plan()->segments)
+        if (ImGui::Selectable(sg.name.c_str(), sg.name == g.segment())) nav_select_segment(sg.name);
       ImGui::EndCombo();
     }
   } else {
@@ -169,43 +188,40 @@ void Session::draw_navigate_panel() {
   section("Registration");
   text_field("##navreg", "registration.json (orthoguide register --out)", n.registration_path, button_width(1), bh);
   if (ImGui::Button("Load registration", ImVec2(button_width(1), bh))) nav_load_registration(n.registration_path);
-  ImGui::TextDisabled("or, without probing: the registration body + CT fiducials");
+  disabled_wrapped("Or, without probing: the registration body + CT fiducials.");
   text_field("##navbody", "registration-body.json (orthoguide regbody)", n.body_path, button_width(1), bh);
   text_field("##navctfid", "CT fiducials (name,x,y,z mm)", n.ct_fiducials_path, button_width(1), bh);
   if (ImGui::Button("Register body to CT", ImVec2(button_width(1), bh))) nav_register_body(n.body_path, n.ct_fiducials_path);
-  ImGui::TextDisabled("or collect the CT fiducials with the probe");
-  NavCollect& c = n.collect;
-  if (!c.active) {
-    text_field("##navtip", "probe-tip.json (orthoguide pivot --out)", c.tip_path, button_width(1), bh);
+  disabled_wrapped("Or collect the CT fiducials with the probe.");
+  const auto& coll = g.collection();
+  if (!coll) {
+    text_field("##navtip", "probe-tip.json (orthoguide pivot --out)", n.tip_path, button_width(1), bh);
     if (ImGui::Button("Collect with the probe", ImVec2(button_width(1), bh))) nav_collect_start();
   } else {
-    size_t recorded = 0;
-    int next = -1;
-    for (size_t i = 0; i < c.p_mm.size(); ++i) {
-      if (c.p_mm[i]) ++recorded;
-      else if (next < 0) next = int(i);
-    }
-    ImGui::Text("%zu of %zu recorded (%s)", recorded, c.names.size(), c.reference.empty() ? "tracker frame" : c.reference.c_str());
+    const nav::ProbeCollection& c = *coll;
+    const int next = c.next();
+    const bool recording = n.hold && n.hold->kind == nav::HoldKind::Fiducial;
+    ImGui::Text("%zu of %zu recorded (%s)", c.recorded(), c.ct.size(), c.reference_tool.empty() ? "tracker frame" : c.reference_tool.c_str());
     ImGui::PushFont(static_cast<ImFont*>(big_font()));
     char label[96];
-    if (c.recording >= 0)
-      std::snprintf(label, sizeof label, "Recording %s ... %.0f%% (touch to cancel)", c.names[size_t(c.recording)].c_str(),
-                    100.0 * std::min(1.0, double(c.last_frame_ns - c.first_ns) * 1e-9 / c.average_s));
-    else if (next >= 0) std::snprintf(label, sizeof label, "Record %s", c.names[size_t(next)].c_str());
+    if (recording) std::snprintf(label, sizeof label, "Recording %s (touch to cancel)", n.hold->what.c_str());
+    else if (next >= 0) std::snprintf(label, sizeof label, "Record %s", c.ct[size_t(next)].name.c_str());
     else std::snprintf(label, sizeof label, "All recorded");
-    if (next < 0 && c.recording < 0) ImGui::BeginDisabled();
+    if (next < 0 && !recording) ImGui::BeginDisabled();
     if (ImGui::Button(label, ImVec2(button_width(1), bh * 1.6f))) nav_collect_record();
-    if (next < 0 && c.recording < 0) ImGui::EndDisabled();
-    if (c.fre_mm) ImGui::TextColored(tolerance_color(*c.fre_mm, n.thresholds_mm), "FRE %.2f mm", *c.fre_mm);
+    if (next < 0 && !recording) ImGui::EndDisabled();
+    if (c.fit) ImGui::TextColored(tolerance_color(c.fit->fit.fre_rms_mm, n.thresholds_mm), "FRE %.2f mm", c.fit->fit.fre_rms_mm);
     ImGui::PopFont();
+    if (recording) hold_bar(*n.hold, button_width(1), bh * 0.8f);
     // The residuals, big, one touch to exclude / include.
-    for (size_t i = 0; i < c.names.size(); ++i) {
+    for (size_t i = 0; i < c.ct.size(); ++i) {
       ImGui::PushID(int(i));
-      const bool ex = int(i) == c.excluded;
+      const bool ex = c.ct[i].name == c.excluded;
+      const auto res = c.residual_mm(i);
       char row[96];
-      if (c.residual_mm[i]) std::snprintf(row, sizeof row, "%-6s %5.2f mm%s", c.names[i].c_str(), *c.residual_mm[i], ex ? "  excluded" : "");
-      else std::snprintf(row, sizeof row, "%-6s %s", c.names[i].c_str(), c.p_mm[i] ? "recorded" : "-");
-      const ImVec4 col = ex ? kGrey : c.residual_mm[i] ? tolerance_color(*c.residual_mm[i], n.thresholds_mm) : kGrey;
+      if (res) std::snprintf(row, sizeof row, "%-6s %5.2f mm%s", c.ct[i].name.c_str(), *res, ex ? "  excluded" : "");
+      else std::snprintf(row, sizeof row, "%-6s %s", c.ct[i].name.c_str(), c.p_mm[i] ? "recorded" : "-");
+      const ImVec4 col = ex ? kGrey : res ? tolerance_color(*res, n.thresholds_mm) : kGrey;
       ImGui::PushStyleColor(ImGuiCol_Text, col);
       ImGui::PushFont(static_cast<ImFont*>(big_font()));
       ImGui::TextUnformatted(row);
@@ -217,45 +233,96 @@ void Session::draw_navigate_panel() {
       }
       ImGui::PopID();
     }
-    for (const auto& [name, tre] : c.tre_mm) ImGui::Text("  predicted TRE %-8s %.2f mm", name.c_str(), tre);
+    for (const auto& [name, tre] : c.predicted_tre_mm) ImGui::Text("  predicted TRE %-8s %.2f mm", name.c_str(), tre);
+    if (!c.fit_problem.empty()) disabled_wrapped(c.fit_problem.c_str());
     const float w2c = button_width(2);
-    if (!c.fre_mm) ImGui::BeginDisabled();
+    if (!c.fit) ImGui::BeginDisabled();
     if (ImGui::Button("Accept", ImVec2(w2c, bh))) nav_collect_accept();
-    if (!c.fre_mm) ImGui::EndDisabled();
+    if (!c.fit) ImGui::EndDisabled();
     ImGui::SameLine();
     if (ImGui::Button("Redo", ImVec2(w2c, bh))) nav_collect_redo();
   }
-  if (n.T_ct_tracker || n.T_ct_maxR_loaded) {
-    ImGui::TextWrapped("%s (%s)", n.registration_from.c_str(), n.T_ct_maxR_loaded ? "T_ct_maxR" : "T_ct_tracker");
-    if (n.fre_mm) {
+  if (const auto& reg = g.registration()) {
+    ImGui::TextWrapped("%s (%s)", reg->from.c_str(), reg->marker_frame() ? "T_ct_maxR" : "T_ct_tracker");
+    if (reg->result.fre_rms_mm) {
       ImGui::PushFont(static_cast<ImFont*>(big_font()));
-      ImGui::Text("FRE %.2f mm", *n.fre_mm);
+      ImGui::Text("FRE %.2f mm", *reg->result.fre_rms_mm);
       ImGui::PopFont();
     }
-    for (const auto& [name, r] : n.residuals_mm) ImGui::TextColored(tolerance_color(r, n.thresholds_mm), "  %-10s %6.2f mm", name.c_str(), r);
+    for (const nav::RegistrationResidual& r : reg->result.residuals)
+      ImGui::TextColored(r.used ? tolerance_color(r.residual_mm, n.thresholds_mm) : kGrey, "  %-10s %6.2f mm%s", r.name.c_str(),
+                         r.residual_mm, r.used ? "" : "  (excluded)");
+    for (const auto& [name, tre] : reg->predicted_tre_mm) ImGui::Text("  predicted TRE %-8s %.2f mm", name.c_str(), tre);
   } else {
     ImGui::TextDisabled("none loaded");
   }
 
   section("Capture");
-  const bool can_reg = n.T_ct_tracker || n.T_ct_maxR_loaded;
+  if (n.scroll_to_capture) {
+    ImGui::SetScrollHereY(0.0f);
+    n.scroll_to_capture = false;
+  }
+  {
+    // The hold-still window: every capture, fiducial and measurement averages that long.
+    static const float kWindows_s[] = {0.0f, 0.25f, 0.5f, 1.0f};
+    static const char* const kWindowNames[] = {"one frame", "0.25 s", "0.5 s", "1 s"};
+    const double window_s = double(g.options().hold.window_ns) * 1e-9;
+    int current = 2;
+    for (int i = 0; i < 4; ++i)
+      if (std::fabs(double(kWindows_s[i]) - window_s) < 1e-6) current = i;
+    TallFrames tall(bh);
+    ImGui::SetNextItemWidth(button_width(2));
+    if (ImGui::BeginCombo("hold still for", kWindowNames[current])) {
+      for (int i = 0; i < 4; ++i)
+        if (ImGui::Selectable(kWindowNames[i], i == current, 0, ImVec2(0, bh))) nav_set_hold_window(double(kWindows_s[i]));
+      ImGui::EndCombo();
+    }
+  }
+  const bool capturing = n.hold && n.hold->kind != nav::HoldKind::Fiducial && n.hold->kind != nav::HoldKind::Measure;
+  const bool can_reg = g.registration().has_value() && !n.hold;
   if (!can_reg) ImGui::BeginDisabled();
   if (ImGui::Button("Capture registration pose", ImVec2(button_width(1), bh))) nav_capture_registration();
   if (!can_reg) ImGui::EndDisabled();
   disabled_wrapped("Registration splint on; head reference and registration marker visible.");
-  ImGui::TextColored(n.calibration ? kGreen : kGrey, n.calibration ? "registration pose: captured" : "registration pose: not yet");
-  const bool can_init = n.calibration.has_value() && n.plan.has_value();
+  if (capturing && n.hold->kind == nav::HoldKind::RegistrationPose) hold_bar(*n.hold, button_width(1), bh * 0.8f);
+  ImGui::TextColored(g.registration_pose_captured() ? kGreen : kGrey,
+                     g.registration_pose_captured() ? "registration pose: captured" : "registration pose: not yet");
+  const bool can_init = g.registration_pose_captured() && g.plan().has_value() && !n.hold;
   if (!n.confirm_intermediate) {
     if (!can_init) ImGui::BeginDisabled();
     if (ImGui::Button("Capture initial maxilla", ImVec2(button_width(1), bh))) n.confirm_intermediate = true;
     if (!can_init) ImGui::EndDisabled();
   } else {
-    ImGui::TextColored(kYellow, "Intermediate splint mounted, maxilla not yet moved?");
+    ImGui::PushStyleColor(ImGuiCol_Text, kYellow);
+    ImGui::TextWrapped("Intermediate splint mounted, maxilla not yet moved?");
+    ImGui::PopStyleColor();
     if (ImGui::Button("Yes, capture", ImVec2(w2, bh))) nav_capture_maxilla();
     ImGui::SameLine();
     if (ImGui::Button("Cancel", ImVec2(w2, bh))) n.confirm_intermediate = false;
   }
-  ImGui::TextColored(n.maxilla_captured ? kGreen : kGrey, n.maxilla_captured ? "initial maxilla: captured" : "initial maxilla: not yet");
+  if (capturing && n.hold->kind == nav::HoldKind::InitialMaxilla) hold_bar(*n.hold, button_width(1), bh * 0.8f);
+  ImGui::TextColored(g.initial_captured() ? kGreen : kGrey, g.initial_captured() ? "initial maxilla: captured" : "initial maxilla: not yet");
+
+  if (g.chain()) {
+    section("Measure (averaged reading)");
+    const bool measuring = n.hold && n.hold->kind == nav::HoldKind::Measure;
+    if (measuring) ImGui::BeginDisabled();
+    if (ImGui::Button("Measure: hold the maxilla still", ImVec2(button_width(1), bh))) nav_measure();
+    if (measuring) ImGui::EndDisabled();
+    if (measuring) hold_bar(*n.hold, button_width(1), bh * 0.8f);
+    if (const auto& m = g.last_measurement()) {
+      ImGui::Text("%zu frames over %.2f s", m->frames, m->window_s);
+      for (size_t i = 0; i < m->reading.points.size(); ++i) {
+        const nav::PointDiscrepancy& p = m->reading.points[i];
+        ImGui::PushFont(static_cast<ImFont*>(big_font()));
+        ImGui::TextColored(tolerance_color(p.distance_mm, n.thresholds_mm), "%-6s %5.2f mm", p.name.c_str(), p.distance_mm);
+        ImGui::PopFont();
+        ImGui::SameLine();
+        ImGui::TextDisabled("SD %.2f", m->point_sd_mm[i]);
+      }
+      ImGui::Text("residual %.2f mm  %.2f deg", m->reading.residual.translation_mm, m->reading.residual.rotation_deg);
+    }
+  }
 
   section("Tolerance colours (3D distance, mm)");
   const float w3 = button_width(3);
@@ -275,25 +342,26 @@ void Session::draw_navigate_panel() {
 float Session::draw_nav_overlay(float x, float y, float w, float h, float& table_h_out) {
   table_h_out = 0;
   const NavState& n = state_.nav;
+  const nav::GuidanceSession& g = n.guidance;
   const float s = state_.ui.scale;
   ImDrawList* dl = ImGui::GetWindowDrawList();
   ImFont* big = static_cast<ImFont*>(big_font());
   if (!big) big = ImGui::GetFont();
   const float fs = big->FontSize;
-  // The state banner, the view's full width: red when not tracking, grey during setup.
+  // The state banner, the view's full width: red when not tracking, amber while holding still,
+  // grey during setup.
   std::string banner;
   ImU32 banner_bg = 0;
-  if (n.chain && !n.not_tracking.empty()) {
+  if (n.reading.navigating && !n.not_tracking.empty()) {
     banner = "NOT TRACKING - " + n.not_tracking;
     banner_bg = IM_COL32(200, 20, 20, 255);
-  } else if (!n.chain) {
-    const char* step = n.source_description.empty() && !n.injected ? "connect the tracker"
-                       : !n.plan                                   ? "choose the plan"
-                       : n.collect.active && !(n.T_ct_tracker || n.T_ct_maxR_loaded) ? "record the fiducials with the probe"
-                       : !(n.T_ct_tracker || n.T_ct_maxR_loaded)   ? "load the registration"
-                       : !n.calibration                            ? "capture the registration pose"
-                                                                   : "capture the initial maxilla";
-    banner = std::string("NOT NAVIGATING - next: ").append(step);
+  } else if (n.hold && n.hold->kind != nav::HoldKind::Measure) {
+    char b[160];
+    std::snprintf(b, sizeof b, "HOLD STILL - %s %.2f of %.2f s", n.hold->what.c_str(), n.hold->elapsed_s, n.hold->window_s);
+    banner = b;
+    banner_bg = IM_COL32(150, 110, 10, 255);
+  } else if (!n.reading.navigating) {
+    banner = std::string("NOT NAVIGATING - next: ").append(g.next_step());
     banner_bg = IM_COL32(60, 66, 80, 255);
   }
   if (!banner.empty()) {
@@ -306,32 +374,33 @@ float Session::draw_nav_overlay(float x, float y, float w, float h, float& table
     fg->AddRectFilled(ImVec2(x, y), ImVec2(right, bottom), banner_bg);
     fg->AddText(big, fs, ImVec2(x + 12 * s, y + (bottom - y - ts.y) * 0.5f), IM_COL32(255, 255, 255, 255), banner.c_str(), nullptr, wrap);
     // Collecting with the probe: the residual table, big and colour-coded.
-    const NavCollect& c = n.collect;
-    if (!n.chain && c.active) {
+    if (!n.reading.navigating && g.collection()) {
+      const nav::ProbeCollection& c = *g.collection();
       const float pad = 12 * s, line = fs * 1.25f;
       const int per_row = 2;
-      const float rows = std::ceil(float(c.names.size()) / float(per_row)) + (c.tre_mm.empty() ? 0.0f : 1.0f);
+      const float rows = std::ceil(float(c.ct.size()) / float(per_row)) + (c.predicted_tre_mm.empty() ? 0.0f : 1.0f);
       const float card_h = 2 * pad + fs * 1.3f + rows * line;
       const float cy0 = y + h - card_h;
       table_h_out = card_h;
       dl->AddRectFilled(ImVec2(x, cy0), ImVec2(x + w, y + h), IM_COL32(10, 12, 16, 235));
-      size_t recorded = 0;
-      for (const auto& p : c.p_mm) recorded += p ? 1 : 0;
       char b[128];
-      if (c.fre_mm) std::snprintf(b, sizeof b, "Probe fiducials %zu of %zu   FRE %.2f mm", recorded, c.names.size(), *c.fre_mm);
-      else std::snprintf(b, sizeof b, "Probe fiducials %zu of %zu   (FRE after 3)", recorded, c.names.size());
+      if (c.fit) std::snprintf(b, sizeof b, "Probe fiducials %zu of %zu   FRE %.2f mm", c.recorded(), c.ct.size(), c.fit->fit.fre_rms_mm);
+      else std::snprintf(b, sizeof b, "Probe fiducials %zu of %zu   (FRE after 3)", c.recorded(), c.ct.size());
       dl->AddText(big, fs, ImVec2(x + pad, cy0 + pad), IM_COL32(235, 235, 235, 255), b);
-      for (size_t i = 0; i < c.names.size(); ++i) {
-        const bool ex = int(i) == c.excluded;
-        if (c.residual_mm[i]) std::snprintf(b, sizeof b, "%s %.2f mm%s", c.names[i].c_str(), *c.residual_mm[i], ex ? " (excl.)" : "");
-        else std::snprintf(b, sizeof b, "%s %s", c.names[i].c_str(), int(i) == c.recording ? "recording..." : c.p_mm[i] ? "recorded" : "-");
-        const ImU32 col = ex || !c.residual_mm[i] ? u32(kGrey) : u32(tolerance_color(*c.residual_mm[i], n.thresholds_mm));
+      const bool recording = n.hold && n.hold->kind == nav::HoldKind::Fiducial;
+      for (size_t i = 0; i < c.ct.size(); ++i) {
+        const bool ex = c.ct[i].name == c.excluded;
+        const auto res = c.residual_mm(i);
+        if (res) std::snprintf(b, sizeof b, "%s %.2f mm%s", c.ct[i].name.c_str(), *res, ex ? " (excl.)" : "");
+        else std::snprintf(b, sizeof b, "%s %s", c.ct[i].name.c_str(),
+                           recording && int(i) == c.next() ? "recording..." : c.p_mm[i] ? "recorded" : "-");
+        const ImU32 col = ex || !res ? u32(kGrey) : u32(tolerance_color(*res, n.thresholds_mm));
         const float cx = x + pad + float(i % per_row) * (w - 2 * pad) / float(per_row);
         dl->AddText(big, fs, ImVec2(cx, cy0 + pad + fs * 1.3f + float(i / per_row) * line), col, b);
       }
-      if (!c.tre_mm.empty()) {
+      if (!c.predicted_tre_mm.empty()) {
         std::string t = "predicted TRE:";
-        for (const auto& [name, tre] : c.tre_mm) {
+        for (const auto& [name, tre] : c.predicted_tre_mm) {
           std::snprintf(b, sizeof b, "  %s %.2f", name.c_str(), tre);
           t += b;
         }
@@ -339,29 +408,31 @@ float Session::draw_nav_overlay(float x, float y, float w, float h, float& table
         dl->AddText(ImVec2(x + pad, cy0 + pad + fs * 1.3f + (rows - 1) * line + (line - ImGui::GetFontSize()) * 0.5f),
                     IM_COL32(200, 200, 200, 255), t.c_str());
       }
-    } else if (!n.chain && (n.T_ct_tracker || n.T_ct_maxR_loaded) && (n.fre_mm || !n.residuals_mm.empty())) {
-    // Before guidance: the loaded registration's figures (they are not live numbers).
+    } else if (!n.reading.navigating && g.registration() &&
+               (g.registration()->result.fre_rms_mm || !g.registration()->result.residuals.empty())) {
+      // Before guidance: the registration's figures (they are not live numbers).
+      const nav::RegistrationResult& r = g.registration()->result;
       const float pad = 12 * s, line = ImGui::GetFontSize() * 1.35f;
       const int per_row = 3;
-      const float rows = std::ceil(float(n.residuals_mm.size()) / float(per_row));
+      const float rows = std::ceil(float(r.residuals.size()) / float(per_row));
       const float card_h = 2 * pad + fs * 1.2f + rows * line;
       const float cy0 = y + h - card_h;
       table_h_out = card_h;
       dl->AddRectFilled(ImVec2(x, cy0), ImVec2(x + w, y + h), IM_COL32(10, 12, 16, 225));
       char b[96];
-      if (n.fre_mm) std::snprintf(b, sizeof b, "Registration: FRE %.2f mm", *n.fre_mm);
+      if (r.fre_rms_mm) std::snprintf(b, sizeof b, "Registration: FRE %.2f mm", *r.fre_rms_mm);
       else std::snprintf(b, sizeof b, "Registration loaded");
       dl->AddText(big, fs, ImVec2(x + pad, cy0 + pad), IM_COL32(235, 235, 235, 255), b);
-      for (size_t i = 0; i < n.residuals_mm.size(); ++i) {
-        std::snprintf(b, sizeof b, "%s  %.2f mm", n.residuals_mm[i].first.c_str(), n.residuals_mm[i].second);
+      for (size_t i = 0; i < r.residuals.size(); ++i) {
+        std::snprintf(b, sizeof b, "%s  %.2f mm%s", r.residuals[i].name.c_str(), r.residuals[i].residual_mm, r.residuals[i].used ? "" : " (excl.)");
         const float cx = x + pad + float(i % per_row) * (w - 2 * pad) / float(per_row);
         dl->AddText(ImVec2(cx, cy0 + pad + fs * 1.2f + float(i / per_row) * line), IM_COL32(200, 200, 200, 255), b);
       }
     }
     return bottom;  // no number is shown unless it is current
   }
-  if (!n.result.valid()) return y;
-  const nav::ChainReading& r = *n.result.reading;
+  if (!n.reading.valid()) return y;
+  const nav::ChainReading& r = *n.reading.reading;
   // The guidance table: one row per point of interest, then the residual and the latency.
   const float row_h = fs * 1.15f, pad = 12 * s;
   const float rows = float(r.points.size()) + 1;
@@ -382,7 +453,7 @@ float Session::draw_nav_overlay(float x, float y, float w, float h, float& table
     const ImU32 col = u32(tolerance_color(p.distance_mm, n.thresholds_mm));
     dl->AddText(big, fs, ImVec2(col0, cy), IM_COL32(235, 235, 235, 255), p.name.c_str());
     for (int c = 0; c < 3; ++c) {
-      std::snprintf(b, sizeof b, "%+.1f", p.delta_anat_mm[c]);
+      std::snprintf(b, sizeof b, "%+.1f", shown_1(p.delta_anat_mm[c]));
       dl->AddText(big, fs, ImVec2(at(c), cy), IM_COL32(235, 235, 235, 255), b);
     }
     std::snprintf(b, sizeof b, "%.1f", p.distance_mm);
@@ -394,8 +465,8 @@ float Session::draw_nav_overlay(float x, float y, float w, float h, float& table
   std::snprintf(b, sizeof b, "residual %.1f mm  %.1f deg", res.translation_mm, res.rotation_deg);
   dl->AddText(big, fs, ImVec2(col0, cy), u32(tolerance_color(res.translation_mm, n.thresholds_mm)), b);
   cy += row_h;
-  if (n.latency_ns) {
-    std::snprintf(b, sizeof b, "latency %.0f ms", double(*n.latency_ns) * 1e-6);
+  if (n.reading.latency_ns) {
+    std::snprintf(b, sizeof b, "latency %.0f ms", double(*n.reading.latency_ns) * 1e-6);
     dl->AddText(big, fs * 0.7f, ImVec2(x + w - pad - big->CalcTextSizeA(fs * 0.7f, w, 0, b).x, cy + fs * 0.2f),
                 IM_COL32(200, 200, 200, 255), b);
   }
@@ -404,7 +475,8 @@ float Session::draw_nav_overlay(float x, float y, float w, float h, float& table
   std::snprintf(line, sizeof line,
                 "current - planned (anatomical frame); residual at the segment centre dx %+.1f dy %+.1f dz %+.1f mm. "
                 "3D: green < %.2f <= yellow < %.2f <= orange < %.2f <= red",
-                res.translation_anat_mm.x(), res.translation_anat_mm.y(), res.translation_anat_mm.z(), double(n.thresholds_mm[0]),
+                shown_1(res.translation_anat_mm.x()), shown_1(res.translation_anat_mm.y()), shown_1(res.translation_anat_mm.z()),
+                double(n.thresholds_mm[0]),
                 double(n.thresholds_mm[1]), double(n.thresholds_mm[2]));
   dl->AddText(ImGui::GetFont(), ImGui::GetFontSize(), ImVec2(col0, cy), IM_COL32(175, 175, 175, 255), line, nullptr, w - 2 * pad);
   return y;
@@ -412,20 +484,21 @@ float Session::draw_nav_overlay(float x, float y, float w, float h, float& table
 
 void Session::add_nav_scene(gfx::Scene3D& scene, std::string& key) const {
   const NavState& n = state_.nav;
+  const nav::GuidanceSession& g = n.guidance;
   const PlanState& plan = state_.plan;
   auto put = [&key](const void* p, size_t sz) { key.append(static_cast<const char*>(p), sz); };
   key += "|nav";
-  const bool valid = n.result.valid();
+  const bool valid = n.reading.valid();
   // Segments: the plan's surfaces (when navigating the current plan): the tracked one planned
   // (red, translucent) and current (white, only while tracking); the others where the CT has them.
-  if (plan.result && n.plan && n.plan_from == "the current plan") {
+  if (plan.result && g.plan() && n.plan_from == "the current plan") {
     for (size_t i = 0; i < segment_gpu_.size() && i < plan.result->segments.size(); ++i) {
       if (segment_gpu_[i] < 0) continue;
       const plan::CaseSegment& sg = plan.result->segments[i];
-      if (sg.name == n.segment) {
+      if (sg.name == g.segment()) {
         scene.meshes.push_back({segment_gpu_[i], sg.T_plan_init.matrix().cast<float>(), Eigen::Vector4f(0.95f, 0.15f, 0.12f, 0.40f)});
         if (valid)
-          scene.meshes.push_back({segment_gpu_[i], n.result.reading->T_now_init.matrix().cast<float>(), Eigen::Vector4f(1, 1, 1, 1)});
+          scene.meshes.push_back({segment_gpu_[i], n.reading.reading->T_now_init.matrix().cast<float>(), Eigen::Vector4f(1, 1, 1, 1)});
       } else {
         const Eigen::Vector3f& c = sg.color;
         scene.meshes.push_back({segment_gpu_[i], Eigen::Matrix4f::Identity(), Eigen::Vector4f(c.x(), c.y(), c.z(), 0.35f)});
@@ -433,9 +506,9 @@ void Session::add_nav_scene(gfx::Scene3D& scene, std::string& key) const {
     }
   }
   if (valid) {
-    const Eigen::Matrix4d& T = n.result.reading->T_now_init.matrix();
+    const Eigen::Matrix4d& T = n.reading.reading->T_now_init.matrix();
     put(T.data(), sizeof(double) * 16);
-    for (const nav::PointDiscrepancy& p : n.result.reading->points) {
+    for (const nav::PointDiscrepancy& p : n.reading.reading->points) {
       const ImVec4 c = tolerance_color(p.distance_mm, n.thresholds_mm);
       scene.spheres.push_back({p.planned_ct_mm.cast<float>(), 1.4f, Eigen::Vector4f(0.95f, 0.15f, 0.12f, 1.0f)});
       scene.spheres.push_back({p.current_ct_mm.cast<float>(), 2.0f, Eigen::Vector4f(c.x, c.y, c.z, 1.0f)});
@@ -444,42 +517,26 @@ void Session::add_nav_scene(gfx::Scene3D& scene, std::string& key) const {
       scene.labels.push_back({p.current_ct_mm.cast<float>(), b});
       key += b;
     }
-  } else if (n.plan) {
-    for (const plan::PointOfInterest& p : n.plan->points)
-      if (p.segment == n.segment) scene.spheres.push_back({p.planned_ct_mm.cast<float>(), 1.4f, Eigen::Vector4f(0.95f, 0.15f, 0.12f, 1.0f)});
+  } else if (g.plan()) {
+    for (const plan::PointOfInterest& p : g.plan()->points)
+      if (p.segment == g.segment()) scene.spheres.push_back({p.planned_ct_mm.cast<float>(), 1.4f, Eigen::Vector4f(0.95f, 0.15f, 0.12f, 1.0f)});
   }
-  // The tracked tools at their poses in the CT frame: through the head reference (eq. 15) once the
-  // registration pose is captured, else through the registration (T_ct_tracker) alone.
+  // The tracked tools at their poses in the CT frame (the session's tool_in_ct: through the head
+  // reference once the registration pose is captured, else through T_ct_tracker).
   const auto now = nav_now_ns();
-  const auto head = n.roles[NavState::kHead].empty() ? std::nullopt : n.latest.find(n.roles[NavState::kHead], now);
-  auto usable = [](const std::optional<nav::ToolReading>& r) {
-    return r && (r->sample.status == nav::ToolStatus::Ok || r->sample.status == nav::ToolStatus::PartiallyOutOfVolume) &&
-           std::llabs(r->age_ns) <= nav::ChainOptions{}.max_age_ns;
-  };
-  for (int role = 0; role < NavState::kRoleCount; ++role) {
-    const std::string& tool = n.roles[size_t(role)];
-    if (tool.empty() || nav_tool_gpu_[size_t(role)] < 0) continue;
-    const auto r = n.latest.find(tool, now);
-    if (!usable(r)) continue;
-    Eigen::Isometry3d T_tracker_tool;
-    T_tracker_tool.matrix() = r->sample.T_tracker_tool_matrix();
-    std::optional<Eigen::Isometry3d> T_ct_tool;
-    if (n.calibration && usable(head)) {
-      Eigen::Isometry3d T_tracker_head;
-      T_tracker_head.matrix() = head->sample.T_tracker_tool_matrix();
-      T_ct_tool = nav::ct_from_current_marker(*n.calibration, T_tracker_head, T_tracker_tool);
-    } else if (n.T_ct_tracker) {
-      T_ct_tool = nav::ct_from_registration_marker(*n.T_ct_tracker, T_tracker_tool);
-    }
+  for (size_t role = 0; role < nav::kRoleCount; ++role) {
+    const std::string& tool = g.role(nav::Role(role));
+    if (tool.empty() || nav_tool_gpu_[role] < 0) continue;
+    const auto T_ct_tool = g.tool_in_ct(tool, now);
     if (!T_ct_tool) continue;
     // During guidance the probe is see-through: it often lies over the maxilla it points at.
-    const float alpha = role == NavState::kProbe && n.chain ? 0.3f : 1.0f;
-    scene.meshes.push_back({nav_tool_gpu_[size_t(role)], T_ct_tool->matrix().cast<float>(), Eigen::Vector4f(0.55f, 0.75f, 0.95f, alpha)});
+    const float alpha = nav::Role(role) == nav::Role::Probe && g.chain() ? 0.3f : 1.0f;
+    scene.meshes.push_back({nav_tool_gpu_[role], T_ct_tool->matrix().cast<float>(), Eigen::Vector4f(0.55f, 0.75f, 0.95f, alpha)});
     put(T_ct_tool->matrix().data(), sizeof(double) * 16);
     key += char('0' + role);
   }
   key += valid ? 'V' : 'v';
-  key += n.plan_from + n.segment;
+  key += n.plan_from + g.segment();
   put(n.thresholds_mm.data(), sizeof(float) * 3);
 }
 

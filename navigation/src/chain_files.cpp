@@ -1,8 +1,9 @@
-// The registration-result and chain-calibration readers shared by the app and the CLI.
+// The guidance workflow's files, one reader and one writer each (navigation/chain_files.h).
 #include "navigation/chain_files.h"
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cmath>
 
 #include "engine/error.h"
@@ -169,5 +170,115 @@ ProbeTip parse_probe_tip(const std::string& text, const std::string& source_name
 }
 
 ProbeTip read_probe_tip(const std::string& path) { return parse_probe_tip(read_whole_file(path), path); }
+
+ProbeTip read_probe_tip_for(const std::string& path, const std::string& tool) {
+  ProbeTip t = read_probe_tip(path);
+  if (t.tool != tool)
+    throw IoError(path, std::string("tool: the tip was calibrated for '").append(t.tool).append("', not for '").append(tool).append("'"));
+  return t;
+}
+
+namespace {
+json vec_json(const Eigen::Vector3d& v, const char* key) {
+  if (!v.allFinite()) throw ArgumentError(std::string(key).append(": not finite"));
+  return json::array({v.x(), v.y(), v.z()});
+}
+}  // namespace
+
+std::string format_probe_tip(const std::string& tool, const PivotResult& pivot, std::size_t poses, const std::string& recording) {
+  if (tool.empty()) throw ArgumentError("format_probe_tip: empty tool name");
+  double worst = 0.0;
+  for (double d : pivot.residual_mm) worst = std::max(worst, d);
+  if (!std::isfinite(pivot.rms_mm) || !std::isfinite(worst)) throw ArgumentError("format_probe_tip: residuals not finite");
+  json j;
+  j["format"] = "orthoguide-pivot";
+  j["version"] = 1;
+  j["recording"] = recording;
+  j["tool"] = tool;
+  j["poses"] = poses;
+  j["tip_probe_mm"] = vec_json(pivot.tip_probe_mm, "tip_probe_mm");
+  j["pivot_tracker_mm"] = vec_json(pivot.pivot_tracker_mm, "pivot_tracker_mm");
+  j["rms_mm"] = pivot.rms_mm;
+  j["max_residual_mm"] = worst;
+  return j.dump(2).append("\n");
+}
+
+void write_probe_tip(const std::string& path, const std::string& tool, const PivotResult& pivot, std::size_t poses,
+                     const std::string& recording) {
+  write_file_atomic(path, format_probe_tip(tool, pivot, poses, recording));
+}
+
+RegistrationResult registration_result_of(const NamedRegistration& reg, bool marker_frame, const std::string& marker_tool) {
+  RegistrationResult r;
+  if (marker_frame) {
+    r.T_ct_maxR = reg.fit.T_ct_tracker;
+    r.marker_tool = marker_tool;
+  } else {
+    r.T_ct_tracker = reg.fit.T_ct_tracker;
+  }
+  r.fre_rms_mm = reg.fit.fre_rms_mm;
+  r.fle_rms_mm_estimate = reg.fle_rms_mm;
+  r.excluded = reg.excluded;
+  r.worst = reg.names.at(reg.fit.worst_index);
+  for (std::size_t i = 0; i < reg.names.size(); ++i)
+    r.residuals.push_back({reg.names[i], reg.fit.residual_mm[i], reg.names[i] != reg.excluded});
+  return r;
+}
+
+std::string format_registration_result(const RegistrationResult& r) {
+  if (r.T_ct_tracker.has_value() == r.T_ct_maxR.has_value())
+    throw ArgumentError("format_registration_result: exactly one of T_ct_tracker and T_ct_maxR must be set");
+  json j;
+  j["format"] = std::string(kRegistrationResultFormat);
+  j["version"] = 1;
+  if (!r.ct_fiducials_file.empty()) j["ct_fiducials"] = r.ct_fiducials_file;
+  if (!r.moving_file.empty()) j[r.T_ct_maxR ? "body" : "tracker_fiducials"] = r.moving_file;
+  if (r.T_ct_maxR) j["marker_tool"] = r.marker_tool;
+  std::size_t used = 0;
+  double worst_mm = 0.0;
+  for (const RegistrationResidual& e : r.residuals) {
+    used += e.used ? 1 : 0;
+    if (e.name == r.worst) worst_mm = e.residual_mm;
+  }
+  if (!r.residuals.empty()) j["fiducials_used"] = used;
+  j["excluded"] = r.excluded.empty() ? json(nullptr) : json(r.excluded);
+  if (r.fre_rms_mm) j["fre_rms_mm"] = *r.fre_rms_mm;
+  if (r.fle_rms_mm_estimate) j["fle_rms_mm_estimate"] = *r.fle_rms_mm_estimate;
+  if (!r.worst.empty()) {
+    j["worst"] = r.worst;
+    j["worst_residual_mm"] = worst_mm;
+  }
+  j["residuals"] = json::array();
+  for (const RegistrationResidual& e : r.residuals) j["residuals"].push_back({{"name", e.name}, {"residual_mm", e.residual_mm}, {"used", e.used}});
+  if (r.T_ct_maxR) j["T_ct_maxR"] = rows_of(*r.T_ct_maxR, "T_ct_maxR");
+  else j["T_ct_tracker"] = rows_of(*r.T_ct_tracker, "T_ct_tracker");
+  j["targets"] = json::array();
+  for (const RegistrationTarget& t : r.targets)
+    j["targets"].push_back({{"name", t.name}, {"p_ct_mm", vec_json(t.p_ct_mm, "p_ct_mm")}, {"predicted_tre_mm", t.predicted_tre_mm}});
+  return j.dump(2).append("\n");
+}
+
+void write_registration_result(const std::string& path, const RegistrationResult& r) {
+  write_file_atomic(path, format_registration_result(r));
+}
+
+NavSettings parse_nav_settings(const std::string& text, const std::string& source_name) {
+  const json j = parse_json(text, source_name);
+  if (!j.is_object()) throw IoError(source_name, "expected a JSON object");
+  NavSettings s;
+  for (auto it = j.begin(); it != j.end(); ++it) {
+    if (it.key() != "source" && it.key() != "tools") throw IoError(source_name, std::string(it.key()).append(": unknown key"));
+    if (!it.value().is_string()) throw IoError(source_name, std::string(it.key()).append(": expected a string"));
+    (it.key() == "source" ? s.source : s.tools) = it.value().get<std::string>();
+  }
+  return s;
+}
+
+std::string format_nav_settings(const NavSettings& s) {
+  json j = json::object();
+  if (s.source) j["source"] = *s.source;
+  if (s.tools) j["tools"] = *s.tools;
+  return j.dump(2).append("\n");
+}
 
 }  // namespace og::nav

@@ -9,8 +9,8 @@
 #include <string>
 
 #include "engine/error.h"
+#include "navigation/guidance_session.h"
 #include "navigation/registration.h"
-#include "navigation/transform_chain.h"
 
 namespace og::nav {
 namespace {
@@ -103,28 +103,106 @@ Isometry3d move_about(const Vector3d& centre, const Vector3d& r_rad, const Vecto
   return T * R * back;
 }
 
-/// Registration of the CT to the tracker with the registration body (CT noise, probed in the tracker).
-Registration register_scene(const Scene& s, const NoiseModel& nm, Rng& rng) {
+/// The guide of one experiment: the guidance session that Navigate mode and `orthoguide guide`
+/// run, fed with simulated tracker frames (head reference and maxilla marker of one device frame,
+/// 60 Hz). Captures are one frame each (hold-still window 0), as the thesis's system took them.
+class SimulatedGuide {
+ public:
+  /// Navigates `points` (CT frame, initial positions) of a maxilla planned to move by T_plan_init;
+  /// the CT axes are taken as the anatomical frame (the experiment reports errors on them).
+  SimulatedGuide(const std::vector<Vector3d>& points, const Isometry3d& T_plan_init) {
+    GuidanceOptions o;
+    o.hold.window_ns = 0;
+    session_ = GuidanceSession(o);
+    session_.set_role(Role::Head, "head");
+    session_.set_role(Role::Maxilla, "maxilla");
+    plan::NavigationPlan p;
+    p.frame.T_anat_ct = Isometry3d::Identity();
+    plan::NavigationSegment m;
+    m.name = "maxilla";
+    m.T_plan_init = T_plan_init;
+    p.segments.push_back(m);
+    for (std::size_t i = 0; i < points.size(); ++i)
+      p.points.push_back({std::string("P").append(std::to_string(i + 1)), "maxilla", points[i], T_plan_init * points[i]});
+    session_.set_plan(std::move(p));
+  }
+
+  /// Registers the probed fiducials (tracker frame) onto their CT positions, paired by name.
+  const RegistrationResult& register_fiducials(const std::vector<Vector3d>& ct_mm, const std::vector<Vector3d>& tracker_mm) {
+    std::vector<NamedPoint> ct, trk;
+    for (std::size_t i = 0; i < ct_mm.size(); ++i) {
+      const std::string name = std::string("F").append(std::to_string(i + 1));
+      ct.push_back({name, ct_mm[i]});
+      trk.push_back({name, tracker_mm[i]});
+    }
+    return session_.register_named_points(ct, trk, false, "", "simulated probe registration").result;
+  }
+
+  /// One device frame of both markers.
+  void frame(const Isometry3d& T_tracker_head, const Isometry3d& T_tracker_maxilla) {
+    ++frame_;
+    t_ns_ += 16'666'667;
+    for (const auto& [tool, T] : {std::pair{"head", T_tracker_head}, std::pair{"maxilla", T_tracker_maxilla}}) {
+      TrackerSample s;
+      s.set_tool_name(tool);
+      s.set_T_tracker_tool(T.matrix());
+      s.device_frame = frame_;
+      s.host_time_ns = t_ns_;
+      s.status = ToolStatus::Ok;
+      session_.ingest(s);
+    }
+  }
+
+  /// A capture from the frame just given.
+  void capture(HoldKind kind) {
+    std::string why;
+    if (!session_.request_capture(kind, t_ns_, &why)) throw std::logic_error("simulated capture refused: " + why);
+  }
+
+  /// The guide's reading of one frame (eq. 15).
+  ChainReading reading(const Isometry3d& T_tracker_head, const Isometry3d& T_tracker_maxilla) {
+    frame(T_tracker_head, T_tracker_maxilla);
+    GuidanceReading g = session_.evaluate(t_ns_);
+    if (!g.valid()) throw std::logic_error("simulated reading invalid: " + g.reason);
+    return std::move(*g.reading);
+  }
+
+ private:
+  GuidanceSession session_;
+  std::uint64_t frame_ = 0;
+  std::int64_t t_ns_ = 1'000'000'000;
+};
+
+/// Registration of the CT to the tracker with the registration body (CT noise, probed in the
+/// tracker); returns T_ct_tracker.
+Isometry3d register_scene(SimulatedGuide& guide, const Scene& s, const NoiseModel& nm, Rng& rng) {
   std::vector<Vector3d> ct, trk;
   for (const auto& r : s.registration_ct_mm) {
     ct.push_back(ct_located(r, nm, rng));
     trk.push_back(probed(s, s.T_tracker_ct * r, nm, rng));
   }
-  return register_points(ct, trk);
+  return *guide.register_fiducials(ct, trk).T_ct_tracker;
 }
 
-ChainCalibration calibrate(const Scene& s, const Registration& reg, const NoiseModel& nm, Rng& rng) {
+/// The chain's calibration (eq. 12-14): the registration pose, then the initial maxilla, each
+/// captured from one frame of noisy marker poses.
+void calibrate(SimulatedGuide& guide, const Scene& s, const NoiseModel& nm, Rng& rng) {
   const Isometry3d M0 = s.T_tracker_ct * s.T_ct_maxM, H = s.T_tracker_ct * s.T_ct_head;
   const Isometry3d M_reg = tracked(M0, nm, rng), H_reg = tracked(H, nm, rng);
   const Isometry3d H_init = tracked(H, nm, rng), M_init = tracked(M0, nm, rng);
-  return calibrate_chain(reg.T_ct_tracker, M_reg, H_reg, H_init, M_init);
+  guide.frame(H_reg, M_reg);
+  guide.capture(HoldKind::RegistrationPose);
+  guide.frame(H_init, M_init);
+  guide.capture(HoldKind::InitialMaxilla);
 }
 
-/// The chain's reading of the segment's move (eq. 15) with the maxilla truly moved by T_true.
-Isometry3d reading(const Scene& s, const ChainCalibration& c, const Isometry3d& T_true, const NoiseModel& nm, Rng& rng) {
+/// The guide's reading (eq. 15) with the maxilla truly moved by T_true: per point, shown - planned.
+std::vector<Vector3d> reading(SimulatedGuide& guide, const Scene& s, const Isometry3d& T_true, const NoiseModel& nm, Rng& rng) {
   const Isometry3d H = tracked(s.T_tracker_ct * s.T_ct_head, nm, rng);
   const Isometry3d M = tracked(s.T_tracker_ct * T_true * s.T_ct_maxM, nm, rng);
-  return segment_move_now(c, H, M);
+  std::vector<Vector3d> e;
+  for (const PointDiscrepancy& p : guide.reading(H, M).points) e.push_back(p.current_ct_mm - p.planned_ct_mm);
+  return e;
 }
 
 void check(const ExperimentOptions& o) {
@@ -218,8 +296,9 @@ SimpleExperiment run_simple_condition(const ExperimentOptions& o) {
     SurgeryResult r;
     r.name = name;
     r.T_plan_init = T_plan;
-    const Registration reg = register_scene(s, nm, rng);
-    const ChainCalibration cal = calibrate(s, reg, nm, rng);
+    SimulatedGuide guide(fid, T_plan);
+    const Isometry3d T_ct_tracker = register_scene(guide, s, nm, rng);
+    calibrate(guide, s, nm, rng);
     std::vector<Vector3d> probe_init;
     for (const auto& p : fid) probe_init.push_back(probed(s, s.T_tracker_ct * p, nm, rng));
     std::vector<Vector3d> planned;
@@ -231,9 +310,8 @@ SimpleExperiment run_simple_condition(const ExperimentOptions& o) {
     for (int a = 1; a <= nm.max_attempts; ++a) {
       const Isometry3d T_try = move_about(centre, gaussian3(rng, nm.hand_rotation_sd_deg * kDegToRad),
                                           gaussian3(rng, nm.hand_translation_sd_mm)) * T_plan;
-      const Isometry3d A = reading(s, cal, T_try, nm, rng);
       double shown = 0;
-      for (size_t i = 0; i < fid.size(); ++i) shown = std::max(shown, (A * fid[i] - planned[i]).norm());
+      for (const Vector3d& e : reading(guide, s, T_try, nm, rng)) shown = std::max(shown, e.norm());
       if (shown < best) {
         best = shown;
         T_true = T_try;
@@ -244,15 +322,15 @@ SimpleExperiment run_simple_condition(const ExperimentOptions& o) {
     std::vector<Vector3d> es, ec;
     std::vector<double> ds, dc;
     for (int m = 0; m < o.measurements; ++m) {
-      const Isometry3d A = reading(s, cal, T_true, nm, rng);
+      const std::vector<Vector3d> shown = reading(guide, s, T_true, nm, rng);
       for (size_t i = 0; i < fid.size(); ++i) {
         ErrorReading e;
         e.group = gi;
         e.point = static_cast<int>(i);
         e.measurement = m;
-        e.system_mm = A * fid[i] - planned[i];
+        e.system_mm = shown[i];
         const Vector3d probe_final = probed(s, s.T_tracker_ct * T_true * fid[i], nm, rng);
-        e.conventional_mm = reg.T_ct_tracker.linear() * (probe_final - probe_init[i]) - (planned[i] - fid[i]);
+        e.conventional_mm = T_ct_tracker.linear() * (probe_final - probe_init[i]) - (planned[i] - fid[i]);
         es.push_back(e.system_mm);
         ec.push_back(e.conventional_mm);
         ex.readings.push_back(e);
@@ -308,17 +386,18 @@ ClinicalExperiment run_clinical_condition(const ExperimentOptions& o) {
     const Isometry3d D = register_points(art, ct).T_ct_tracker;  // maps CT into the articulator frame
     const Isometry3d T_virtual = D.inverse() * P * D;              // the plan as the guide system has it
     cc.T_plan_init = T_virtual;
-    const Registration reg = register_scene(s, nm, rng);
-    const ChainCalibration cal = calibrate(s, reg, nm, rng);
+    SimulatedGuide guide(lm, T_virtual);
+    register_scene(guide, s, nm, rng);
+    calibrate(guide, s, nm, rng);
     std::vector<Vector3d> e3;
     for (int m = 0; m < o.measurements; ++m) {
-      const Isometry3d A = reading(s, cal, P, nm, rng);  // the cast mounted in its model-surgery position
+      const std::vector<Vector3d> shown = reading(guide, s, P, nm, rng);  // the cast mounted in its model-surgery position
       for (size_t i = 0; i < lm.size(); ++i) {
         ErrorReading e;
         e.group = ci;
         e.point = static_cast<int>(i);
         e.measurement = m;
-        e.system_mm = A * lm[i] - T_virtual * lm[i];
+        e.system_mm = shown[i];
         e3.push_back(e.system_mm);
         all.push_back(e.system_mm);
         ex.readings.push_back(e);

@@ -41,7 +41,10 @@ struct IgtlClient::Impl {
   SourceStats stats;
   IgtlClientStats igtl;
   std::string error;
-  std::map<std::string, std::uint64_t> tool_counter;
+  /// Device frames: one per distinct header timestamp (the tools of one tracker frame carry one
+  /// timestamp, in one TDATA / QTDATA message or in TRANSFORMs stamped alike), counted from 1.
+  std::uint64_t frame = 0;
+  std::uint64_t last_stamp = 0;
   int fd = -1;
 
   void set_error(const std::string& e) {
@@ -254,6 +257,15 @@ void IgtlClient::start() {
         }
         if (msg.version2) im.count([&] { ++im.igtl.version2; });
         auto poses = msg.poses;
+        // Device frames: a QTDATA / TDATA message carries every tool of one tracker frame (a new
+        // frame unless stamped like the previous message); TRANSFORM / POSITION carry one tool,
+        // so only equal timestamps tie them to one instant, and an unstamped one (timestamp 0, as
+        // the reference example servers send) is of no known instant: frame 0.
+        const std::uint64_t stamp = h.timestamp;
+        const bool whole_frame = type == "QTDATA" || type == "TDATA";
+        if (stamp != 0 ? stamp != im.last_stamp : whole_frame) ++im.frame;
+        im.last_stamp = stamp;
+        const std::uint64_t device_frame = stamp == 0 && !whole_frame ? 0 : im.frame;
         std::uint64_t ignored = 0;
         std::uint64_t pushed = 0, dropped = 0;
         for (auto& [name, T] : poses) {
@@ -264,7 +276,7 @@ void IgtlClient::start() {
           TrackerSample s;
           s.set_tool_name(name);
           s.set_T_tracker_tool(T);
-          s.device_frame = im.tool_counter[name]++;
+          s.device_frame = device_frame;
           s.device_time_s = h.time_s;
           s.host_time_ns = host_ns;
           s.status = ToolStatus::Ok;

@@ -163,6 +163,47 @@ double predicted_tre_mm(const std::vector<Eigen::Vector3d>& fiducials, double fl
   return fle_rms_mm * std::sqrt((1.0 + sum / 3.0) / n);
 }
 
+double NamedRegistration::predicted_tre_mm(const Eigen::Vector3d& target_ct_mm) const {
+  return og::nav::predicted_tre_mm(used_ct_mm, fle_rms_mm, target_ct_mm);
+}
+
+NamedRegistration register_named(const std::vector<NamedPoint>& fixed_ct, const std::vector<NamedPoint>& moving,
+                                 const std::string& exclude, const std::string& fixed_label) {
+  auto find = [](const std::vector<NamedPoint>& v, const std::string& name) {
+    return std::find_if(v.begin(), v.end(), [&](const NamedPoint& p) { return p.name == name; });
+  };
+  std::string missing, extra;
+  for (const NamedPoint& p : fixed_ct)
+    if (find(moving, p.name) == moving.end()) missing.append(missing.empty() ? "" : ", ").append(p.name);
+  for (const NamedPoint& p : moving)
+    if (find(fixed_ct, p.name) == fixed_ct.end()) extra.append(extra.empty() ? "" : ", ").append(p.name);
+  if (!missing.empty() || !extra.empty()) {
+    std::string problem = "fiducials do not match " + fixed_label + ":";
+    if (!missing.empty()) problem.append(" missing here: ").append(missing).append(extra.empty() ? "" : ";");
+    if (!extra.empty()) problem.append(" not in ").append(fixed_label).append(": ").append(extra);
+    throw FiducialMismatch(problem);
+  }
+  NamedRegistration r;
+  std::vector<Eigen::Vector3d> fixed, moved;
+  std::size_t excluded = Registration::npos;
+  for (std::size_t i = 0; i < fixed_ct.size(); ++i) {
+    r.names.push_back(fixed_ct[i].name);
+    fixed.push_back(fixed_ct[i].p_mm);
+    moved.push_back(find(moving, fixed_ct[i].name)->p_mm);
+    if (fixed_ct[i].name == exclude) excluded = i;
+    else r.used_ct_mm.push_back(fixed_ct[i].p_mm);
+  }
+  if (!exclude.empty() && excluded == Registration::npos)
+    throw ArgumentError(std::string("no fiducial named '").append(exclude).append("' to exclude in ").append(fixed_label));
+  if (r.used() < 3)
+    throw ArgumentError(std::string("needs at least 3 fiducials for a registration, ").append(std::to_string(r.used())).append(" used"));
+  r.fit = excluded == Registration::npos ? register_points(fixed, moved) : register_points_excluding(fixed, moved, excluded);
+  r.excluded = excluded == Registration::npos ? "" : exclude;
+  const double n = static_cast<double>(r.used());
+  r.fle_rms_mm = r.fit.fre_rms_mm * std::sqrt(n / (n - 2.0));
+  return r;
+}
+
 PivotResult pivot_calibration(const std::vector<Eigen::Isometry3d>& T_tracker_probe) {
   const std::size_t n = T_tracker_probe.size();
   if (n < 3) throw ArgumentError(std::string("pivot_calibration: needs at least 3 poses, got ").append(std::to_string(n)));

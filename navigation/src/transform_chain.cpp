@@ -31,27 +31,10 @@ std::string ms_text(std::int64_t ns) {
   return buf;
 }
 
-/// Appends why `s` cannot be used at now_ns (nothing when it can).
+/// Appends "<tool>: <problem>" to `reason` when `s` cannot be used at now_ns.
 void check_sample(const std::optional<PoseSample>& s, const char* tool, std::int64_t now_ns, std::int64_t max_age_ns,
                   std::string& reason) {
-  std::string problem;
-  if (!s) {
-    problem = "no sample";
-  } else if (s->status == ToolStatus::Missing) {
-    problem = "not visible";
-  } else if (s->status == ToolStatus::OutOfVolume) {
-    problem = "out of the tracking volume";
-  } else if (s->status == ToolStatus::Disabled) {
-    problem = "not enabled on the tracker";
-  } else if (!is_rigid(s->T_tracker_tool)) {
-    problem = "pose not rigid or not finite";
-  } else {
-    const std::int64_t age_ns = now_ns - s->host_time_ns;
-    if (age_ns > max_age_ns)
-      problem = std::string("sample ").append(ms_text(age_ns)).append(" old (limit ").append(ms_text(max_age_ns)).append(")");
-    else if (-age_ns > max_age_ns)
-      problem = std::string("sample ").append(ms_text(-age_ns)).append(" in the future (limit ").append(ms_text(max_age_ns)).append(")");
-  }
+  const std::string problem = pose_problem(s, now_ns, max_age_ns);
   if (problem.empty()) return;
   if (!reason.empty()) reason.append("; ");
   reason.append(tool).append(": ").append(problem);
@@ -77,6 +60,24 @@ PoseSample pose_sample(const TrackerSample& sample) {
   p.host_time_ns = sample.host_time_ns;
   p.status = sample.status;
   return p;
+}
+
+bool status_gives_pose(ToolStatus status) noexcept {
+  return status == ToolStatus::Ok || status == ToolStatus::PartiallyOutOfVolume;
+}
+
+std::string pose_problem(const std::optional<PoseSample>& s, std::int64_t now_ns, std::int64_t max_age_ns) {
+  if (!s) return "no sample";
+  if (s->status == ToolStatus::Missing) return "not visible";
+  if (s->status == ToolStatus::OutOfVolume) return "out of the tracking volume";
+  if (s->status == ToolStatus::Disabled) return "not enabled on the tracker";
+  if (!is_rigid(s->T_tracker_tool)) return "pose not rigid or not finite";
+  const std::int64_t age_ns = now_ns - s->host_time_ns;
+  if (age_ns > max_age_ns)
+    return std::string("sample ").append(ms_text(age_ns)).append(" old (limit ").append(ms_text(max_age_ns)).append(")");
+  if (-age_ns > max_age_ns)
+    return std::string("sample ").append(ms_text(-age_ns)).append(" in the future (limit ").append(ms_text(max_age_ns)).append(")");
+  return "";
 }
 
 Eigen::Isometry3d relative_pose(const Eigen::Isometry3d& T_tracker_a, const Eigen::Isometry3d& T_tracker_b) {
@@ -145,8 +146,19 @@ ChainResult TransformChain::evaluate(const std::optional<PoseSample>& head, cons
   check_sample(maxilla, "maxilla marker", now_ns, options_.max_age_ns, result.reason);
   if (!result.reason.empty()) return result;
 
+  ChainReading r = reading_of(relative_pose(head->T_tracker_tool, maxilla->T_tracker_tool));
+  if (!r.T_now_init.matrix().allFinite()) {
+    result.reason = "chain: non-finite result";
+    return result;
+  }
+  result.reading = std::move(r);
+  return result;
+}
+
+ChainReading TransformChain::reading_of(const Eigen::Isometry3d& T_head_maxP) const {
+  require_rigid(T_head_maxP, "T_head_maxP");
   ChainReading r;
-  r.T_ct_maxP = ct_from_current_marker(calibration_, head->T_tracker_tool, maxilla->T_tracker_tool);
+  r.T_ct_maxP = calibration_.T_ct_head() * T_head_maxP;  // eq. 15
   r.T_now_init = r.T_ct_maxP * calibration_.T_ct_maxPi().inverse(Eigen::Isometry);
   r.points.reserve(points_.size());
   for (const plan::PointOfInterest& p : points_) {
@@ -166,12 +178,7 @@ ChainResult TransformChain::evaluate(const std::optional<PoseSample>& head, cons
   res.translation_anat_mm = R_anat_ct_ * delta_ct;
   res.translation_mm = delta_ct.norm();
   res.rotation_deg = rotation_angle_deg(res.T_now_plan.linear());
-  if (!r.T_now_init.matrix().allFinite()) {
-    result.reason = "chain: non-finite result";
-    return result;
-  }
-  result.reading = std::move(r);
-  return result;
+  return r;
 }
 
 }  // namespace og::nav

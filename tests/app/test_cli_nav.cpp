@@ -164,7 +164,7 @@ TEST(CliRegister, NameMismatchNamesTheMissingAndExtraFiducials) {
   write_csv(trk, t);
   const RegRun r = run_cli("register --ct " + ct + " --tracker " + trk);
   EXPECT_EQ(r.code, 1);
-  EXPECT_EQ(r.out, "orthoguide: " + trk + ": fiducials do not match " + ct + ": missing here: menton; not in the CT file: chin\n");
+  EXPECT_EQ(r.out, "orthoguide: " + trk + ": fiducials do not match " + ct + ": missing here: menton; not in " + ct + ": chin\n");
 }
 
 TEST(CliRegister, BadNumbersAndBadRowsAreNamedByFileAndLine) {

@@ -174,7 +174,7 @@ TEST(CliRegbody, BadArgumentsExit2AndUnreadableFilesExit1NamingThem) {
       {"regbody --marker body --probe probe" + tip + " --point A=x --max-spread-mm abc --out " + tmp("b.json"), 2, "--max-spread-mm"},
       {"regbody --marker body --probe probe --tip " + tmp("nope.json") + " --point A=x --out " + tmp("b.json"), 1, tmp("nope.json")},
       {"regbody --marker body --probe probe --tip " + tmp("garbage.json") + " --point A=x --out " + tmp("b.json"), 1, tmp("garbage.json")},
-      {"regbody --marker body --probe wand" + tip + " --point A=x --out " + tmp("b.json"), 1, "not --probe 'wand'"},
+      {"regbody --marker body --probe wand" + tip + " --point A=x --out " + tmp("b.json"), 1, "calibrated for 'probe', not for 'wand'"},
       {"regbody --marker body --probe probe" + tip + " --point A=" + tmp("nope.jsonl") + " --out " + tmp("b.json"), 1, tmp("nope.jsonl")},
       {"regbody --marker body --probe probe" + tip + " --point A=" + tmp("slip.jsonl") + " --out " + tmp("b.json"), 1, "fiducial 'A': spread"},
       {"regbody --marker body --probe probe" + tip + " --point B=" + tmp("short.jsonl") + " --out " + tmp("b.json"), 1, "fiducial 'B': 6 frames"},

@@ -33,12 +33,16 @@ std::string read_text(const std::string& path) {
   return ss.str();
 }
 
-std::vector<json> json_lines(const std::string& out) {
+/// The JSON lines of `out`: every one, or (readings_only) the readings, not the guide's event lines.
+std::vector<json> json_lines(const std::string& out, bool readings_only = true) {
   std::vector<json> v;
   std::istringstream in(out);
   std::string line;
   while (std::getline(in, line))
-    if (!line.empty() && line.front() == '{') v.push_back(json::parse(line));
+    if (!line.empty() && line.front() == '{') {
+      json j = json::parse(line);
+      if (!readings_only || !j.contains("event")) v.push_back(std::move(j));
+    }
   return v;
 }
 
@@ -299,8 +303,10 @@ TEST(CliGuide, InitAfterSecondsAndMarkerFrameRegistration) {
   write_text(reg, json{{"T_ct_maxR", rows((g.T_ct_tracker * g.T_tracker_maxPi).matrix())}}.dump());
   const std::string saved = cli_tmp("cli_guide_init", "saved.json");
   Sim sim(sc, "--ndi-tcp 0", 3.5);
+  // Held still 0.2 s each: the registration pose over about 0-0.2 s, the initial maxilla asked for
+  // 0.3 s later and captured by 0.7 s, before the glide starts at 1 s.
   const auto r = run_cli("guide --plan " + g.plan + " --registration " + reg + " --source " + sim.spec() +
-                         " --head head --maxilla maxilla --init-after-s 0.3 --save-calibration " + saved +
+                         " --head head --maxilla maxilla --init-after-s 0.3 --average-ms 200 --save-calibration " + saved +
                          " --seconds 3 --json");
   ASSERT_EQ(r.code, 0) << r.out;
   const auto lines = json_lines(r.out);

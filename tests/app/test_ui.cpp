@@ -47,6 +47,7 @@ const Golden kGoldens[] = {
     {og::app::Mode::Plan, og::StandardView::Frontal, "plan_lefort1_moved_frontal", true, false, "maxilla", 0.4f},
     {og::app::Mode::Navigate, og::StandardView::Frontal, "navigate_disconnected", true, false, nullptr, 1.0f, og::app::NavScene::Disconnected},
     {og::app::Mode::Navigate, og::StandardView::Frontal, "navigate_registration", true, false, nullptr, 1.0f, og::app::NavScene::Registration},
+    {og::app::Mode::Navigate, og::StandardView::Frontal, "navigate_capturing", true, false, nullptr, 1.0f, og::app::NavScene::Capturing},
     {og::app::Mode::Navigate, og::StandardView::Frontal, "navigate_within_tolerance", true, false, nullptr, 1.0f, og::app::NavScene::WithinTolerance},
     {og::app::Mode::Navigate, og::StandardView::Frontal, "navigate_out_of_tolerance", true, false, nullptr, 1.0f, og::app::NavScene::OutOfTolerance},
     {og::app::Mode::Navigate, og::StandardView::Frontal, "navigate_tool_missing", true, false, nullptr, 1.0f, og::app::NavScene::ToolMissing},

@@ -62,6 +62,15 @@ og::nav::TrackerSample sample(const char* tool, const Isometry3d& T, std::int64_
   return s;
 }
 
+// A registration result in the tracker frame (probed fiducials), as a file would give it.
+og::nav::RegistrationResult registration(const Isometry3d& T_ct_tracker, std::optional<double> fre_mm = std::nullopt) {
+  og::nav::RegistrationResult r;
+  r.T_ct_tracker = T_ct_tracker;
+  r.fre_rms_mm = fre_mm;
+  if (fre_mm) r.residuals.push_back({"F1", 0.2, true});
+  return r;
+}
+
 // Polls the session's navigation until `done` or 5 s pass.
 template <class F>
 bool wait_for(og::app::Session& session, F done) {
@@ -206,41 +215,48 @@ TEST(NavigateMode, ConnectsToASimulatedTrackerAndSurvivesAnUnplug) {
   n.tool_names_text = "head, maxilla";
   session.nav_connect();
   ASSERT_TRUE(wait_for(session, [&] {
-    return n.source_state == og::nav::SourceState::Tracking && n.tools.size() == 2 &&
-           n.tools[0].status == og::nav::ToolStatus::Ok && n.tools[1].status == og::nav::ToolStatus::Ok;
-  })) << n.message << " / " << n.source_error;
+    return n.guidance.source_state() == "tracking" && n.tools.size() == 2 && n.tools[0].status == og::nav::ToolStatus::Ok &&
+           n.tools[1].status == og::nav::ToolStatus::Ok;
+  })) << n.message << " / " << n.guidance.source_state();
   EXPECT_EQ(n.tools[0].name, "head");
   EXPECT_EQ(n.tools[1].name, "maxilla");
-  EXPECT_EQ(n.roles[og::app::NavState::kHead], "head");
-  EXPECT_EQ(n.roles[og::app::NavState::kMaxilla], "maxilla");
+  EXPECT_EQ(n.guidance.role(og::nav::Role::Head), "head");
+  EXPECT_EQ(n.guidance.role(og::nav::Role::Maxilla), "maxilla");
   EXPECT_TRUE(wait_for(session, [&] { return n.tools.size() == 2 && n.tools[0].rate_hz > 0; })) << "no frame rate";
 
-  // Registration, the plan and the two captures on live samples: guidance runs.
+  // Registration, the plan and the two captures on live samples, each held still for the default
+  // 0.5 s (the progress shows meanwhile): guidance runs.
   session.nav_set_plan(small_plan(), "test plan");
-  session.nav_set_registration(kTctTracker, std::nullopt, std::nullopt, {}, "test");
+  session.nav_set_registration(registration(kTctTracker), "test");
   ASSERT_TRUE(session.nav_capture_registration()) << n.message;
+  EXPECT_FALSE(session.nav_capture_maxilla()) << "the registration pose first";
+  ASSERT_TRUE(wait_for(session, [&] { return n.hold && n.hold->frames > 5; })) << n.message;
+  EXPECT_DOUBLE_EQ(n.hold->window_s, 0.5);
+  EXPECT_LT(n.hold->elapsed_s, 0.5);
+  ASSERT_TRUE(wait_for(session, [&] { return n.guidance.registration_pose_captured(); })) << n.message;
+  EXPECT_NE(n.message.find("Registration pose captured"), std::string::npos) << n.message;
   ASSERT_TRUE(session.nav_capture_maxilla()) << n.message;
-  ASSERT_TRUE(wait_for(session, [&] { return n.result.valid(); })) << n.not_tracking;
+  ASSERT_TRUE(wait_for(session, [&] { return n.reading.valid(); })) << n.not_tracking << " / " << n.message;
   EXPECT_TRUE(n.not_tracking.empty());
   // The maxilla has not moved since the capture: it is 0 mm from its initial position, i.e. each
   // point is |T_plan_init p - p| from its plan.
   const og::plan::NavigationPlan plan = small_plan();
   for (size_t i = 0; i < 3; ++i)
-    EXPECT_NEAR(n.result.reading->points[i].distance_mm, (plan.points[i].planned_ct_mm - plan.points[i].initial_ct_mm).norm(), 1e-3);
+    EXPECT_NEAR(n.reading.reading->points[i].distance_mm, (plan.points[i].planned_ct_mm - plan.points[i].initial_ct_mm).norm(), 1e-3);
 
   // Unplug: the numbers go, a reason comes.
   sim->unplug();
-  ASSERT_TRUE(wait_for(session, [&] { return !n.result.valid() && !n.not_tracking.empty(); }));
-  EXPECT_FALSE(n.result.reading.has_value());
+  ASSERT_TRUE(wait_for(session, [&] { return !n.reading.valid() && !n.not_tracking.empty(); }));
+  EXPECT_FALSE(n.reading.reading.has_value());
   // Replug: the same source reconnects by itself and guidance resumes with the old calibration.
   sim->replug();
-  ASSERT_TRUE(wait_for(session, [&] { return n.result.valid(); })) << n.not_tracking;
+  ASSERT_TRUE(wait_for(session, [&] { return n.reading.valid(); })) << n.not_tracking;
   EXPECT_TRUE(n.not_tracking.empty());
   // Disconnect: every tool forgotten, no numbers.
   session.nav_disconnect();
   session.nav_update();
   EXPECT_TRUE(n.tools.empty());
-  EXPECT_FALSE(n.result.valid());
+  EXPECT_FALSE(n.reading.valid());
   EXPECT_NE(n.not_tracking.find("no tracker"), std::string::npos) << n.not_tracking;
 }
 
@@ -250,14 +266,15 @@ TEST(NavigateMode, GuidanceEqualsAnIndependentChainAndTheClosedForm) {
   og::app::NavState& n = session.state().nav;
   const og::plan::NavigationPlan plan = small_plan();
   session.nav_set_plan(plan, "test plan");
-  EXPECT_EQ(n.segment, "maxilla");
+  EXPECT_EQ(n.guidance.segment(), "maxilla");
+  session.nav_set_hold_window(0);  // one-frame captures: this test is about the numbers
   const std::int64_t t0 = 5'000'000'000;
   n.clock_override_ns = t0 + 10'000'000;
   session.nav_inject(sample("head", kHead, t0, 1));
   session.nav_inject(sample("maxilla", kMaxR, t0, 1));
   session.nav_update();
   EXPECT_FALSE(session.nav_capture_registration()) << "no registration loaded yet";
-  session.nav_set_registration(kTctTracker, std::nullopt, 0.3, {{"F1", 0.2}}, "test");
+  session.nav_set_registration(registration(kTctTracker, 0.3), "test");
   ASSERT_TRUE(session.nav_capture_registration()) << n.message;
   const std::int64_t t1 = t0 + 1'000'000'000;
   session.nav_inject(sample("head", kHead, t1, 2));
@@ -279,13 +296,13 @@ TEST(NavigateMode, GuidanceEqualsAnIndependentChainAndTheClosedForm) {
     session.nav_inject(sample("maxilla", max_now, t2, std::uint64_t(3 + off)));
     n.clock_override_ns = t2 + 12'000'000;
     session.nav_update();
-    ASSERT_TRUE(n.result.valid()) << n.not_tracking;
-    ASSERT_TRUE(n.latency_ns.has_value());
-    EXPECT_EQ(*n.latency_ns, 12'000'000);
+    ASSERT_TRUE(n.reading.valid()) << n.not_tracking;
+    ASSERT_TRUE(n.reading.latency_ns.has_value());
+    EXPECT_EQ(*n.reading.latency_ns, 12'000'000);
     const og::nav::ChainResult ref = reference.evaluate(og::nav::pose_sample(sample("head", head_now, t2, 3)),
                                                         og::nav::pose_sample(sample("maxilla", max_now, t2, 3)), t2 + 12'000'000);
     ASSERT_TRUE(ref.valid());
-    const auto& got = n.result.reading->points;
+    const auto& got = n.reading.reading->points;
     ASSERT_EQ(got.size(), 3u);
     for (size_t i = 0; i < got.size(); ++i) {
       EXPECT_EQ(got[i].name, ref.reading->points[i].name);
@@ -293,8 +310,8 @@ TEST(NavigateMode, GuidanceEqualsAnIndependentChainAndTheClosedForm) {
       EXPECT_NEAR(got[i].distance_mm, 2.0 * off, 1e-6);
       EXPECT_NEAR((got[i].delta_anat_mm - Vector3d(-2.0 * off, 0, 0)).norm(), 0.0, 1e-6);  // x_anat = -x_ct
     }
-    EXPECT_NEAR(n.result.reading->residual.translation_mm, 2.0 * off, 1e-6);
-    EXPECT_NEAR(n.result.reading->residual.rotation_deg, 0.0, 1e-6);
+    EXPECT_NEAR(n.reading.reading->residual.translation_mm, 2.0 * off, 1e-6);
+    EXPECT_NEAR(n.reading.reading->residual.rotation_deg, 0.0, 1e-6);
   }
   // The maxilla marker missing: no numbers, a reason.
   const std::int64_t t4 = t1 + 4'000'000'000;
@@ -302,21 +319,22 @@ TEST(NavigateMode, GuidanceEqualsAnIndependentChainAndTheClosedForm) {
   session.nav_inject(sample("maxilla", kMaxPi, t4, 9, og::nav::ToolStatus::Missing));
   n.clock_override_ns = t4 + 1'000'000;
   session.nav_update();
-  EXPECT_FALSE(n.result.valid());
+  EXPECT_FALSE(n.reading.valid());
   EXPECT_FALSE(n.not_tracking.empty());
   ASSERT_EQ(n.tools.size(), 2u);
   EXPECT_EQ(n.tools[1].status, og::nav::ToolStatus::Missing);
   // Stale: 150 ms after the last samples (limit 100 ms).
+  session.nav_inject(sample("head", kHead, t4, 10));
   session.nav_inject(sample("maxilla", kMaxPi, t4, 10));
   n.clock_override_ns = t4 + 150'000'000;
   session.nav_update();
-  EXPECT_FALSE(n.result.valid());
+  EXPECT_FALSE(n.reading.valid());
   EXPECT_FALSE(n.not_tracking.empty());
-  EXPECT_TRUE(n.tools[0].stale);
+  EXPECT_NE(n.tools[0].problem.find("ms old"), std::string::npos) << n.tools[0].problem;
   // Back within the limit: numbers again.
   n.clock_override_ns = t4 + 50'000'000;
   session.nav_update();
-  EXPECT_TRUE(n.result.valid()) << n.not_tracking;
+  EXPECT_TRUE(n.reading.valid()) << n.not_tracking;
 }
 
 TEST(NavigateMode, LoadsARegistrationFileAndReportsABadOne) {
@@ -333,12 +351,14 @@ TEST(NavigateMode, LoadsARegistrationFileAndReportsABadOne) {
     g << R"({"T_ct_tracker":[[1,0,0],[0,1,0]]})";
   }
   session.nav_load_registration(good);
-  ASSERT_TRUE(n.T_ct_tracker.has_value()) << n.message;
-  EXPECT_EQ(n.T_ct_tracker->translation(), Vector3d(10, 20, 30));
-  ASSERT_TRUE(n.fre_mm.has_value());
-  EXPECT_DOUBLE_EQ(*n.fre_mm, 0.42);
-  ASSERT_EQ(n.residuals_mm.size(), 1u);
-  EXPECT_EQ(n.residuals_mm[0].first, "F1");
+  ASSERT_TRUE(n.guidance.registration().has_value()) << n.message;
+  const og::nav::RegistrationResult& r = n.guidance.registration()->result;
+  ASSERT_TRUE(r.T_ct_tracker.has_value()) << n.message;
+  EXPECT_EQ(r.T_ct_tracker->translation(), Vector3d(10, 20, 30));
+  ASSERT_TRUE(r.fre_rms_mm.has_value());
+  EXPECT_DOUBLE_EQ(*r.fre_rms_mm, 0.42);
+  ASSERT_EQ(r.residuals.size(), 1u);
+  EXPECT_EQ(r.residuals[0].name, "F1");
   session.nav_load_registration(bad);
   EXPECT_NE(n.message.find("T_ct_tracker"), std::string::npos) << n.message;
   EXPECT_NE(n.message.find("bad.json"), std::string::npos) << n.message;
@@ -412,25 +432,27 @@ TEST(NavigateMode, RegistersTheBodyToTheCtWithoutProbing) {
   }
   og::nav::write_registration_body(body_path, body);
   ASSERT_TRUE(session.nav_register_body(body_path, ct)) << n.message;
-  ASSERT_TRUE(n.T_ct_maxR_loaded.has_value());
-  EXPECT_FALSE(n.T_ct_tracker.has_value());
-  EXPECT_LT((n.T_ct_maxR_loaded->matrix() - T_ct_maxR.matrix()).cwiseAbs().maxCoeff(), 1e-9);
-  ASSERT_TRUE(n.fre_mm.has_value());
-  EXPECT_LT(*n.fre_mm, 1e-9);
-  ASSERT_EQ(n.residuals_mm.size(), 6u);
-  EXPECT_EQ(n.residuals_mm[0].first, "F1");  // the CT file's order
-  EXPECT_EQ(n.roles[og::app::NavState::kRegBody], "regbody-7");
+  const auto reg = [&]() -> const og::nav::RegistrationResult& { return n.guidance.registration()->result; };
+  ASSERT_TRUE(reg().T_ct_maxR.has_value());
+  EXPECT_FALSE(reg().T_ct_tracker.has_value());
+  EXPECT_LT((reg().T_ct_maxR->matrix() - T_ct_maxR.matrix()).cwiseAbs().maxCoeff(), 1e-9);
+  ASSERT_TRUE(reg().fre_rms_mm.has_value());
+  EXPECT_LT(*reg().fre_rms_mm, 1e-9);
+  ASSERT_EQ(reg().residuals.size(), 6u);
+  EXPECT_EQ(reg().residuals[0].name, "F1");  // the CT file's order
+  EXPECT_EQ(n.guidance.role(og::nav::Role::RegistrationBody), "regbody-7");
+  EXPECT_EQ(n.guidance.registration()->predicted_tre_mm.size(), 0u) << "no plan, no points to predict at";
 
   // One fiducial displaced by 0.3 mm: FRE > 0, that residual the largest.
   body.fiducials[2].p_marker_mm += T_ct_maxR.inverse().linear() * Vector3d(0.3, 0, 0);  // F4
   og::nav::write_registration_body(body_path, body);
   ASSERT_TRUE(session.nav_register_body(body_path, ct)) << n.message;
-  ASSERT_TRUE(n.fre_mm.has_value());
-  EXPECT_GT(*n.fre_mm, 0.05);
+  ASSERT_TRUE(reg().fre_rms_mm.has_value());
+  EXPECT_GT(*reg().fre_rms_mm, 0.05);
   size_t worst = 0;
-  for (size_t i = 0; i < n.residuals_mm.size(); ++i)
-    if (n.residuals_mm[i].second > n.residuals_mm[worst].second) worst = i;
-  EXPECT_EQ(n.residuals_mm[worst].first, "F4");
+  for (size_t i = 0; i < reg().residuals.size(); ++i)
+    if (reg().residuals[i].residual_mm > reg().residuals[worst].residual_mm) worst = i;
+  EXPECT_EQ(reg().residuals[worst].name, "F4");
 
   // A CT fiducial the body does not have: refused, the message names it and the file.
   {
@@ -463,12 +485,15 @@ TEST(NavigateMode, LoadsWhatOrthoguideRegisterWrites) {
   const og::test::CliResult r = og::test::run_cli("register --ct " + ct + " --tracker " + trk + " --exclude F6 --out " + out);
   ASSERT_EQ(r.code, 0) << r.out;
   session.nav_load_registration(out);
-  ASSERT_TRUE(n.T_ct_tracker.has_value()) << n.message;
-  EXPECT_LT((n.T_ct_tracker->matrix() - T_ct_tracker.matrix()).cwiseAbs().maxCoeff(), 1e-6);
-  ASSERT_TRUE(n.fre_mm.has_value());
-  EXPECT_LT(*n.fre_mm, 1e-6);
-  ASSERT_EQ(n.residuals_mm.size(), 6u);
-  EXPECT_EQ(n.residuals_mm[5].first, "F6");
+  ASSERT_TRUE(n.guidance.registration().has_value()) << n.message;
+  const og::nav::RegistrationResult& reg = n.guidance.registration()->result;
+  ASSERT_TRUE(reg.T_ct_tracker.has_value()) << n.message;
+  EXPECT_LT((reg.T_ct_tracker->matrix() - T_ct_tracker.matrix()).cwiseAbs().maxCoeff(), 1e-6);
+  ASSERT_TRUE(reg.fre_rms_mm.has_value());
+  EXPECT_LT(*reg.fre_rms_mm, 1e-6);
+  ASSERT_EQ(reg.residuals.size(), 6u);
+  EXPECT_EQ(reg.residuals[5].name, "F6");
+  EXPECT_FALSE(reg.residuals[5].used);
 }
 
 TEST(NavigateMode, SettingsPathFollowsXdgThenHome) {
@@ -540,6 +565,7 @@ TEST(NavigateMode, RecordsTheSessionWhenGuidanceStartsAndTrackReplaysIt) {
   const std::string root = og::test::cli_tmp("navrec", "sessions");
   std::filesystem::remove_all(root);
   n.record_root = root;
+  session.nav_set_hold_window(0);
   session.nav_set_plan(small_plan(), "test plan");
   const std::int64_t t0 = 5'000'000'000;
   n.clock_override_ns = t0 + 10'000'000;
@@ -547,7 +573,7 @@ TEST(NavigateMode, RecordsTheSessionWhenGuidanceStartsAndTrackReplaysIt) {
   session.nav_inject(sample("maxilla", kMaxR, t0, 1));
   session.nav_update();
   EXPECT_TRUE(n.recording_folder.empty()) << "not before guidance";
-  session.nav_set_registration(kTctTracker, std::nullopt, 0.3, {{"F1", 0.2}}, "test");
+  session.nav_set_registration(registration(kTctTracker, 0.3), "test");
   ASSERT_TRUE(session.nav_capture_registration()) << n.message;
   const std::int64_t t1 = t0 + 1'000'000'000;
   session.nav_inject(sample("head", kHead, t1, 2));
@@ -568,7 +594,7 @@ TEST(NavigateMode, RecordsTheSessionWhenGuidanceStartsAndTrackReplaysIt) {
     n.clock_override_ns = t + 5'000'000;
     if (k == 1) n.thresholds_mm[0] = 0.25f;
     session.nav_update();
-    EXPECT_EQ(n.result.valid(), k != 2) << k;
+    EXPECT_EQ(n.reading.valid(), k != 2) << k;
   }
   EXPECT_EQ(n.recorded_samples, 10u);
   session.nav_stop_recording();
@@ -619,7 +645,10 @@ TEST(NavigateMode, RecordingNeedsAFolderAndLogsTheRegistration) {
   og::test::TempFolder dir;
   n.record_root = dir.path().string();
   ASSERT_TRUE(session.nav_start_recording()) << n.message;
-  session.nav_set_registration(std::nullopt, kTctTracker, 0.42, {}, "body.json + ct.csv");
+  og::nav::RegistrationResult body_reg;
+  body_reg.T_ct_maxR = kTctTracker;
+  body_reg.fre_rms_mm = 0.42;
+  session.nav_set_registration(body_reg, "body.json + ct.csv");
   const std::string folder = n.recording_folder;
   session.nav_stop_recording();
   std::ifstream ev(folder + "/events.jsonl");
@@ -642,74 +671,81 @@ TEST(NavigateMode, CollectsFiducialsWithTheProbeRelativeToTheBody) {
   og::test::TempFolder dir;
   n.ct_fiducials_path = dir.file("ct.csv");
   write_ct_csv(n.ct_fiducials_path);
-  n.collect.tip_path = dir.file("tip.json");
+  n.tip_path = dir.file("tip.json");
   const Vector3d tip(0.5, -0.25, -160);
-  std::ofstream(n.collect.tip_path) << R"({"format":"orthoguide-pivot","version":1,"tool":"probe","tip_probe_mm":[0.5,-0.25,-160]})";
+  std::ofstream(n.tip_path) << R"({"format":"orthoguide-pivot","version":1,"tool":"probe","tip_probe_mm":[0.5,-0.25,-160]})";
   session.nav_set_plan(small_plan(), "test plan");
-  n.roles[og::app::NavState::kRegBody] = "body";
+  n.guidance.set_role(og::nav::Role::RegistrationBody, "body");
   ASSERT_TRUE(session.nav_collect_start()) << n.message;
-  EXPECT_EQ(n.roles[og::app::NavState::kProbe], "probe");
-  EXPECT_EQ(n.collect.reference, "body");
-  // The body marker moves between fiducials (points are relative to it, so it must not matter).
+  const auto c = [&]() -> const og::nav::ProbeCollection& { return *n.guidance.collection(); };
+  EXPECT_EQ(n.guidance.role(og::nav::Role::Probe), "probe");
+  EXPECT_EQ(c().reference_tool, "body");
+  // The body marker moves between fiducials (points are relative to it, so it must not matter);
+  // the probe pivots about its tip while it is held in the divot.
   const Isometry3d T_ct_maxR = pose(0.6, Vector3d(1, -0.5, 0.2), Vector3d(-20, 130, 60));
   std::uint64_t frame = 10;
   std::int64_t t = 2'000'000'000;
   auto record = [&](size_t i, const Vector3d& error_mm) {
+    n.clock_override_ns = t;
     ASSERT_TRUE(session.nav_collect_record()) << n.message;
     const Isometry3d T_tracker_body = pose(0.1 * double(i), Vector3d(0, 1, 1), Vector3d(10.0 * double(i), 0, -1500));
     const Vector3d p_body = T_ct_maxR.inverse() * kCtFiducials[i].second + error_mm;
-    for (int k = 0; k < 40 && n.collect.recording >= 0; ++k, ++frame, t += 16'666'667) {
+    for (int k = 0; k < 40 && n.guidance.hold(); ++k, ++frame, t += 16'666'667) {
       Isometry3d T_body_probe = pose(0.3 + 0.01 * k, Vector3d(1, 0.2, 0), Vector3d::Zero());
       T_body_probe.translation() = p_body - T_body_probe.linear() * tip;
       session.nav_inject(sample("body", T_tracker_body, t, frame));
       session.nav_inject(sample("probe", T_tracker_body * T_body_probe, t, frame));
-      if (k == 5) session.nav_inject(sample("probe", T_tracker_body, t, frame, og::nav::ToolStatus::Missing));  // skipped
+      if (k == 5) session.nav_inject(sample("probe", T_tracker_body, t, frame, og::nav::ToolStatus::Missing));  // a repeated frame: dropped
     }
-    EXPECT_EQ(n.collect.recording, -1) << "0.5 s at 60 Hz is 31 frames";
-    ASSERT_TRUE(n.collect.p_mm[i].has_value());
-    EXPECT_EQ(n.collect.frames[i], 31u);
-    EXPECT_LT((*n.collect.p_mm[i] - p_body).norm(), 1e-9);
+    session.nav_update();
+    EXPECT_FALSE(n.guidance.hold()) << "0.5 s at 60 Hz is 31 frames";
+    ASSERT_TRUE(c().p_mm[i].has_value()) << n.message;
+    EXPECT_EQ(c().frames[i], 31u);
+    EXPECT_LT((*c().p_mm[i] - p_body).norm(), 1e-9);
+    EXPECT_LT(c().sd_mm[i], 1e-9);
   };
   record(0, Vector3d::Zero());
   record(1, Vector3d::Zero());
-  EXPECT_FALSE(n.collect.fre_mm.has_value()) << "no fit before 3";
+  EXPECT_FALSE(c().fit.has_value()) << "no fit before 3";
   record(2, Vector3d::Zero());
-  ASSERT_TRUE(n.collect.fre_mm.has_value());
-  EXPECT_LT(*n.collect.fre_mm, 1e-9);
+  ASSERT_TRUE(c().fit.has_value());
+  EXPECT_LT(c().fit->fit.fre_rms_mm, 1e-9);
   record(3, Vector3d(0, 0, 2.0));  // F4 2 mm off: the worst residual
-  ASSERT_TRUE(n.collect.T_ct_ref.has_value());
-  EXPECT_GT(*n.collect.fre_mm, 0.3);
+  ASSERT_TRUE(c().fit.has_value());
+  EXPECT_GT(c().fit->fit.fre_rms_mm, 0.3);
   size_t worst = 0;
   for (size_t i = 0; i < 4; ++i)
-    if (*n.collect.residual_mm[i] > *n.collect.residual_mm[worst]) worst = i;
+    if (*c().residual_mm(i) > *c().residual_mm(worst)) worst = i;
   EXPECT_EQ(worst, 3u);
-  // TRE at the plan's points: Fitzpatrick's formula on the three... four used CT fiducials.
-  ASSERT_EQ(n.collect.tre_mm.size(), small_plan().points.size());
+  // TRE at the plan's points: Fitzpatrick's formula on the four used CT fiducials.
+  ASSERT_EQ(c().predicted_tre_mm.size(), small_plan().points.size());
   // Exclude F4 with one touch: the fit of the other three is exact again.
   session.nav_collect_toggle_exclude(3);
-  EXPECT_EQ(n.collect.excluded, 3);
-  EXPECT_LT(*n.collect.fre_mm, 1e-9);
-  EXPECT_NEAR(*n.collect.residual_mm[3], 2.0, 1e-6);  // measured with the new transform
-  EXPECT_LT((n.collect.T_ct_ref->matrix() - T_ct_maxR.matrix()).cwiseAbs().maxCoeff(), 1e-9);
-  for (const auto& [name, tre] : n.collect.tre_mm) EXPECT_LT(tre, 1e-9) << name;  // FLE estimate 0
+  EXPECT_EQ(c().excluded, "F4");
+  EXPECT_LT(c().fit->fit.fre_rms_mm, 1e-9);
+  EXPECT_NEAR(*c().residual_mm(3), 2.0, 1e-6);  // measured with the new transform
+  EXPECT_LT((c().fit->fit.T_ct_tracker.matrix() - T_ct_maxR.matrix()).cwiseAbs().maxCoeff(), 1e-9);
+  for (const auto& [name, tre] : c().predicted_tre_mm) EXPECT_LT(tre, 1e-9) << name;  // FLE estimate 0
   session.nav_collect_toggle_exclude(3);
-  EXPECT_EQ(n.collect.excluded, -1);
-  EXPECT_GT(*n.collect.fre_mm, 0.3);
+  EXPECT_EQ(c().excluded, "");
+  EXPECT_GT(c().fit->fit.fre_rms_mm, 0.3);
   session.nav_collect_toggle_exclude(3);
   // Accept: the registration is the body marker's (T_ct_maxR).
   ASSERT_TRUE(session.nav_collect_accept()) << n.message;
-  ASSERT_TRUE(n.T_ct_maxR_loaded.has_value());
-  EXPECT_FALSE(n.T_ct_tracker.has_value());
-  EXPECT_LT((n.T_ct_maxR_loaded->matrix() - T_ct_maxR.matrix()).cwiseAbs().maxCoeff(), 1e-9);
-  EXPECT_EQ(n.residuals_mm.size(), 4u);
-  EXPECT_FALSE(n.collect.active);
+  const og::nav::RegistrationResult& reg = n.guidance.registration()->result;
+  ASSERT_TRUE(reg.T_ct_maxR.has_value());
+  EXPECT_FALSE(reg.T_ct_tracker.has_value());
+  EXPECT_LT((reg.T_ct_maxR->matrix() - T_ct_maxR.matrix()).cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_EQ(reg.residuals.size(), 4u);
+  EXPECT_FALSE(reg.residuals[3].used);
+  EXPECT_FALSE(n.guidance.collection().has_value());
 
   // Redo clears; a missing tip file is reported by name.
   ASSERT_TRUE(session.nav_collect_start());
   record(0, Vector3d::Zero());
   session.nav_collect_redo();
-  EXPECT_FALSE(n.collect.p_mm[0].has_value());
-  n.collect.tip_path = dir.file("none.json");
+  EXPECT_FALSE(c().p_mm[0].has_value());
+  n.tip_path = dir.file("none.json");
   EXPECT_FALSE(session.nav_collect_start());
   EXPECT_NE(n.message.find("none.json"), std::string::npos) << n.message;
 }
@@ -721,22 +757,24 @@ TEST(NavigateMode, CollectsInTheTrackerFrameWithoutABody) {
   og::test::TempFolder dir;
   n.ct_fiducials_path = dir.file("ct.csv");
   write_ct_csv(n.ct_fiducials_path);
-  n.collect.tip_path = dir.file("tip.json");
-  std::ofstream(n.collect.tip_path) << R"({"format":"orthoguide-pivot","version":1,"tool":"probe","tip_probe_mm":[0,0,-160]})";
-  n.collect.average_s = 0.1;
+  n.tip_path = dir.file("tip.json");
+  std::ofstream(n.tip_path) << R"({"format":"orthoguide-pivot","version":1,"tool":"probe","tip_probe_mm":[0,0,-160]})";
+  session.nav_set_hold_window(0.1);
   ASSERT_TRUE(session.nav_collect_start()) << n.message;
-  EXPECT_TRUE(n.collect.reference.empty());
+  EXPECT_TRUE(n.guidance.collection()->reference_tool.empty());
   std::uint64_t frame = 1;
   std::int64_t t = 1'000'000'000;
   for (size_t i = 0; i < 3; ++i) {
-    ASSERT_TRUE(session.nav_collect_record());
-    for (int k = 0; k < 20 && n.collect.recording >= 0; ++k, ++frame, t += 10'000'000) {
+    n.clock_override_ns = t;
+    ASSERT_TRUE(session.nav_collect_record()) << n.message;
+    for (int k = 0; k < 20 && n.guidance.hold(); ++k, ++frame, t += 10'000'000) {
       Isometry3d T = pose(0.2, Vector3d::UnitX(), Vector3d::Zero());
       T.translation() = kTctTracker.inverse() * kCtFiducials[i].second - T.linear() * Vector3d(0, 0, -160);
       session.nav_inject(sample("probe", T, t, frame));
     }
+    EXPECT_EQ(n.guidance.collection()->frames[i], 11u) << "0.1 s at 100 Hz";
   }
   ASSERT_TRUE(session.nav_collect_accept()) << n.message;
-  ASSERT_TRUE(n.T_ct_tracker.has_value());
-  EXPECT_LT((n.T_ct_tracker->matrix() - kTctTracker.matrix()).cwiseAbs().maxCoeff(), 1e-9);
+  ASSERT_TRUE(n.guidance.registration()->result.T_ct_tracker.has_value());
+  EXPECT_LT((n.guidance.registration()->result.T_ct_tracker->matrix() - kTctTracker.matrix()).cwiseAbs().maxCoeff(), 1e-9);
 }

@@ -137,7 +137,7 @@ TEST(IgtlReference, TrackerServerTransforms) {
   float phi = 0.0f, theta = 0.0f;
   for (std::size_t i = 0; i < got.size(); ++i) {
     EXPECT_EQ(got[i].name(), "Tracker");
-    EXPECT_EQ(got[i].device_frame, i);
+    EXPECT_EQ(got[i].device_frame, 0u) << "the example stamps no time: a TRANSFORM of no known instant";
     EXPECT_EQ(got[i].status, ToolStatus::Ok);
     EXPECT_TRUE(got[i].T_tracker_tool_matrix().isApprox(reference_matrix(phi, theta, false), 1e-5)) << "message " << i;
     phi = phi + 0.2f;
@@ -168,7 +168,7 @@ void check_tracking_data_server(const char* exe, bool quaternion) {
     float phi = 0.0f, theta = 0.0f;
     for (std::size_t n = 0; n < it->second.size(); ++n) {
       const auto& s = it->second[n];
-      EXPECT_EQ(s.device_frame, n);
+      EXPECT_EQ(s.device_frame, n + 1) << "one device frame per message, every channel in it";
       EXPECT_TRUE(s.T_tracker_tool_matrix().isApprox(reference_matrix(phi, theta, quaternion), 1e-5))
           << "channel " << k << " message " << n << "\n" << s.T_tracker_tool_matrix();
       phi += dphi[k];
@@ -230,6 +230,7 @@ TEST_P(IgtlSim, PosesMatchSimPoseAtTheirFrames) {
   client.stop();
   const auto m = by_name(got);
   ASSERT_EQ(m.size(), 2u);
+  std::map<std::uint64_t, std::uint64_t> device_frame_of;  // simulator frame -> device frame, every tool alike
   for (const auto& tool : cfg.tools) {
     const auto& v = m.at(tool.name);
     ASSERT_GE(v.size(), 20u);
@@ -240,7 +241,12 @@ TEST_P(IgtlSim, PosesMatchSimPoseAtTheirFrames) {
       if (i > 0) {
         EXPECT_GT(v[i].device_time_s, v[i - 1].device_time_s);
       }
-      EXPECT_EQ(v[i].device_frame, i);
+      // One device frame number per instant: consecutive, and the same for both tools of a frame.
+      if (i > 0) {
+        EXPECT_EQ(v[i].device_frame, v[i - 1].device_frame + 1);
+      }
+      const auto seen = device_frame_of.emplace(frame, v[i].device_frame);
+      EXPECT_EQ(seen.first->second, v[i].device_frame) << tool.name << " frame " << frame;
       const Eigen::Matrix4d expect = sim_pose(tool, frame).matrix();
       const Eigen::Matrix4d actual = v[i].T_tracker_tool_matrix();
       EXPECT_LT((actual.topLeftCorner<3, 3>() - expect.topLeftCorner<3, 3>()).cwiseAbs().maxCoeff(), 1e-5) << tool.name << " " << frame;

@@ -2,8 +2,13 @@
 // An OpenIGTLink client (through libOpenIGTLink, Debian's libopenigtlink-dev): connects to a
 // server (PLUS Server, 3D Slicer, the reference example servers, `orthoguide tracker-sim`) and
 // turns TRANSFORM, POSITION, QTDATA and TDATA messages (header versions 1 and 2) into
-// TrackerSamples on its own thread. For QTDATA / TDATA it first sends STT_QTDATA / STT_TDATA
-// (and STP_* on stop). A closed connection -> lost contact, then reconnect.
+// TrackerSamples on its own thread. On every connection it first asks for tracking data,
+// STT_QTDATA and STT_TDATA (servers such as the reference TrackingDataServer stream only when
+// asked; a server that does not know them ignores them), and sends STP_* on stop. Device frames,
+// counted from 1, tie the tools of one instant together: one per QTDATA / TDATA message (all tools
+// of one tracker frame) and one per distinct header timestamp (TRANSFORMs of one frame stamped
+// alike, as PLUS sends them); an unstamped TRANSFORM / POSITION gives frame 0, "no known instant".
+// A closed connection -> lost contact, then reconnect.
 #include <atomic>
 #include <cstdint>
 #include <memory>
@@ -24,8 +29,8 @@ struct IgtlClientConfig {
   /// element's name); empty = every name. Others are counted in `ignored`.
   std::vector<std::string> accept_names;
   /// Ask for tracking-data streams on connect: STT_QTDATA and STT_TDATA with this resolution
-  /// (ms between messages); 0 = do not ask (servers that stream TRANSFORM unasked).
-  int request_tracking_data_ms = 0;
+  /// (ms between messages); 0 = do not ask.
+  int request_tracking_data_ms = kIgtlDefaultResolutionMs;
   /// Connect timeout and pause between reconnection attempts, ms.
   int connect_timeout_ms = 1000;
   int retry_delay_ms = 100;

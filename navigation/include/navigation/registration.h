@@ -4,7 +4,11 @@
 // calibration of a tracked probe tip. Units mm; T_to_from maps points of `from` into `to`.
 #include <Eigen/Geometry>
 #include <cstddef>
+#include <string>
 #include <vector>
+
+#include "engine/error.h"
+#include "navigation/fiducials.h"
 
 namespace og::nav {
 
@@ -46,6 +50,42 @@ Registration register_points_excluding(const std::vector<Eigen::Vector3d>& fixed
 /// fewer than 3 fiducials, non-finite input, negative FLE, or collinear fiducials.
 double predicted_tre_mm(const std::vector<Eigen::Vector3d>& fiducials, double fle_rms_mm,
                         const Eigen::Vector3d& target);
+
+/// A registration of named fiducials, paired by name (register_named).
+struct NamedRegistration {
+  /// The fit over the pairs, in the fixed list's order (T_ct_tracker maps the moving frame into
+  /// the CT frame: the tracker, or a registration body's marker); excluded_index is set when a
+  /// fiducial was left out.
+  Registration fit;
+  /// The fiducial names, in the fixed list's order (fit.residual_mm[i] is names[i]'s).
+  std::vector<std::string> names;
+  /// The CT positions of the fiducials the fit used (the TRE prediction's fiducials).
+  std::vector<Eigen::Vector3d> used_ct_mm;
+  /// FLE estimated from the FRE (Fitzpatrick, West & Maurer 1998: <FRE^2> = (1 - 2/N) FLE^2, so
+  /// FLE = FRE sqrt(N / (N - 2)), N the fiducials used), mm.
+  double fle_rms_mm = 0;
+  /// The name of the excluded fiducial, "" when all were used.
+  std::string excluded;
+
+  /// The fiducials used.
+  std::size_t used() const { return used_ct_mm.size(); }
+  /// predicted_tre_mm() at `target_ct_mm` with the estimated FLE (og::ArgumentError as there).
+  double predicted_tre_mm(const Eigen::Vector3d& target_ct_mm) const;
+};
+
+/// The two lists of register_named() do not hold the same names.
+class FiducialMismatch : public ArgumentError {
+ public:
+  using ArgumentError::ArgumentError;
+};
+
+/// Pairs `fixed_ct` and `moving` by name and registers moving onto fixed, leaving `exclude` out
+/// of the fit ("" = use all). Throws FiducialMismatch when a name of one list is missing in the
+/// other ("fiducials do not match <fixed_label>: missing here: A, B; not in <fixed_label>: C":
+/// "here" is the moving list); og::ArgumentError when `exclude` names no fiducial, when fewer than 3 fiducials would
+/// be used (N = 3 is accepted: FLE is then FRE sqrt(3)), or as register_points() does.
+NamedRegistration register_named(const std::vector<NamedPoint>& fixed_ct, const std::vector<NamedPoint>& moving,
+                                 const std::string& exclude = "", const std::string& fixed_label = "the CT fiducials");
 
 /// Result of a pivot calibration.
 struct PivotResult {

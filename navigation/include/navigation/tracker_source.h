@@ -77,6 +77,10 @@ struct SourceSpec {
 /// host, port not in 1..65535, unknown scheme).
 SourceSpec parse_source_spec(const std::string& text);
 
+/// The OpenIGTLink tracking-data resolution asked for by default, ms between messages (about
+/// 60 Hz, the frame rate of an NDI Polaris).
+inline constexpr int kIgtlDefaultResolutionMs = 16;
+
 /// How open_source configures what it opens.
 struct SourceOptions {
   /// NDI: tool names for the port handles in PHSR order; IGTL: device names to accept (empty: all).
@@ -87,9 +91,9 @@ struct SourceOptions {
   bool replay_max_speed = false;
   /// NDI serial: baud rate requested with COMM.
   int comm_baud = 115200;
-  /// OpenIGTLink: ask for QTDATA / TDATA streams (STT_*) at this resolution, ms; 0 = take what the
-  /// server streams unasked (TRANSFORM / POSITION).
-  int igtl_request_tracking_data_ms = 0;
+  /// OpenIGTLink: ask for QTDATA / TDATA streams (STT_*) at this resolution, ms, on every
+  /// connection; 0 = do not ask (take only what the server streams unasked: TRANSFORM / POSITION).
+  int igtl_request_tracking_data_ms = kIgtlDefaultResolutionMs;
 };
 
 /// Opens (does not start) the source `spec` names. Throws og::ArgumentError on bad options and

@@ -97,6 +97,16 @@ struct PoseSample {
 /// The PoseSample of a tracker sample.
 PoseSample pose_sample(const TrackerSample& sample);
 
+/// True for the statuses whose pose may be used: Ok and PartiallyOutOfVolume.
+bool status_gives_pose(ToolStatus status) noexcept;
+
+/// The freshness rule, the one every caller uses (the chain, the guidance session, the tool table,
+/// the 3D view): why `s` cannot be used as a current pose at host time now_ns, or "" when it can.
+/// Problems: "no sample", "not visible", "out of the tracking volume", "not enabled on the
+/// tracker", "pose not rigid or not finite", "sample 150.0 ms old (limit 100.0 ms)", "sample
+/// 150.0 ms in the future (limit 100.0 ms)".
+std::string pose_problem(const std::optional<PoseSample>& s, std::int64_t now_ns, std::int64_t max_age_ns);
+
 /// Limits on the live samples.
 struct ChainOptions {
   /// A sample older than this relative to now (or newer by more than this) makes the result invalid.
@@ -152,6 +162,16 @@ class TransformChain {
   /// when a sample is absent, not ok, older or newer than max_age_ns, or not a rigid finite pose.
   ChainResult evaluate(const std::optional<PoseSample>& head, const std::optional<PoseSample>& maxilla,
                        std::int64_t now_ns) const;
+
+  /// The reading for the maxilla marker at T_head_maxP in the head frame (one frame's relative pose
+  /// or a hold-still mean), without any freshness check: evaluate() is this after its checks.
+  /// Throws og::ArgumentError when T_head_maxP is not rigid and finite.
+  ChainReading reading_of(const Eigen::Isometry3d& T_head_maxP) const;
+
+  /// The calibration the chain was built with.
+  const ChainCalibration& calibration() const { return calibration_; }
+  /// The points of interest of the tracked segment, in plan order.
+  const std::vector<plan::PointOfInterest>& points() const { return points_; }
 
   /// The reference point of the residual, initial position (CT frame).
   const Eigen::Vector3d& reference_initial_ct_mm() const { return reference_initial_ct_mm_; }
