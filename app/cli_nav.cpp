@@ -92,12 +92,10 @@ int cmd_register(int argc, char** argv) {
   const og::nav::NamedRegistration& fit = *st->fit;
   r.ct_fiducials_file = *ct_path;
   r.moving_file = trk_path;
-  for (const auto& t : targets) {
-    try {
-      r.targets.push_back({t.name, t.p_mm, fit.predicted_tre_mm(t.p_mm)});
-    } catch (const og::ArgumentError& e) {
-      throw og::IoError(*a.value("targets"), std::string("target '").append(t.name).append("': ").append(e.what()));
-    }
+  try {
+    r.targets = session.predicted_tre_at(targets);
+  } catch (const og::ArgumentError& e) {
+    throw og::IoError(*a.value("targets"), e.what());
   }
   if (const auto out = a.value("out")) og::nav::write_registration_result(*out, r);
   if (a.flag("json")) {

@@ -79,6 +79,11 @@ if(OG_NAV_TEST_SOURCES AND TARGET og_navigation)
     target_compile_options(og_igtl_${og_igtl_name} PRIVATE -w)
     add_dependencies(og_navigation_tests og_igtl_${og_igtl_name})
   endforeach()
+  # `orthoguide track --source igtl:` against them, from the command line (test_cli_track.cpp).
+  target_compile_definitions(og_app_tests PRIVATE
+    OG_IGTL_TDATA_SERVER="$<TARGET_FILE:og_igtl_TrackingDataServer>"
+    OG_IGTL_QTDATA_SERVER="$<TARGET_FILE:og_igtl_QuaternionTrackingDataServer>")
+  add_dependencies(og_app_tests og_igtl_TrackingDataServer og_igtl_QuaternionTrackingDataServer)
   target_include_directories(og_navigation_tests SYSTEM PRIVATE ${OpenIGTLink_INCLUDE_DIRS})
   target_link_libraries(og_navigation_tests PRIVATE ${OpenIGTLink_LIBRARIES})
   target_compile_definitions(og_navigation_tests PRIVATE

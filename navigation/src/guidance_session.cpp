@@ -104,6 +104,7 @@ struct GuidanceSession::Hold {
   /// tool whose samples arrive a frame or two after the others still pairs by frame number).
   std::vector<std::deque<TrackerSample>> received;
   int fiducial = -1;                                 ///< for Fiducial holds
+  std::size_t unnumbered = 0;                        ///< samples without a device frame number (not usable)
 
   std::size_t frames() const { return T_tracker_tool.empty() ? 0 : T_tracker_tool.front().size(); }
   int index_of(std::string_view tool) const {
@@ -235,6 +236,12 @@ void GuidanceSession::update(std::int64_t now_ns) {
   if (!hold_) return;
   const std::int64_t limit = options_.hold.window_ns + options_.hold.give_up_margin_ns;
   if (now_ns - hold_->started_ns <= limit) return;
+  if (hold_->frames() == 0 && hold_->unnumbered > 0) {
+    refuse_hold(std::string("the source gives no device frame numbers: ").append(hold_->labels.front()).append(" and ")
+                    .append(hold_->labels.back()).append(" cannot be paired in one instant"),
+                now_ns);
+    return;
+  }
   std::string who;
   for (std::size_t i = 0; i < hold_->tools.size(); ++i)
     who.append(i ? " and " : "").append(hold_->labels[i]).append(" '").append(hold_->tools[i]).append("'");
@@ -394,6 +401,19 @@ const RegistrationState& GuidanceSession::register_named_points(const std::vecto
   registration_->fit = std::move(fit);
   if (marker_frame && !marker_tool.empty()) set_role(Role::RegistrationBody, marker_tool);
   return *registration_;
+}
+
+std::vector<RegistrationTarget> GuidanceSession::predicted_tre_at(const std::vector<NamedPoint>& targets) const {
+  if (!registration_ || !registration_->fit) throw ArgumentError("no registration made here to predict the TRE of");
+  std::vector<RegistrationTarget> out;
+  for (const NamedPoint& t : targets) {
+    try {
+      out.push_back({t.name, t.p_mm, registration_->fit->predicted_tre_mm(t.p_mm)});
+    } catch (const ArgumentError& e) {
+      throw ArgumentError(std::string("target '").append(t.name).append("': ").append(e.what()));
+    }
+  }
+  return out;
 }
 
 // ---- Probe collection ---------------------------------------------------------------------------
@@ -622,10 +642,8 @@ bool GuidanceSession::start_hold(HoldKind kind, std::vector<std::string> tools, 
 void GuidanceSession::hold_frame(const TrackerSample& s) {
   Hold& h = *hold_;
   const int k = h.index_of(s.name());
-  if (s.device_frame == 0) {
-    refuse_hold(std::string("the source gives no device frame numbers: ").append(h.labels[0]).append(" and ")
-                    .append(h.labels.back()).append(" cannot be paired in one instant"),
-                s.host_time_ns);
+  if (s.device_frame == 0) {  // of no known instant: never paired (update() says so if nothing else comes)
+    ++h.unnumbered;
     return;
   }
   if (!status_gives_pose(s.status) || !finite_pose(s)) {
@@ -854,11 +872,14 @@ GuidanceReading GuidanceSession::evaluate(std::int64_t now_ns) const {
     if (!err.empty()) g.reason.append(": ").append(err);
     return g;
   }
-  // The newest device frame that has both markers (a head of one frame with a maxilla of another
-  // would carry the head's move in between); without frame numbers, the newest of each.
+  // Each marker's newest sample first (a reason then names the marker that is missing or old);
+  // then, when those two are of different device frames, the newest frame that has both (a head
+  // of one frame with a maxilla of another would carry the head's move in between). Without frame
+  // numbers, the newest of each.
   std::optional<PoseSample> head = latest(role(Role::Head)), maxilla = latest(role(Role::Maxilla));
+  ChainResult r = chain_->evaluate(head, maxilla, now_ns);
   const auto h = latest_sample(role(Role::Head)), m = latest_sample(role(Role::Maxilla));
-  if (h && m && h->device_frame != 0 && m->device_frame != 0) {
+  if (r.valid() && h->device_frame != 0 && m->device_frame != 0 && h->device_frame != m->device_frame) {
     const auto frame = newest_common_frame({role(Role::Head), role(Role::Maxilla)});
     if (!frame) {
       g.reason = "head marker and maxilla marker: no recent device frame has both";
@@ -866,8 +887,11 @@ GuidanceReading GuidanceSession::evaluate(std::int64_t now_ns) const {
     }
     head = pose_sample((*frame)[0]);
     maxilla = pose_sample((*frame)[1]);
+    r = chain_->evaluate(head, maxilla, now_ns);
+    if (!r.valid())
+      r.reason = std::string("head marker and maxilla marker: the newest device frame with both (")
+                     .append(std::to_string((*frame)[0].device_frame)).append(") is not current: ").append(r.reason);
   }
-  ChainResult r = chain_->evaluate(head, maxilla, now_ns);
   if (!r.valid()) {
     g.reason = std::move(r.reason);
     return g;

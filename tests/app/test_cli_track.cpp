@@ -4,16 +4,26 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
+#include <unistd.h>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <map>
+#include <set>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
 #include <vector>
 
 #include "cli_test_support.h"
+#include "gui.h"
+#include "navigation/recording.h"
 #include "planning/plan_export.h"
+#include "session.h"
 
 namespace {
 
@@ -445,3 +455,186 @@ TEST(CliTrack, TrackerSimOnAPtyAndSigtermExitsCleanly) {
 }
 
 }  // namespace
+
+// ---- the guide and Navigate mode: one guidance session -----------------------------------------
+//
+// One scripted scenario over TCP (the simulator, NDI Combined API or OpenIGTLink): the patient's
+// head moves (head array and maxilla 10 mm along a sine, together), the maxilla marker drops out
+// twice, the maxilla glides away from its initial pose. `orthoguide guide` captures from the stream
+// and records every sample it takes; Navigate mode's controller (the Session) is then given the
+// same samples, the same capture touches at the same points, the same clock: every reading, every
+// invalid reason and every capture message must be the same, frame by frame. And the captures,
+// made while the head moves and the marker drops out, must be the exact relative pose (a head of
+// one device frame paired with a marker of another would be off by the head's move in between).
+
+namespace {
+
+struct TwoPaths {
+  GuideCase g;
+  std::string scenario, reg, rec, cal;
+  Eigen::Isometry3d T_head_maxPi_true;
+  og::test::CliResult guide;
+};
+
+TwoPaths run_guide_on_moving_head(const std::string& protocol) {
+  TwoPaths t;
+  const std::string folder = "guide_two_paths_" + protocol;
+  t.g = make_guide_case(folder);
+  json head = tool_json("head", 10, kHeadC, kHeadQ, 10, 0);
+  json maxilla = tool_json("maxilla", 11, kMaxC, kMaxQ, 10, 0);
+  maxilla["move"] = true;
+  maxilla["move_start_frame"] = 108;  // 1.8 s, after both captures
+  maxilla["move_frames"] = 60;
+  maxilla["T_tracker_target"] = rows(t.g.T_tracker_target.matrix());
+  const json events = json::array({{{"at_s", 0.15}, {"event", "missing"}, {"tool", "maxilla"}, {"for_s", 0.1}},
+                                   {{"at_s", 2.2}, {"event", "missing"}, {"tool", "maxilla"}, {"for_s", 0.2}}});
+  const json sc = {{"format", "orthoguide-tracker-scenario"}, {"version", 1}, {"protocol", protocol}, {"frame_rate_hz", 60},
+                   {"noise_rms_mm", 0.0}, {"seed", 3}, {"tools", {head, maxilla}}, {"events", events}};
+  t.scenario = cli_tmp(folder, "moving-head.json");
+  write_text(t.scenario, sc.dump());
+  // The registration in the marker frame (a registration body), so that only the marker's pose
+  // relative to the head must hold still during a capture, not its pose in the camera.
+  t.reg = cli_tmp(folder, "reg-maxR.json");
+  write_text(t.reg, json{{"T_ct_maxR", rows((t.g.T_ct_tracker * t.g.T_tracker_maxPi).matrix())}}.dump());
+  t.rec = cli_tmp(folder, "guide.ogrec");
+  t.cal = cli_tmp(folder, "cal.json");
+  // The sine moves both markers alike, no rotation: the marker relative to the head is constant.
+  t.T_head_maxPi_true = t.g.T_tracker_head.inverse() * t.g.T_tracker_maxPi;
+  Sim sim(t.scenario, protocol == "ndi" ? "--ndi-tcp 0" : "--igtl 0", 3.8);
+  t.guide = run_cli("guide --plan " + t.g.plan + " --registration " + t.reg + " --source " + sim.spec() +
+                    " --head head --maxilla maxilla --init-after-s 0.3 --average-ms 300 --record " + t.rec +
+                    " --save-calibration " + t.cal + " --seconds 3.2 --json");
+  return t;
+}
+
+void same_readings_frame_by_frame(const std::string& protocol) {
+  const TwoPaths t = run_guide_on_moving_head(protocol);
+  ASSERT_EQ(t.guide.code, 0) << t.guide.out.substr(0, 3000);
+  const std::vector<json> lines = json_lines(t.guide.out, false);
+  const og::nav::Recording rec = og::nav::read_recording(t.rec);
+
+  // The guide's captures: exact, although the head moved 0.5 mm a frame and the marker dropped out.
+  const json cal = json::parse(read_text(t.cal));
+  EXPECT_LT((matrix(cal["T_head_maxPi"]) - t.T_head_maxPi_true.matrix()).cwiseAbs().maxCoeff(), 2e-3) << "float poses";
+  EXPECT_LT((matrix(cal["T_maxR_head"]) - t.T_head_maxPi_true.inverse().matrix()).cwiseAbs().maxCoeff(), 2e-3);
+
+  og::app::HeadlessUi ui;
+  og::app::Session session;
+  og::app::NavState& n = session.state().nav;
+  session.nav_set_hold_window(0.3);
+  session.nav_set_plan(og::plan::read_navigation_plan(t.g.plan), t.g.plan);
+  session.nav_load_registration(t.reg);
+  std::size_t injected = 0, valid = 0, invalid = 0, captures = 0;
+  std::set<std::string> reasons;
+  for (const json& l : lines) {
+    const auto upto = l["samples"].get<std::size_t>();
+    ASSERT_LE(upto, rec.samples.size());
+    while (injected < upto) session.nav_inject(rec.samples[injected++]);
+    n.clock_override_ns = l["host_time_ns"].get<std::int64_t>();
+    if (l.contains("event")) {
+      const std::string event = l["event"];
+      if (event == "capture_requested") {
+        // The touches the guide made by itself, after a frame of the window (roles by name).
+        session.nav_update();
+        const bool started = l["kind"] == "registration_pose" ? session.nav_capture_registration() : session.nav_capture_maxilla();
+        ASSERT_TRUE(started) << l.dump() << "\n" << n.message;
+      } else {
+        session.nav_update();
+        EXPECT_EQ(n.message, l["message"].get<std::string>()) << l.dump();
+        captures += event.rfind("capture_", 0) == 0 && event != "capture_refused";
+      }
+      continue;
+    }
+    session.nav_update();
+    ASSERT_EQ(n.reading.valid(), l["valid"].get<bool>()) << l.dump() << "\nwindow: " << n.reading.reason;
+    if (!n.reading.valid()) {
+      EXPECT_EQ(n.reading.reason, l["reason"].get<std::string>());
+      reasons.insert(n.reading.reason.substr(0, 20));
+      ++invalid;
+      continue;
+    }
+    ++valid;
+    const auto& pts = n.reading.reading->points;
+    ASSERT_EQ(pts.size(), l["points"].size());
+    for (std::size_t i = 0; i < pts.size(); ++i) {
+      const json& p = l["points"][i];
+      EXPECT_EQ(pts[i].name, p["name"].get<std::string>());
+      EXPECT_NEAR(pts[i].delta_anat_mm.x(), p["dx_mm"].get<double>(), 1e-12);
+      EXPECT_NEAR(pts[i].delta_anat_mm.y(), p["dy_mm"].get<double>(), 1e-12);
+      EXPECT_NEAR(pts[i].delta_anat_mm.z(), p["dz_mm"].get<double>(), 1e-12);
+      EXPECT_NEAR(pts[i].distance_mm, p["distance_mm"].get<double>(), 1e-12);
+    }
+    const auto& res = n.reading.reading->residual;
+    EXPECT_NEAR(res.translation_mm, l["residual"]["translation_mm"].get<double>(), 1e-12);
+    EXPECT_NEAR(res.rotation_deg, l["residual"]["rotation_deg"].get<double>(), 1e-12);
+    EXPECT_NEAR(double(*n.reading.latency_ns) / 1e6, l["latency_ms"].get<double>(), 1e-9);
+  }
+  EXPECT_EQ(captures, 2u) << "the registration pose and the initial maxilla";
+  EXPECT_GT(valid, 60u);
+  EXPECT_GT(invalid, 10u);
+  std::string all;
+  for (const auto& r : reasons) all += r + " | ";
+  EXPECT_TRUE(all.find("maxilla marker") != std::string::npos) << "the dropout was compared too: " << all;
+  EXPECT_TRUE(all.find("capturing") != std::string::npos || all.find("next:") != std::string::npos) << all;
+  // Navigate mode's captures are the guide's, to the last bit the file holds.
+  ASSERT_TRUE(n.guidance.chain().has_value());
+  EXPECT_LT((n.guidance.calibration()->T_head_maxPi.matrix() - matrix(cal["T_head_maxPi"])).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_LT((n.guidance.calibration()->T_maxR_head.matrix() - matrix(cal["T_maxR_head"])).cwiseAbs().maxCoeff(), 1e-12);
+}
+
+}  // namespace
+
+TEST(GuideAndNavigateMode, SameReadingsFrameByFrameAndCapturesOfOneDeviceFrameOverNdi) { same_readings_frame_by_frame("ndi"); }
+TEST(GuideAndNavigateMode, SameReadingsFrameByFrameAndCapturesOfOneDeviceFrameOverIgtl) { same_readings_frame_by_frame("igtl"); }
+
+// ---- track against the OpenIGTLink reference servers ---------------------------------------------
+// TrackingDataServer and QuaternionTrackingDataServer (openigtlink-examples) stream only once asked
+// with STT_TDATA / STT_QTDATA: `track --source igtl:` asks by default and receives every channel.
+
+/// A TCP port nobody listens on now.
+int free_port() {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  socklen_t len = sizeof a;
+  const bool ok = fd >= 0 && ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0 &&
+                  ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len) == 0;
+  if (fd >= 0) ::close(fd);
+  return ok ? ntohs(a.sin_port) : 0;
+}
+
+void track_reference_server(const char* exe) {
+  const int port = free_port();
+  ASSERT_GT(port, 0);
+  const std::string out = cli_tmp("cli-track-igtl-ref", "server.txt"), p = std::to_string(port);
+  // The server in the background (it waits for a client, then for STT_*), track against it.
+  const std::string cmd = std::string(exe) + " " + p + " > " + out + " 2>&1 & S=$!; sleep 0.3; " + OG_CLI_PATH +
+                          " track --source igtl:127.0.0.1:" + p + " --frames 90 --json 2>&1; C=$?; kill $S; wait $S 2>/dev/null; exit $C";
+  og::test::CliResult r;
+  FILE* f = popen(cmd.c_str(), "r");
+  ASSERT_NE(f, nullptr);
+  char buf[4096];
+  for (std::size_t got; (got = fread(buf, 1, sizeof buf, f)) > 0;) r.out.append(buf, got);
+  const int status = pclose(f);
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : 128;
+  ASSERT_EQ(r.code, 0) << r.out.substr(0, 3000);
+  std::map<std::string, std::vector<json>> by_tool;
+  for (const json& j : json_lines(r.out)) by_tool[j["tool"].get<std::string>()].push_back(j);
+  ASSERT_EQ(by_tool.size(), 3u) << r.out.substr(0, 2000);
+  for (const auto& [tool, v] : by_tool) {
+    EXPECT_GE(v.size(), 30u) << tool;
+    EXPECT_EQ(v.front()["status"], "ok");
+  }
+  // Each message carries the three channels of one instant: one device frame number for all three.
+  EXPECT_EQ(by_tool["Channel 0"][5]["device_frame"], by_tool["Channel 2"][5]["device_frame"]);
+  // Before the first sample the source says it is connected and waiting, not "tracking".
+  const auto wait = r.out.find("connected, waiting for the first sample"), tracking = r.out.find(": tracking");
+  ASSERT_NE(tracking, std::string::npos) << r.out.substr(0, 2000);
+  if (wait != std::string::npos) {
+    EXPECT_LT(wait, tracking);
+  }
+}
+
+TEST(CliTrack, ReceivesTheReferenceTrackingDataServerUnasked) { track_reference_server(OG_IGTL_TDATA_SERVER); }
+TEST(CliTrack, ReceivesTheReferenceQuaternionTrackingDataServerUnasked) { track_reference_server(OG_IGTL_QTDATA_SERVER); }

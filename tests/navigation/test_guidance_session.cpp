@@ -253,12 +253,26 @@ TEST(GuidanceSession, AOneFrameCaptureTakesTheNewestFrameThatHasBothMarkers) {
 TEST(GuidanceSession, ASourceWithoutFrameNumbersCannotBeCapturedFrom) {
   GuidanceSession s = make_session(500'000'000);
   ASSERT_TRUE(s.request_capture(HoldKind::RegistrationPose, 0));
-  s.ingest(sample("head", kHead, 1000, 0));
+  for (int k = 0; k < 40; ++k) feed(s, kHead, kMax, k * kFrameNs, 0);  // frame 0: no known instant
+  EXPECT_TRUE(s.hold().has_value()) << "never paired";
+  s.update(1'600'000'000);
   EXPECT_FALSE(s.hold().has_value());
-  const auto e = s.take_events();
+  auto e = s.take_events();
   ASSERT_FALSE(e.empty());
   EXPECT_EQ(e.back().kind, "capture_refused");
   EXPECT_NE(e.back().message.find("no device frame numbers"), std::string::npos) << e.back().message;
+  // One unnumbered sample among numbered ones (an OpenIGTLink server's first, unstamped message)
+  // does not spoil a hold.
+  ASSERT_TRUE(s.request_capture(HoldKind::RegistrationPose, 2'000'000'000));
+  feed(s, kHead, kMax, 2'000'000'000, 0);
+  for (int k = 1; k <= 31; ++k) feed(s, kHead, kMax, 2'000'000'000 + k * kFrameNs, std::uint64_t(k));
+  EXPECT_TRUE(s.registration_pose_captured());
+  // A one-frame capture from a source without numbers is refused at once.
+  GuidanceSession one = make_session(0);
+  feed(one, kHead, kMax, 1000, 0);
+  std::string why;
+  EXPECT_FALSE(one.request_capture(HoldKind::RegistrationPose, 1000, &why));
+  EXPECT_NE(why.find("no device frame numbers"), std::string::npos) << why;
 }
 
 // ---- hold still -------------------------------------------------------------------------------

@@ -259,6 +259,9 @@ class GuidanceSession {
                                                  bool marker_frame, const std::string& marker_tool, std::string from,
                                                  const std::string& exclude = "", const std::string& fixed_label = "the CT fiducials");
   const std::optional<RegistrationState>& registration() const { return registration_; }
+  /// The TRE predicted at `targets` (CT frame) for the registration made here (og::ArgumentError
+  /// when there is none, or naming the target the prediction refuses).
+  std::vector<RegistrationTarget> predicted_tre_at(const std::vector<NamedPoint>& targets) const;
 
   // ---- Probe collection ----------------------------------------------------------------------
   /// Starts collecting `ct` (>= 3 fiducials) with the probe role's tool (the tip's tool when no
