@@ -194,7 +194,7 @@ TEST(LatestPerTool, KeepsNewestPerToolAgainstBruteForce) {
   std::size_t next = 0, drained = 0;
   while (next < all.size()) {
     for (int k = 0; k < 100 && next < all.size(); ++k) ASSERT_TRUE(ring->try_push(all[next++]));
-    drained += table.drain(*ring);  // one "frame"
+    for (TrackerSample s; ring->try_pop(s); ++drained) table.update(s);  // one "frame"
   }
   EXPECT_EQ(drained, all.size());
   EXPECT_EQ(table.size(), 3u);

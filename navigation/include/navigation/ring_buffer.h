@@ -100,23 +100,12 @@ struct ToolReading {
 };
 
 /// Consumer-side table: the newest sample per tool name (newest = largest host_time_ns; on a tie
-/// the later update wins). No allocation once every tool has been seen.
+/// the later update wins). No allocation once every tool has been seen. The guidance session keeps
+/// one, fed as it pops its source's ring sample by sample (GuidanceSession::poll).
 class LatestPerTool {
  public:
   /// Keeps `sample` if its tool is new or it is not older than the one held.
   void update(const TrackerSample& sample);
-
-  /// Pops everything queued in `ring` into the table; returns how many samples it popped.
-  template <std::size_t N>
-  std::size_t drain(SpscRing<TrackerSample, N>& ring) {
-    std::size_t n = 0;
-    TrackerSample s;
-    while (ring.try_pop(s)) {
-      update(s);
-      ++n;
-    }
-    return n;
-  }
 
   /// The newest sample of `tool` with its age at `now_ns`, or nullopt if never seen.
   std::optional<ToolReading> find(std::string_view tool, std::int64_t now_ns) const;
