@@ -177,6 +177,12 @@ struct NavState {
   std::optional<nav::HoldProgress> hold;                    ///< the hold-still measurement in progress
   std::string not_tracking;                                 ///< "" unless navigating and the reading is invalid: the banner's reason
   bool confirm_intermediate = false;                        ///< the "intermediate splint mounted?" question is up
+  /// The outcome of the last hold-still action (capture, fiducial, measurement), shown beside its button.
+  struct HoldNote {
+    nav::HoldKind kind = nav::HoldKind::Measure;
+    std::string text;  ///< "" = nothing to show
+    bool ok = false;   ///< made (green) or refused (orange)
+  } hold_note;
   std::array<float, 3> thresholds_mm{0.5f, 1.0f, 2.0f};     ///< green < t0 <= yellow < t1 <= orange < t2 <= red
   std::optional<std::int64_t> clock_override_ns;            ///< fixed "now" (tests, snapshots)
   bool scroll_to_top = false;                               ///< scroll the panel to its top once (snapshots)

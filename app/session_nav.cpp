@@ -197,6 +197,8 @@ void Session::nav_inject(const nav::TrackerSample& sample) {
 void Session::nav_take_event(const nav::GuidanceEvent& e) {
   NavState& n = state_.nav;
   n.message = e.message;
+  // The outcome of a hold goes beside the button that started it too.
+  if (e.hold) n.hold_note = {*e.hold, e.message, e.kind.find("refused") == std::string::npos};
   nlohmann::json d = {{"message", e.message}};
   if (!e.name.empty()) d["name"] = e.name;
   if (e.frames) {
@@ -356,8 +358,10 @@ bool Session::nav_collect_record() {
     return false;
   }
   std::string why;
+  n.hold_note = {nav::HoldKind::Fiducial, "", false};
   if (!n.guidance.record_next_fiducial(nav_now_ns(), &why)) {
     n.message = "Not recording: " + why + ".";
+    n.hold_note.text = n.message;
     return false;
   }
   if (const auto h = n.guidance.hold()) n.message = "Recording " + h->what + ": hold the probe tip still in the divot.";
@@ -395,11 +399,13 @@ void Session::nav_collect_redo() {
 }
 
 namespace {
-// Starts capture `kind` now: the message says to hold still, or why not.
+// Starts capture `kind` now: the message says to hold still, or why not (beside the button too).
 bool request_capture(NavState& n, nav::HoldKind kind, std::int64_t now, const char* hold_text) {
   std::string why;
+  n.hold_note = {kind, "", false};
   if (!n.guidance.request_capture(kind, now, &why)) {
     n.message = "Not captured: " + why + ".";
+    n.hold_note.text = n.message;
     return false;
   }
   n.message = hold_text;
@@ -425,8 +431,10 @@ bool Session::nav_capture_maxilla() {
 bool Session::nav_measure() {
   NavState& n = state_.nav;
   std::string why;
+  n.hold_note = {nav::HoldKind::Measure, "", false};
   if (!n.guidance.request_measure(nav_now_ns(), &why)) {
     n.message = "Not measured: " + why + ".";
+    n.hold_note.text = n.message;
     return false;
   }
   n.message = "Hold still: measuring.";

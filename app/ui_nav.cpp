@@ -73,6 +73,14 @@ double shown_1(double v) {
   return r == 0.0 ? 0.0 : r;
 }
 
+// The last hold's outcome, wrapped, when it belongs to this section.
+void hold_note(const NavState& n, bool here) {
+  if (!here || n.hold_note.text.empty() || n.hold) return;
+  ImGui::PushStyleColor(ImGuiCol_Text, n.hold_note.ok ? kGreen : kOrange);
+  ImGui::TextWrapped("%s", n.hold_note.text.c_str());
+  ImGui::PopStyleColor();
+}
+
 }  // namespace
 
 void Session::draw_navigate_panel() {
@@ -213,6 +221,7 @@ void Session::draw_navigate_panel() {
     if (c.fit) ImGui::TextColored(tolerance_color(c.fit->fit.fre_rms_mm, n.thresholds_mm), "FRE %.2f mm", c.fit->fit.fre_rms_mm);
     ImGui::PopFont();
     if (recording) hold_bar(*n.hold, button_width(1), bh * 0.8f);
+    hold_note(n, n.hold_note.kind == nav::HoldKind::Fiducial);
     // The residuals, big, one touch to exclude / include.
     for (size_t i = 0; i < c.ct.size(); ++i) {
       ImGui::PushID(int(i));
@@ -287,6 +296,7 @@ void Session::draw_navigate_panel() {
   if (capturing && n.hold->kind == nav::HoldKind::RegistrationPose) hold_bar(*n.hold, button_width(1), bh * 0.8f);
   ImGui::TextColored(g.registration_pose_captured() ? kGreen : kGrey,
                      g.registration_pose_captured() ? "registration pose: captured" : "registration pose: not yet");
+  hold_note(n, n.hold_note.kind == nav::HoldKind::RegistrationPose || n.hold_note.kind == nav::HoldKind::BothCaptures);
   const bool can_init = g.registration_pose_captured() && g.plan().has_value() && !n.hold;
   if (!n.confirm_intermediate) {
     if (!can_init) ImGui::BeginDisabled();
@@ -302,6 +312,7 @@ void Session::draw_navigate_panel() {
   }
   if (capturing && n.hold->kind == nav::HoldKind::InitialMaxilla) hold_bar(*n.hold, button_width(1), bh * 0.8f);
   ImGui::TextColored(g.initial_captured() ? kGreen : kGrey, g.initial_captured() ? "initial maxilla: captured" : "initial maxilla: not yet");
+  hold_note(n, n.hold_note.kind == nav::HoldKind::InitialMaxilla);
 
   if (g.chain()) {
     section("Measure (averaged reading)");
@@ -310,6 +321,7 @@ void Session::draw_navigate_panel() {
     if (ImGui::Button("Measure: hold the maxilla still", ImVec2(button_width(1), bh))) nav_measure();
     if (measuring) ImGui::EndDisabled();
     if (measuring) hold_bar(*n.hold, button_width(1), bh * 0.8f);
+    hold_note(n, n.hold_note.kind == nav::HoldKind::Measure);
     if (const auto& m = g.last_measurement()) {
       ImGui::Text("%zu frames over %.2f s", m->frames, m->window_s);
       for (size_t i = 0; i < m->reading.points.size(); ++i) {

@@ -673,6 +673,7 @@ void GuidanceSession::hold_frame(const TrackerSample& s) {
 void GuidanceSession::refuse_hold(const std::string& reason, std::int64_t host_time_ns) {
   const Hold& h = *hold_;
   GuidanceEvent e;
+  e.hold = h.kind;
   e.kind = h.kind == HoldKind::Fiducial ? "fiducial_refused" : h.kind == HoldKind::Measure ? "measurement_refused" : "capture_refused";
   switch (h.kind) {
     case HoldKind::Fiducial: e.message = "Fiducial " + (collection_ ? collection_->ct[std::size_t(h.fiducial)].name : "") + " not recorded: "; break;
@@ -696,6 +697,7 @@ void GuidanceSession::finish_hold(std::int64_t host_time_ns) {
   const std::size_t n = h.frames();
   const double window_s = double(h.last_ns - h.first_ns) * 1e-9;
   GuidanceEvent e;
+  e.hold = h.kind;
   e.host_time_ns = host_time_ns;
   e.frames = n;
   e.first_frame = h.first_frame;

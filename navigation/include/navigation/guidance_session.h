@@ -145,6 +145,7 @@ struct GuidanceEvent {
   /// For people: "Registration pose captured (30 frames over 0.50 s, SD 0.03 mm)." / the refusal.
   std::string message;
   std::int64_t host_time_ns = 0;  ///< the sample (or the time) that decided it
+  std::optional<HoldKind> hold;   ///< the hold it ends, for hold events
   std::string name;               ///< the fiducial, for fiducial events
   std::size_t frames = 0;         ///< frames averaged
   double sd_mm = 0, drift_mm = 0; ///< stillness over the hold
