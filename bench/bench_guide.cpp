@@ -1,5 +1,6 @@
 // End-to-end guidance latency: simulated Polaris -> NdiClient (TCP, or the pty with --pty) ->
-// consumer thread (LatestPerTool) -> TransformChain::evaluate on every new maxilla sample.
+// consumer thread -> the guidance session (ingest, then evaluate on every new maxilla sample: the
+// code Navigate mode and `orthoguide guide` run).
 // Latency per frame = host time after evaluate - host time the simulator finished writing that
 // frame's BX reply (its reply observer). Default: 400 Hz nominal, 10 minutes of device time =
 // 240000 frames, polled as fast as the simulator answers (device_time = frame / 400).

@@ -2,8 +2,8 @@
 // The end-to-end guidance pipeline shared by og_bench_guide and its unit test
 // (tests/navigation/test_ndi_device.cpp, NdiGuide.*): a simulated Polaris (head + maxilla tools,
 // the maxilla gliding towards a planned move) -> NdiClient over TCP (or the pty) -> a consumer
-// thread draining the ring into LatestPerTool -> TransformChain::evaluate on every new maxilla
-// sample. Latency = host time after evaluate - host time the simulator finished writing the BX
+// thread handing each sample to the guidance session (GuidanceSession::ingest, as Navigate mode
+// and `orthoguide guide` do) -> GuidanceSession::evaluate on every new maxilla sample. Latency = host time after evaluate - host time the simulator finished writing the BX
 // reply of that frame (its reply observer), both host_now_ns().
 #include <Eigen/Geometry>
 #include <unistd.h>
@@ -18,6 +18,7 @@
 #include <thread>
 #include <vector>
 
+#include "navigation/guidance_session.h"
 #include "navigation/ndi_device.h"
 #include "navigation/ndi_simulator.h"
 #include "navigation/ring_buffer.h"
@@ -132,9 +133,13 @@ inline GuideRunResult run_guide(const GuideRunOptions& options) {
       Eigen::Translation3d(10, -150, 1300) * Eigen::AngleAxisd(0.3, Eigen::Vector3d(0, 0, 1)) * Eigen::Isometry3d::Identity();
   const Eigen::Isometry3d head0 = sim_pose(sim_cfg.tools[0], 0), max0 = sim_pose(sim_cfg.tools[1], 0);
   const ChainCalibration calibration = calibrate_chain(T_ct_tracker, max0, head0, head0, max0);
-  ChainOptions chain_options;
-  chain_options.max_age_ns = options.max_age_ns;
-  const TransformChain chain(calibration, guide_plan(), "maxilla", chain_options);
+  GuidanceOptions guidance_options;
+  guidance_options.max_age_ns = options.max_age_ns;
+  GuidanceSession session(guidance_options);
+  session.set_role(Role::Head, "head");
+  session.set_role(Role::Maxilla, "maxilla");
+  session.set_plan(guide_plan());
+  session.set_calibration(calibration);
 
   auto sim = options.pty ? NdiSimulator::open_pty(sim_cfg) : NdiSimulator::listen_tcp(sim_cfg);
   const std::size_t slots = static_cast<std::size_t>(options.frames) + 1;
@@ -171,7 +176,6 @@ inline GuideRunResult run_guide(const GuideRunOptions& options) {
   std::int64_t t_end = t0;
   client.start();
   std::thread consumer([&] {
-    LatestPerTool latest;
     TrackerSample s;
     std::uint64_t last_max = 0, last_head = 0;
     const auto give_up_ns = host_now_ns() + 600'000'000'000LL;  // 10 minutes: a stuck run ends
@@ -186,16 +190,14 @@ inline GuideRunResult run_guide(const GuideRunOptions& options) {
         continue;
       }
       idle = 0;
-      latest.update(s);
+      session.ingest(s);
       const bool is_max = std::string_view(s.name()) == "maxilla";
       std::uint64_t& last = is_max ? last_max : last_head;
       if (s.device_frame != last + 1) ++(is_max ? r.out_of_order : r.head_out_of_order);
       last = s.device_frame;
       if (!is_max) continue;
       const std::int64_t now = host_now_ns();
-      const auto head = latest.find("head", now);
-      const ChainResult res = chain.evaluate(head ? std::optional<PoseSample>(pose_sample(head->sample)) : std::nullopt,
-                                             pose_sample(s), now);
+      const GuidanceReading res = session.evaluate(now);
       const std::int64_t after = host_now_ns();
       ++r.evaluations;
       if (res.valid()) {
