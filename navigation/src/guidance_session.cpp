@@ -133,35 +133,10 @@ GuidanceSession::GuidanceSession(GuidanceOptions options) : options_(options) {
   if (options_.max_age_ns <= 0) throw ArgumentError("GuidanceSession: max_age_ns must be positive");
   set_hold_window_ns(options_.hold.window_ns);
 }
-GuidanceSession::~GuidanceSession() {
-  if (source_) source_->stop();
-}
+// The source's destructor stops its thread (TrackerSource implementations do).
+GuidanceSession::~GuidanceSession() = default;
 GuidanceSession::GuidanceSession(GuidanceSession&&) noexcept = default;
-GuidanceSession& GuidanceSession::operator=(GuidanceSession&& other) noexcept {
-  if (this != &other) {
-    if (source_) source_->stop();
-    options_ = other.options_;
-    source_ = std::move(other.source_);
-    latest_ = std::move(other.latest_);
-    recent_ = std::move(other.recent_);
-    rate_window_ = std::move(other.rate_window_);
-    rate_hz_ = std::move(other.rate_hz_);
-    ingested_ = other.ingested_;
-    repeated_ = other.repeated_;
-    roles_ = std::move(other.roles_);
-    plan_ = std::move(other.plan_);
-    segment_ = std::move(other.segment_);
-    registration_ = std::move(other.registration_);
-    collection_ = std::move(other.collection_);
-    calibration_ = std::move(other.calibration_);
-    initial_captured_ = other.initial_captured_;
-    chain_ = std::move(other.chain_);
-    measurement_ = std::move(other.measurement_);
-    hold_ = std::move(other.hold_);
-    events_ = std::move(other.events_);
-  }
-  return *this;
-}
+GuidanceSession& GuidanceSession::operator=(GuidanceSession&&) noexcept = default;
 
 void GuidanceSession::set_hold_window_ns(std::int64_t window_ns) {
   if (window_ns < 0) throw ArgumentError("the hold-still window must be >= 0 ms");
@@ -185,7 +160,7 @@ void GuidanceSession::disconnect() {
   recent_.clear();
   rate_window_.clear();
   rate_hz_.clear();
-  hold_.reset();
+  if (hold_) refuse_hold("the tracker was disconnected", hold_->last_ns);
 }
 
 std::string GuidanceSession::source_state() const {

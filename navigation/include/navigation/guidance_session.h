@@ -194,8 +194,8 @@ class GuidanceSession {
   // ---- Samples -------------------------------------------------------------------------------
   /// Takes `source` (started here) in place of any other (disconnect() first).
   void connect(std::unique_ptr<TrackerSource> source);
-  /// Stops and drops the source and forgets every sample, rate and hold (no sample of an old
-  /// connection may look current). Roles, plan, registration and calibration stay.
+  /// Stops and drops the source and forgets every sample and rate (no sample of an old connection
+  /// may look current); a hold in progress is refused. Roles, plan, registration and calibration stay.
   void disconnect();
   /// The source, or null.
   const TrackerSource* source() const { return source_.get(); }
