@@ -6,6 +6,7 @@
 
 #include <Eigen/Geometry>
 #include <cmath>
+#include <cstdio>
 #include <random>
 
 #include "engine/error.h"
@@ -326,6 +327,8 @@ TEST(GuidanceSession, AveragingNFramesDividesTheJitterBySqrtN) {
     for (const auto& p : got) sq += (p - mean).squaredNorm();
     sd.push_back(std::sqrt(sq / double(got.size() - 1)));
   }
+  std::printf("averaged reading of ANS, SD over 300 holds: N=4 %.4f mm, N=16 %.4f mm, N=64 %.4f mm (x sqrt(N): %.4f %.4f %.4f)\n",
+              sd[0], sd[1], sd[2], sd[0] * 2, sd[1] * 4, sd[2] * 8);
   EXPECT_GT(sd[0], 0.02) << "the jitter reaches the landmark";
   EXPECT_NEAR(sd[1] / sd[0], 0.5, 0.5 * 0.15) << sd[0] << " " << sd[1];
   EXPECT_NEAR(sd[2] / sd[0], 0.25, 0.25 * 0.15) << sd[0] << " " << sd[2];
