@@ -11,6 +11,7 @@
 
 #include "../engine/test_support.h"
 #include "cli_test_support.h"
+#include "../navigation/nav_test_support.h"
 #include "gui.h"
 #include "navigation/ndi_simulator.h"
 #include "navigation/registration_body.h"
@@ -51,16 +52,7 @@ og::plan::NavigationPlan small_plan() {
   return p;
 }
 
-og::nav::TrackerSample sample(const char* tool, const Isometry3d& T, std::int64_t t_ns, std::uint64_t frame,
-                              og::nav::ToolStatus status = og::nav::ToolStatus::Ok) {
-  og::nav::TrackerSample s;
-  s.set_tool_name(tool);
-  s.set_T_tracker_tool(T.matrix());
-  s.host_time_ns = t_ns;
-  s.device_frame = frame;
-  s.status = status;
-  return s;
-}
+using og::test::sample_at;
 
 // A registration result in the tracker frame (probed fiducials), as a file would give it.
 og::nav::RegistrationResult registration(const Isometry3d& T_ct_tracker, std::optional<double> fre_mm = std::nullopt) {
@@ -270,15 +262,15 @@ TEST(NavigateMode, GuidanceEqualsAnIndependentChainAndTheClosedForm) {
   session.nav_set_hold_window(0);  // one-frame captures: this test is about the numbers
   const std::int64_t t0 = 5'000'000'000;
   n.clock_override_ns = t0 + 10'000'000;
-  session.nav_inject(sample("head", kHead, t0, 1));
-  session.nav_inject(sample("maxilla", kMaxR, t0, 1));
+  session.nav_inject(sample_at("head", kHead, t0, 1));
+  session.nav_inject(sample_at("maxilla", kMaxR, t0, 1));
   session.nav_update();
   EXPECT_FALSE(session.nav_capture_registration()) << "no registration loaded yet";
   session.nav_set_registration(registration(kTctTracker, 0.3), "test");
   ASSERT_TRUE(session.nav_capture_registration()) << n.message;
   const std::int64_t t1 = t0 + 1'000'000'000;
-  session.nav_inject(sample("head", kHead, t1, 2));
-  session.nav_inject(sample("maxilla", kMaxPi, t1, 2));
+  session.nav_inject(sample_at("head", kHead, t1, 2));
+  session.nav_inject(sample_at("maxilla", kMaxPi, t1, 2));
   n.clock_override_ns = t1 + 5'000'000;
   ASSERT_TRUE(session.nav_capture_maxilla()) << n.message;
 
@@ -292,15 +284,15 @@ TEST(NavigateMode, GuidanceEqualsAnIndependentChainAndTheClosedForm) {
     const Isometry3d head_now = patient * kHead;
     const Isometry3d max_now = head_now * T_ct_head.inverse() * T_now_init * T_ct_maxPi;
     const std::int64_t t2 = t1 + 1'000'000'000 * (off + 1);
-    session.nav_inject(sample("head", head_now, t2, std::uint64_t(3 + off)));
-    session.nav_inject(sample("maxilla", max_now, t2, std::uint64_t(3 + off)));
+    session.nav_inject(sample_at("head", head_now, t2, std::uint64_t(3 + off)));
+    session.nav_inject(sample_at("maxilla", max_now, t2, std::uint64_t(3 + off)));
     n.clock_override_ns = t2 + 12'000'000;
     session.nav_update();
     ASSERT_TRUE(n.reading.valid()) << n.not_tracking;
     ASSERT_TRUE(n.reading.latency_ns.has_value());
     EXPECT_EQ(*n.reading.latency_ns, 12'000'000);
-    const og::nav::ChainResult ref = reference.evaluate(og::nav::pose_sample(sample("head", head_now, t2, 3)),
-                                                        og::nav::pose_sample(sample("maxilla", max_now, t2, 3)), t2 + 12'000'000);
+    const og::nav::ChainResult ref = reference.evaluate(og::nav::pose_sample(sample_at("head", head_now, t2, 3)),
+                                                        og::nav::pose_sample(sample_at("maxilla", max_now, t2, 3)), t2 + 12'000'000);
     ASSERT_TRUE(ref.valid());
     const auto& got = n.reading.reading->points;
     ASSERT_EQ(got.size(), 3u);
@@ -315,8 +307,8 @@ TEST(NavigateMode, GuidanceEqualsAnIndependentChainAndTheClosedForm) {
   }
   // The maxilla marker missing: no numbers, a reason.
   const std::int64_t t4 = t1 + 4'000'000'000;
-  session.nav_inject(sample("head", kHead, t4, 9));
-  session.nav_inject(sample("maxilla", kMaxPi, t4, 9, og::nav::ToolStatus::Missing));
+  session.nav_inject(sample_at("head", kHead, t4, 9));
+  session.nav_inject(sample_at("maxilla", kMaxPi, t4, 9, og::nav::ToolStatus::Missing));
   n.clock_override_ns = t4 + 1'000'000;
   session.nav_update();
   EXPECT_FALSE(n.reading.valid());
@@ -324,8 +316,8 @@ TEST(NavigateMode, GuidanceEqualsAnIndependentChainAndTheClosedForm) {
   ASSERT_EQ(n.tools.size(), 2u);
   EXPECT_EQ(n.tools[1].status, og::nav::ToolStatus::Missing);
   // Stale: 150 ms after the last samples (limit 100 ms).
-  session.nav_inject(sample("head", kHead, t4, 10));
-  session.nav_inject(sample("maxilla", kMaxPi, t4, 10));
+  session.nav_inject(sample_at("head", kHead, t4, 10));
+  session.nav_inject(sample_at("maxilla", kMaxPi, t4, 10));
   n.clock_override_ns = t4 + 150'000'000;
   session.nav_update();
   EXPECT_FALSE(n.reading.valid());
@@ -569,15 +561,15 @@ TEST(NavigateMode, RecordsTheSessionWhenGuidanceStartsAndTrackReplaysIt) {
   session.nav_set_plan(small_plan(), "test plan");
   const std::int64_t t0 = 5'000'000'000;
   n.clock_override_ns = t0 + 10'000'000;
-  session.nav_inject(sample("head", kHead, t0, 1));
-  session.nav_inject(sample("maxilla", kMaxR, t0, 1));
+  session.nav_inject(sample_at("head", kHead, t0, 1));
+  session.nav_inject(sample_at("maxilla", kMaxR, t0, 1));
   session.nav_update();
   EXPECT_TRUE(n.recording_folder.empty()) << "not before guidance";
   session.nav_set_registration(registration(kTctTracker, 0.3), "test");
   ASSERT_TRUE(session.nav_capture_registration()) << n.message;
   const std::int64_t t1 = t0 + 1'000'000'000;
-  session.nav_inject(sample("head", kHead, t1, 2));
-  session.nav_inject(sample("maxilla", kMaxPi, t1, 2));
+  session.nav_inject(sample_at("head", kHead, t1, 2));
+  session.nav_inject(sample_at("maxilla", kMaxPi, t1, 2));
   n.clock_override_ns = t1 + 5'000'000;
   ASSERT_TRUE(session.nav_capture_maxilla()) << n.message;
   ASSERT_FALSE(n.recording_folder.empty()) << n.message;
@@ -587,8 +579,8 @@ TEST(NavigateMode, RecordsTheSessionWhenGuidanceStartsAndTrackReplaysIt) {
   std::vector<og::nav::TrackerSample> live;
   for (std::uint64_t k = 0; k < 5; ++k) {
     const std::int64_t t = t1 + std::int64_t(k + 1) * 20'000'000;
-    live.push_back(sample("head", kHead, t, 3 + k));
-    live.push_back(sample("maxilla", kMaxPi, t, 3 + k));
+    live.push_back(sample_at("head", kHead, t, 3 + k));
+    live.push_back(sample_at("maxilla", kMaxPi, t, 3 + k));
     if (k == 2) live.back().status = og::nav::ToolStatus::Missing;
     for (size_t i = live.size() - 2; i < live.size(); ++i) session.nav_inject(live[i]);
     n.clock_override_ns = t + 5'000'000;
@@ -693,9 +685,9 @@ TEST(NavigateMode, CollectsFiducialsWithTheProbeRelativeToTheBody) {
     for (int k = 0; k < 40 && n.guidance.hold(); ++k, ++frame, t += 16'666'667) {
       Isometry3d T_body_probe = pose(0.3 + 0.01 * k, Vector3d(1, 0.2, 0), Vector3d::Zero());
       T_body_probe.translation() = p_body - T_body_probe.linear() * tip;
-      session.nav_inject(sample("body", T_tracker_body, t, frame));
-      session.nav_inject(sample("probe", T_tracker_body * T_body_probe, t, frame));
-      if (k == 5) session.nav_inject(sample("probe", T_tracker_body, t, frame, og::nav::ToolStatus::Missing));  // a repeated frame: dropped
+      session.nav_inject(sample_at("body", T_tracker_body, t, frame));
+      session.nav_inject(sample_at("probe", T_tracker_body * T_body_probe, t, frame));
+      if (k == 5) session.nav_inject(sample_at("probe", T_tracker_body, t, frame, og::nav::ToolStatus::Missing));  // a repeated frame: dropped
     }
     session.nav_update();
     EXPECT_FALSE(n.guidance.hold()) << "0.5 s at 60 Hz is 31 frames";
@@ -770,7 +762,7 @@ TEST(NavigateMode, CollectsInTheTrackerFrameWithoutABody) {
     for (int k = 0; k < 20 && n.guidance.hold(); ++k, ++frame, t += 10'000'000) {
       Isometry3d T = pose(0.2, Vector3d::UnitX(), Vector3d::Zero());
       T.translation() = kTctTracker.inverse() * kCtFiducials[i].second - T.linear() * Vector3d(0, 0, -160);
-      session.nav_inject(sample("probe", T, t, frame));
+      session.nav_inject(sample_at("probe", T, t, frame));
     }
     EXPECT_EQ(n.guidance.collection()->frames[i], 11u) << "0.1 s at 100 Hz";
   }

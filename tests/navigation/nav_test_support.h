@@ -31,4 +31,16 @@ inline og::nav::TrackerSample sample(const char* tool, const Eigen::Isometry3d& 
   return s;
 }
 
+/// A sample of `tool` at pose T in device frame `frame`, received at host time `host_time_ns`.
+inline og::nav::TrackerSample sample_at(const char* tool, const Eigen::Isometry3d& T, std::int64_t host_time_ns, std::uint64_t frame,
+                                        og::nav::ToolStatus status = og::nav::ToolStatus::Ok) {
+  og::nav::TrackerSample s;
+  s.set_tool_name(tool);
+  s.set_T_tracker_tool(T.matrix());
+  s.device_frame = frame;
+  s.host_time_ns = host_time_ns;
+  s.status = status;
+  return s;
+}
+
 }  // namespace og::test

@@ -12,6 +12,7 @@
 #include "engine/error.h"
 #include "navigation/guidance_session.h"
 #include "navigation/registration.h"
+#include "nav_test_support.h"
 
 namespace {
 
@@ -27,22 +28,8 @@ using og::nav::TrackerSample;
 
 constexpr std::int64_t kFrameNs = 16'666'667;  // 60 Hz
 
-Isometry3d pose(double angle, const Vector3d& axis, const Vector3d& t) {
-  Isometry3d T = Isometry3d::Identity();
-  T.linear() = AngleAxisd(angle, axis.normalized()).toRotationMatrix();
-  T.translation() = t;
-  return T;
-}
-
-TrackerSample sample(const char* tool, const Isometry3d& T, std::int64_t t_ns, std::uint64_t frame, ToolStatus st = ToolStatus::Ok) {
-  TrackerSample s;
-  s.set_tool_name(tool);
-  s.set_T_tracker_tool(T.matrix());
-  s.host_time_ns = t_ns;
-  s.device_frame = frame;
-  s.status = st;
-  return s;
-}
+using og::test::pose;
+using og::test::sample_at;
 
 // The scene (tracker frame, mm): CT registered to the tracker, the head array, the maxilla array.
 const Isometry3d kTctTracker = pose(2.4, Vector3d(0.2, 1, 0.1), Vector3d(40, 1450, 300));
@@ -85,8 +72,8 @@ GuidanceSession make_session(std::int64_t window_ns) {
 
 // Feeds one device frame: head then maxilla (NDI order within a BX reply).
 void feed(GuidanceSession& s, const Isometry3d& head, const Isometry3d& maxilla, std::int64_t t, std::uint64_t frame) {
-  s.ingest(sample("head", head, t, frame));
-  s.ingest(sample("maxilla", maxilla, t, frame));
+  s.ingest(sample_at("head", head, t, frame));
+  s.ingest(sample_at("maxilla", maxilla, t, frame));
 }
 
 std::string kinds(const std::vector<og::nav::GuidanceEvent>& events) {
@@ -175,10 +162,10 @@ TEST(GuidanceSession, ARepeatedDeviceFrameIsDroppedSoItCannotLookFresh) {
   feed(s, kHead, kMax, 5'000'000'000, 7);
   // The same frame again, received 80 ms later (a poll within one camera frame, or a stalled
   // device answering with its last frame): dropped, so the age still counts from the first.
-  EXPECT_FALSE(s.ingest(sample("head", kHead, 5'080'000'000, 7)));
+  EXPECT_FALSE(s.ingest(sample_at("head", kHead, 5'080'000'000, 7)));
   EXPECT_EQ(s.repeated_frames(), 1u);
   EXPECT_EQ(s.latest("head")->host_time_ns, 5'000'000'000);
-  EXPECT_TRUE(s.ingest(sample("head", kHead, 5'090'000'000, 8)));
+  EXPECT_TRUE(s.ingest(sample_at("head", kHead, 5'090'000'000, 8)));
 }
 
 // ---- captures: one device frame ---------------------------------------------------------------
@@ -209,8 +196,8 @@ TEST(GuidanceSession, CapturesPairHeadAndMarkerOfOneDeviceFrameWhileTheHeadMoves
   // own): frame f's head, then frame f-1's maxilla. The newest two never belong together.
   ASSERT_TRUE(s.request_capture(HoldKind::InitialMaxilla, t));
   for (int k = 0; k < 40 && !s.initial_captured(); ++k, ++f, t += kFrameNs) {
-    s.ingest(sample("head", patient_at(f) * kHead, t, f));
-    if (k > 0) s.ingest(sample("maxilla", patient_at(f - 1) * kMax, t, f - 1));
+    s.ingest(sample_at("head", patient_at(f) * kHead, t, f));
+    if (k > 0) s.ingest(sample_at("maxilla", patient_at(f - 1) * kMax, t, f - 1));
   }
   ASSERT_TRUE(s.initial_captured());
   EXPECT_LT((s.calibration()->T_head_maxPi.matrix() - want.matrix()).cwiseAbs().maxCoeff(), 1e-9);
@@ -237,15 +224,15 @@ TEST(GuidanceSession, AOneFrameCaptureTakesTheNewestFrameThatHasBothMarkers) {
   s.set_registration(r, "body");
   const std::int64_t t = 2'000'000'000;
   feed(s, patient_at(1) * kHead, patient_at(1) * kMax, t, 1);
-  s.ingest(sample("head", patient_at(2) * kHead, t + kFrameNs, 2));  // frame 2's maxilla not here yet
+  s.ingest(sample_at("head", patient_at(2) * kHead, t + kFrameNs, 2));  // frame 2's maxilla not here yet
   ASSERT_TRUE(s.request_capture(HoldKind::BothCaptures, t + kFrameNs));
   EXPECT_LT((s.calibration()->T_head_maxPi.matrix() - (kHead.inverse() * kMax).matrix()).cwiseAbs().maxCoeff(), 1e-9);
   EXPECT_EQ(s.take_events().back().first_frame, 1u);
   // No frame with both: refused with the reason.
   GuidanceSession lone = make_session(0);
   lone.set_registration(r, "body");
-  lone.ingest(sample("head", kHead, t, 1));
-  lone.ingest(sample("maxilla", kMax, t, 2));
+  lone.ingest(sample_at("head", kHead, t, 1));
+  lone.ingest(sample_at("maxilla", kMax, t, 2));
   std::string why;
   EXPECT_FALSE(lone.request_capture(HoldKind::RegistrationPose, t, &why));
   EXPECT_NE(why.find("no recent device frame has both"), std::string::npos) << why;
@@ -373,14 +360,14 @@ TEST(GuidanceSession, AMarkerLostOrAHoldNotFilledInTimeIsRefusedWithTheReason) {
   std::int64_t t = 1'000'000'000;
   ASSERT_TRUE(s.request_capture(HoldKind::RegistrationPose, t));
   feed(s, kHead, kMax, t, 1);
-  s.ingest(sample("head", kHead, t + kFrameNs, 2));
-  s.ingest(sample("maxilla", kMax, t + kFrameNs, 2, ToolStatus::Missing));
+  s.ingest(sample_at("head", kHead, t + kFrameNs, 2));
+  s.ingest(sample_at("maxilla", kMax, t + kFrameNs, 2, ToolStatus::Missing));
   auto e = s.take_events();
   ASSERT_EQ(kinds(e), "registration,capture_refused");
   EXPECT_NE(e.back().message.find("maxilla marker 'maxilla': not visible during the hold"), std::string::npos) << e.back().message;
   // Only the head in view: after window + 1 s the hold gives up.
   ASSERT_TRUE(s.request_capture(HoldKind::RegistrationPose, t));
-  for (int k = 0; k < 10; ++k) s.ingest(sample("head", kHead, t + k * kFrameNs, 10 + std::uint64_t(k)));
+  for (int k = 0; k < 10; ++k) s.ingest(sample_at("head", kHead, t + k * kFrameNs, 10 + std::uint64_t(k)));
   s.update(t + 1'400'000'000);
   EXPECT_TRUE(s.hold().has_value());
   s.update(t + 1'600'000'000);
