@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli.h"
+#include "engine/frames.h"
 #include "engine/error.h"
 #include "engine/paths.h"
 #include "engine/volume.h"
@@ -67,8 +68,8 @@ int cmd_nhp_solve(int argc, char** argv) {
     og::Volume out = og::resample_rotated(ct, s.R_nhp_ct, spacing);
     // Written in the NHP frame itself, with the LPS convention (x patient left, y posterior, z
     // superior of the head in its natural position): any viewer shows the head as the photograph
-    // did. p_file = L * R_nhp_ct * p_ct with L = diag(-1, -1, 1).
-    const Eigen::Matrix3d L = Eigen::Vector3d(-1, -1, 1).asDiagonal();
+    // did. p_file = L * R_nhp_ct * p_ct with L = R_anat_lps()^T (the NHP axes labelled as LPS).
+    const Eigen::Matrix3d L = og::R_anat_lps().transpose();
     out.origin_mm = L * s.R_nhp_ct * out.origin_mm;
     out.direction = L * s.R_nhp_ct * out.direction;
     og::write_nifti(out, *save);

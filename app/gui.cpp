@@ -11,6 +11,7 @@
 #include <stdexcept>
 #include <thread>
 
+#include "engine/frames.h"
 #include "engine/gl_context.h"
 #include "engine/image.h"
 #include "engine/renderer.h"
@@ -201,7 +202,7 @@ void snapshots(const std::vector<SnapshotOptions>& list) {
       session.state().view.camera.view_frame.setIdentity();
       if (o.nhp_after && n.solution)
         session.state().view.camera.view_frame =
-            (n.solution->R_nhp_ct.transpose() * Eigen::Vector3d(-1, -1, 1).asDiagonal()).cast<float>();
+            view_frame_of(n.solution->R_nhp_ct).cast<float>();
     }
     session.set_standard_view(o.view);
     if (o.nav != NavScene::None) {

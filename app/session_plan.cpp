@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <sys/stat.h>
 
+#include "engine/frames.h"
 #include "engine/error.h"
 #include "engine/file_io.h"
 #include "planning/plane_fit.h"
@@ -563,7 +564,7 @@ void Session::apply_plan_result(std::shared_ptr<const plan::CaseResult> r, size_
   p.result = r;
   // Standard views in the case's anatomical axes (the NHP's once it has one): the CT-axis
   // convention of Camera::set_view, x patient left, y posterior, z superior, in the world (CT) frame.
-  const Eigen::Matrix3d view_frame = r->frame.T_anat_ct.linear().transpose() * Eigen::Vector3d(-1, -1, 1).asDiagonal();
+  const Eigen::Matrix3d view_frame = view_frame_of(r->frame.T_anat_ct.linear());
   state_.view.camera.view_frame = view_frame.cast<float>();
   for (auto& sl : state_.view.slices) sl.frame = view_frame.cast<float>();
   if (!same_segments) {
@@ -590,8 +591,7 @@ void Session::nudge_plane(float offset_mm, float tilt_a_deg, float tilt_b_deg, b
     for (int i = 0; i < 3; ++i) p.cut_point_mm[size_t(i)] = c[i];
   } else {
     const Eigen::Vector3f u = n.unitOrthogonal(), v = n.cross(u);
-    const float kDeg = 3.14159265f / 180.0f;
-    n = (Eigen::AngleAxisf(tilt_a_deg * kDeg, u) * Eigen::AngleAxisf(tilt_b_deg * kDeg, v) * n).normalized();
+    n = (Eigen::AngleAxisf(float(deg_to_rad(tilt_a_deg)), u) * Eigen::AngleAxisf(float(deg_to_rad(tilt_b_deg)), v) * n).normalized();
     for (int i = 0; i < 3; ++i) p.cut_normal[size_t(i)] = n[i];
   }
   p.preview_cut = true;

@@ -8,6 +8,7 @@
 #include <string>
 
 #include "keys.h"
+#include "engine/frames.h"
 #include "session.h"
 #include "ui_theme.h"
 #include "ui_widgets.h"
@@ -134,7 +135,7 @@ void Session::draw_move_section(bool can_edit) {
     const Eigen::Isometry3d T_anat = p.result->frame.T_anat_ct * seg.T_plan_init * p.result->frame.T_anat_ct.inverse();
     const Eigen::AngleAxisd aa(T_anat.linear());
     char b[160];
-    std::snprintf(b, sizeof b, "Planned so far: turned %.2f deg, centroid moved %.2f mm.", aa.angle() * 180.0 / 3.14159265358979,
+    std::snprintf(b, sizeof b, "Planned so far: turned %.2f deg, centroid moved %.2f mm.", rad_to_deg(aa.angle()),
                   (seg.T_plan_init * seg.centroid_mm - seg.centroid_mm).norm());
     disabled_wrapped(b);
   }

@@ -7,6 +7,7 @@
 #include <cstdio>
 
 #include "session.h"
+#include "engine/frames.h"
 #include "ui_theme.h"
 #include "ui_widgets.h"
 
@@ -142,8 +143,7 @@ void Session::draw_nhp_panel() {
     if (tool_button("After", !n.view_photo && n.show_after, ImVec2(w, bh))) {
       n.view_photo = false;
       n.show_after = true;
-      const Eigen::Matrix3d vf = sol.R_nhp_ct.transpose() * Eigen::Vector3d(-1, -1, 1).asDiagonal();
-      state_.view.camera.view_frame = vf.cast<float>();
+      state_.view.camera.view_frame = view_frame_of(sol.R_nhp_ct).cast<float>();
       set_standard_view(StandardView::Frontal);
     }
     if (!idle || !state_.case_data.volume) ImGui::BeginDisabled();

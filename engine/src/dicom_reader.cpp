@@ -37,6 +37,7 @@
 #include <type_traits>
 #include <utility>
 
+#include "engine/frames.h"
 #include "engine/error.h"
 #include "engine/isolated.h"
 #include "engine/parallel.h"
@@ -922,7 +923,7 @@ Grid order_frames(const std::string& path, std::vector<Frame>& frames, double si
     const Eigen::Vector3d off = frames[k].position - frames[0].position;
     const double along = off.dot(normal);
     const double sideways = (off - along * normal).norm();
-    const double angle = std::atan2(sideways, std::abs(along)) * 180.0 / std::numbers::pi;
+    const double angle = rad_to_deg(std::atan2(sideways, std::abs(along)));
     if (sideways > 0.02 && angle > 0.1 && angle > worst_angle) {
       worst_angle = angle;
       worst = k;

@@ -8,6 +8,7 @@
 #include <random>
 #include <string>
 
+#include "engine/frames.h"
 #include "engine/error.h"
 #include "navigation/guidance_session.h"
 #include "navigation/registration.h"
@@ -19,7 +20,6 @@ using Eigen::Isometry3d;
 using Eigen::Vector3d;
 using Rng = std::mt19937_64;
 
-constexpr double kDegToRad = std::numbers::pi / 180.0;
 
 /// A planar 4-marker array (88 mm span, like NDI's passive tools), tool frame, mm.
 const std::vector<Vector3d>& array_geometry() {
@@ -56,7 +56,7 @@ Scene make_scene() {
 std::vector<Vector3d> arch_points(const Scene& s, int n, double height_mm) {
   std::vector<Vector3d> p;
   for (int i = 0; i < n; ++i) {
-    const double th = (n == 1 ? 0.0 : -70.0 + 140.0 * i / (n - 1)) * kDegToRad;
+    const double th = deg_to_rad(n == 1 ? 0.0 : -70.0 + 140.0 * i / (n - 1));
     p.push_back(s.arch_centre_ct_mm + Vector3d(25 * std::sin(th), -25 * std::cos(th), (i % 2 ? height_mm : -height_mm)));
   }
   return p;
@@ -274,7 +274,7 @@ std::vector<std::pair<std::string, Isometry3d>> simple_condition_moves(double mo
   for (int k = 0; k < 3; ++k)
     for (int sign : {1, -1}) {
       Vector3d r = Vector3d::Zero();
-      r[r_axis[static_cast<size_t>(k)]] = sign * move_deg * kDegToRad;
+      r[r_axis[static_cast<size_t>(k)]] = sign * deg_to_rad(move_deg);
       m.emplace_back(std::string(rn[static_cast<size_t>(k)]).append(sign > 0 ? " (+" : " (-").append(deg).append(")"),
                      move_about(c, r, Vector3d::Zero()));
     }
@@ -308,7 +308,7 @@ SimpleExperiment run_simple_condition(const ExperimentOptions& o) {
     Isometry3d T_true = T_plan;
     double best = std::numeric_limits<double>::infinity();
     for (int a = 1; a <= nm.max_attempts; ++a) {
-      const Isometry3d T_try = move_about(centre, gaussian3(rng, nm.hand_rotation_sd_deg * kDegToRad),
+      const Isometry3d T_try = move_about(centre, gaussian3(rng, deg_to_rad(nm.hand_rotation_sd_deg)),
                                           gaussian3(rng, nm.hand_translation_sd_mm)) * T_plan;
       double shown = 0;
       for (const Vector3d& e : reading(guide, s, T_try, nm, rng)) shown = std::max(shown, e.norm());
@@ -375,7 +375,7 @@ ClinicalExperiment run_clinical_condition(const ExperimentOptions& o) {
     ClinicalCase cc;
     // The paper plan, in the articulator frame (taken as the true CT frame): advancement and
     // impaction of a few mm, rotations of a few degrees.
-    const Isometry3d P = move_about(s.arch_centre_ct_mm, gaussian3(rng, 2.0 * kDegToRad), gaussian3(rng, 3.0));
+    const Isometry3d P = move_about(s.arch_centre_ct_mm, gaussian3(rng, deg_to_rad(2.0)), gaussian3(rng, 3.0));
     // CT aligned to the articulator by paired points (CT noise, probed articulator positions):
     // the virtual plan is the paper plan seen through the estimated alignment D.
     std::vector<Vector3d> ct, art;

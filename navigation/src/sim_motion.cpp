@@ -1,5 +1,7 @@
 #include "navigation/sim_motion.h"
 
+#include "engine/frames.h"
+
 #include <algorithm>
 #include <cmath>
 #include <numbers>
@@ -12,7 +14,7 @@ Eigen::Isometry3d sim_pose(const SimTool& tool, std::uint64_t frame) {
   const Eigen::Vector3d axis = tool.axis.norm() > 0.0 ? tool.axis.normalized() : Eigen::Vector3d::UnitX();
   const Eigen::Vector3d rot_axis =
       tool.rotation_axis.norm() > 0.0 ? tool.rotation_axis.normalized() : Eigen::Vector3d::UnitZ();
-  const double angle_rad = tool.rotation_amplitude_deg * s * std::numbers::pi / 180.0;
+  const double angle_rad = deg_to_rad(tool.rotation_amplitude_deg * s);
   Eigen::Quaterniond q = Eigen::Quaterniond(Eigen::AngleAxisd(angle_rad, rot_axis)) * tool.q_tracker_tool.normalized();
   Eigen::Vector3d t = tool.center_mm + tool.amplitude_mm * s * axis;
   if (tool.move && frame > tool.move_start_frame) {

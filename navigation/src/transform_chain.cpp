@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <limits>
 
+#include "engine/frames.h"
 #include "engine/error.h"
 
 namespace og::nav {
@@ -44,7 +45,7 @@ void check_sample(const std::optional<PoseSample>& s, const char* tool, std::int
 double rotation_angle_deg(const Eigen::Matrix3d& R) {
   const Eigen::Vector3d axis_sin(R(2, 1) - R(1, 2), R(0, 2) - R(2, 0), R(1, 0) - R(0, 1));  // 2 sin(a) u
   const double cos_a = (R.trace() - 1) * 0.5;
-  return std::atan2(0.5 * axis_sin.norm(), cos_a) * (180.0 / 3.14159265358979323846);
+  return rad_to_deg(std::atan2(0.5 * axis_sin.norm(), cos_a));
 }
 
 }  // namespace

@@ -8,12 +8,12 @@
 #include <numbers>
 #include <string>
 
+#include "engine/frames.h"
 #include "engine/error.h"
 
 namespace og::nhp {
 namespace {
 
-constexpr double kDegPerRad = 180.0 / std::numbers::pi;
 constexpr std::array<const char*, 3> kAxisNames{"roll", "pitch", "yaw"};
 
 const char* test_name(Comparison c) {

@@ -3,6 +3,7 @@
 
 #include "nhp/nhp_frame.h"
 
+#include "engine/frames.h"
 #include "engine/error.h"
 
 #include <Eigen/Geometry>
@@ -18,7 +19,6 @@
 namespace og::nhp {
 namespace {
 
-constexpr double kDegPerRad = 180.0 / std::numbers::pi;
 
 bool has_distortion(const CameraModel& camera) {
   return std::any_of(camera.distortion.begin(), camera.distortion.end(), [](double d) { return d != 0; });

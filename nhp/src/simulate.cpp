@@ -2,6 +2,8 @@
 // pose, a pinhole render through og_render, image noise, and the truth.
 #include "nhp/simulate.h"
 
+#include "nhp/nhp_frame.h"
+
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <array>
@@ -15,6 +17,7 @@
 #include <string>
 #include <system_error>
 
+#include "engine/frames.h"
 #include "engine/camera.h"
 #include "engine/error.h"
 #include "engine/file_io.h"
@@ -27,7 +30,6 @@
 namespace og::nhp {
 namespace {
 
-double rad(double deg) { return deg * std::numbers::pi / 180.0; }
 
 /// The facial pattern: (x as a fraction of the face box's half-width from the nose tip, toward the
 /// patient's left for +; z as a fraction of the face box's height from its bottom).
@@ -70,18 +72,10 @@ CameraModel thesis_camera() {
   return CameraModel::from_lens(kThesisImageWidth_px, kThesisImageHeight_px, kThesisFocal_mm, kThesisSensorWidth_mm);
 }
 
-Eigen::Matrix3d nhp_rotation(const HeadPose& pose) {
-  return (Eigen::AngleAxisd(rad(pose.yaw_deg), Eigen::Vector3d::UnitZ()) *
-          Eigen::AngleAxisd(rad(pose.pitch_deg), Eigen::Vector3d::UnitX()) *
-          Eigen::AngleAxisd(rad(pose.roll_deg), Eigen::Vector3d::UnitY()))
-      .toRotationMatrix();
-}
+Eigen::Matrix3d nhp_rotation(const HeadPose& pose) { return compose_head_angles(pose); }
 
 Eigen::Matrix3d head_rotation_cam_ct(const HeadPose& pose) {
-  Eigen::Matrix3d M;
-  M << -1, 0, 0, 0, 0, -1, 0, -1, 0;
-  const Eigen::Matrix3d R_anat_ct = Eigen::Vector3d(-1, -1, 1).asDiagonal();
-  return M * nhp_rotation(pose) * R_anat_ct;
+  return R_nhp_cam() * nhp_rotation(pose) * R_anat_lps();
 }
 
 std::vector<Eigen::Vector3d> place_markers(const Mesh& skin, const MarkerPlacement& placement) {

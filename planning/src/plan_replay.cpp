@@ -9,6 +9,7 @@
 #include <type_traits>
 #include <nlohmann/json.hpp>
 
+#include "engine/frames.h"
 #include "engine/error.h"
 #include "engine/file_io.h"
 #include "engine/isosurface.h"
@@ -187,27 +188,16 @@ struct Replayer {
       r.frame.T_anat_ct = Eigen::Isometry3d::Identity();
       r.frame.T_anat_ct.linear() = o.R_anat_ct;
       r.frame.source = "nhp";
-      const Eigen::Vector3d rpy = nhp_angles_deg(o.R_anat_ct);
+      // The NHP frame's head angles relative to the CT's own anatomical axes (engine/frames.h).
+      const HeadAngles a = decompose_head_angles(o.R_anat_ct * R_anat_lps().transpose());
       char b[160];
-      std::snprintf(b, sizeof b, "frame nhp: roll %+.2f, pitch %+.2f, yaw %+.2f deg from the CT's axes", rpy.x(), rpy.y(), rpy.z());
+      std::snprintf(b, sizeof b, "frame nhp: roll %+.2f, pitch %+.2f, yaw %+.2f deg from the CT's axes", a.roll_deg, a.pitch_deg,
+                    a.yaw_deg);
       r.report.push_back(b);
     } else {
       r.frame = ct_anatomical_frame();
       r.report.push_back("frame ct: the CT's own axes");
     }
-  }
-
-  // Roll, pitch, yaw (deg) of an NHP frame relative to the CT's own anatomical axes:
-  // R_anat_ct * R_ctanat^T = Rz(yaw) Rx(pitch) Ry(roll) (anatomical axes).
-  static Eigen::Vector3d nhp_angles_deg(const Eigen::Matrix3d& R_anat_ct) {
-    const Eigen::Matrix3d R = R_anat_ct * ct_anatomical_frame().T_anat_ct.linear().transpose();
-    // Rz(c) Rx(a) Ry(b): R(2,1) = sin a; R(2,0) = -cos a sin b, R(2,2) = cos a cos b;
-    // R(0,1) = -sin c cos a, R(1,1) = cos c cos a.
-    const double a = std::asin(std::clamp(R(2, 1), -1.0, 1.0));
-    const double b = std::atan2(-R(2, 0), R(2, 2));
-    const double c = std::atan2(-R(0, 1), R(1, 1));
-    const double k = 180.0 / 3.14159265358979323846;
-    return {b * k, a * k, c * k};
   }
 
   void apply(const Operation& op, const OpCollide& o) {

@@ -12,6 +12,7 @@
 #include <string_view>
 #include <system_error>
 
+#include "engine/frames.h"
 #include "engine/error.h"
 #include "engine/file_io.h"
 #include "planning/landmarks.h"
@@ -27,7 +28,6 @@ using text::trim;
 
 namespace {
 
-constexpr double kDegPerRad = 180.0 / std::numbers::pi;
 /// Below this distance from the rotation axis the target cannot drive a rotation.
 constexpr double kMinRadius_mm = 1e-6;
 
@@ -129,7 +129,7 @@ const char* rotation_word(RotationKind k) {
 AnatomicalFrame ct_anatomical_frame() {
   AnatomicalFrame f;
   f.T_anat_ct = Eigen::Isometry3d::Identity();
-  f.T_anat_ct.linear() = Eigen::Vector3d(-1, -1, 1).asDiagonal();
+  f.T_anat_ct.linear() = R_anat_lps();
   f.source = "ct";
   return f;
 }

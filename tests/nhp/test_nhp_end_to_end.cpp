@@ -46,7 +46,7 @@ TEST(NhpEndToEnd, SimulatedPhotographsOfTheSampleGiveTheHeadPose) {
     EXPECT_NEAR(s.angles.yaw_deg, o.pose.yaw_deg, 0.3) << "trial " << trial;
     // The frame applied to the case: CT -> NHP is a rotation, and its angles are the solution's.
     EXPECT_NEAR(s.R_nhp_ct.determinant(), 1.0, 1e-9);
-    const HeadAngles back = decompose_head_angles(s.R_nhp_ct * R_anat_ct().transpose());
+    const HeadAngles back = decompose_head_angles(s.R_nhp_ct * og::R_anat_lps().transpose());
     EXPECT_NEAR(back.pitch_deg, s.angles.pitch_deg, 1e-9);
   }
 }

@@ -244,11 +244,11 @@ TEST(NhpFrame, ComposeMatchesHandWrittenAndRoundTrips) {
 TEST(NhpFrame, SignsOfTheAngles) {
   const Eigen::Vector3d superior_ct(0, 0, 100), anterior_ct(0, -100, 0);
   // roll > 0: the top of the head tilts toward the patient's right (+x NHP).
-  EXPECT_GT((compose_head_angles({10, 0, 0}) * R_anat_ct() * superior_ct).x(), 10);
+  EXPECT_GT((compose_head_angles({10, 0, 0}) * og::R_anat_lps() * superior_ct).x(), 10);
   // pitch > 0: the face turns up (anterior -> +z NHP).
-  EXPECT_GT((compose_head_angles({0, 10, 0}) * R_anat_ct() * anterior_ct).z(), 10);
+  EXPECT_GT((compose_head_angles({0, 10, 0}) * og::R_anat_lps() * anterior_ct).z(), 10);
   // yaw > 0: the face turns toward the patient's left (-x NHP).
-  EXPECT_LT((compose_head_angles({0, 0, 10}) * R_anat_ct() * anterior_ct).x(), -10);
+  EXPECT_LT((compose_head_angles({0, 0, 10}) * og::R_anat_lps() * anterior_ct).x(), -10);
 }
 
 TEST(NhpFrame, PureRollOfTheHeadFromAPhoto) {

@@ -19,6 +19,7 @@
 #include <string>
 #include <vector>
 
+#include "engine/frames.h"
 #include "engine/image.h"
 #include "engine/mesh.h"
 #include "engine/volume.h"
@@ -26,10 +27,8 @@
 
 namespace og::nhp {
 
-/// Head orientation relative to the camera's level frame (degrees, see the file comment).
-struct HeadPose {
-  double roll_deg = 0, pitch_deg = 0, yaw_deg = 0;
-};
+/// Head orientation relative to the camera's level frame: the head angles of engine/frames.h.
+using HeadPose = og::HeadAngles;
 
 /// How the ceramic markers are placed on the face.
 struct MarkerPlacement {
