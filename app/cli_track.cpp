@@ -18,6 +18,7 @@
 #include "cli.h"
 #include "engine/error.h"
 #include "engine/file_io.h"
+#include "engine/transform_json.h"
 #include "navigation/chain_files.h"
 #include "navigation/guidance_session.h"
 #include "navigation/recording.h"
@@ -123,15 +124,6 @@ RunLimits run_limits(const og::cli::Args& a) {
   return l;
 }
 
-json matrix_json(const Eigen::Matrix4d& m) {
-  json rows = json::array();
-  for (int r = 0; r < 4; ++r) {
-    json row = json::array();
-    for (int c = 0; c < 4; ++c) row.push_back(m(r, c));
-    rows.push_back(row);
-  }
-  return rows;
-}
 
 /// Reports changes of `src`'s state on stderr (with its last error): "connected, waiting for the
 /// first sample" until one has arrived, then "tracking" (og::nav::source_state_text).
@@ -267,7 +259,7 @@ int cmd_track(int argc, char** argv) {
       if (as_json) {
         json j;
         j["tool"] = std::string(s.name());
-        j["T_tracker_tool"] = matrix_json(s.T_tracker_tool_matrix());
+        j["T_tracker_tool"] = og::matrix_to_json(s.T_tracker_tool_matrix());
         j["status"] = std::string(og::nav::status_name(s.status));
         j["device_frame"] = s.device_frame;
         j["device_time_s"] = s.device_time_s;

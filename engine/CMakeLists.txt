@@ -5,8 +5,8 @@ add_library(og_engine STATIC ${OG_ENGINE_SOURCES})
 target_include_directories(og_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_include_directories(og_engine SYSTEM PRIVATE ${GDCM_INCLUDE_DIRS} ${TINYGLTF_INCLUDE_DIR} ${STB_INCLUDE_DIR})
 target_link_libraries(og_engine
-  PUBLIC Eigen3::Eigen Threads::Threads
-  PRIVATE og_warnings ZLIB::ZLIB gdcmMSFF meshoptimizer::meshoptimizer nlohmann_json::nlohmann_json embree)
+  PUBLIC Eigen3::Eigen Threads::Threads nlohmann_json::nlohmann_json  # engine/transform_json.h is header templates
+  PRIVATE og_warnings ZLIB::ZLIB gdcmMSFF meshoptimizer::meshoptimizer embree)
 
 # og_render: the OpenGL renderer and the two platform backends (EGL headless, GLFW window).
 # GL entry points through libepoxy, usable under both.

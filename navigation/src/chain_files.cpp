@@ -8,6 +8,7 @@
 
 #include "engine/error.h"
 #include "engine/file_io.h"
+#include "engine/transform_json.h"
 
 namespace og::nav {
 namespace {
@@ -22,39 +23,21 @@ json parse_json(const std::string& text, const std::string& source) {
   }
 }
 
-// A rigid 4x4 from JSON rows; IoError(source, "<key>: <problem>") otherwise.
+// A rigid 4x4 from JSON rows (engine/transform_json.h); IoError(source, "<key>...: <problem>") otherwise.
 Eigen::Isometry3d rigid_of(const json& v, const std::string& source, const std::string& key) {
-  const std::string expected = std::string(key).append(": expected 4 rows of 4 finite numbers (a rigid transform)");
-  if (!v.is_array() || v.size() != 4) throw IoError(source, expected);
-  Eigen::Matrix4d m;
-  for (std::size_t r = 0; r < 4; ++r) {
-    if (!v[r].is_array() || v[r].size() != 4) throw IoError(source, expected);
-    for (std::size_t c = 0; c < 4; ++c) {
-      if (!v[r][c].is_number() || !std::isfinite(v[r][c].get<double>())) throw IoError(source, expected);
-      m(static_cast<int>(r), static_cast<int>(c)) = v[r][c].get<double>();
-    }
+  try {
+    return rigid_from_json(v);
+  } catch (const TransformJsonError& e) {
+    throw IoError(source, std::string(key).append(e.where()).append(": ").append(e.problem()));
   }
-  const Eigen::Matrix3d R = m.topLeftCorner<3, 3>();
-  if ((R.transpose() * R - Eigen::Matrix3d::Identity()).norm() > 1e-6 || R.determinant() <= 0 ||
-      (m.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).norm() > 1e-12)
-    throw IoError(source, std::string(key).append(
-                              ": not a rigid transform (rotation not orthonormal with det 1, or last row not 0 0 0 1)"));
-  Eigen::Isometry3d T;
-  T.matrix() = m;
-  return T;
 }
 
 json rows_of(const Eigen::Isometry3d& T, const char* key) {
-  json rows = json::array();
-  for (int r = 0; r < 4; ++r) {
-    json row = json::array();
-    for (int c = 0; c < 4; ++c) {
-      if (!std::isfinite(T.matrix()(r, c))) throw ArgumentError(std::string(key).append(": not finite"));
-      row.push_back(T.matrix()(r, c));
-    }
-    rows.push_back(row);
+  try {
+    return rigid_to_json(T);
+  } catch (const ArgumentError&) {
+    throw ArgumentError(std::string(key).append(": not finite"));
   }
-  return rows;
 }
 
 }  // namespace

@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "engine/error.h"
+#include "engine/transform_json.h"
 #include "engine/file_io.h"
 
 namespace og::nav {
@@ -127,18 +128,11 @@ SimTool parse_tool(const Reader& r, const json& t, const std::string& path) {
   if (const json* v = r.find(t, "move")) tool.move = r.boolean(*v, Reader::join(path, "move"));
   if (const json* v = r.find(t, "T_tracker_target")) {
     const std::string p = Reader::join(path, "T_tracker_target");
-    const char* expected = "expected 4 rows of 4 numbers (a rigid transform)";
-    if (!v->is_array() || v->size() != 4) r.fail(p, expected);
-    Eigen::Matrix4d m;
-    for (int i = 0; i < 4; ++i) {
-      const Eigen::VectorXd row = r.vector((*v)[static_cast<std::size_t>(i)], std::string(p).append("[").append(std::to_string(i)).append("]"), 4, "a row of 4 numbers");
-      m.row(i) = row.transpose();
+    try {
+      tool.T_tracker_target = rigid_from_json(*v);
+    } catch (const TransformJsonError& e) {
+      r.fail(std::string(p).append(e.where()), e.problem());
     }
-    const Eigen::Matrix3d R = m.topLeftCorner<3, 3>();
-    if ((R.transpose() * R - Eigen::Matrix3d::Identity()).norm() > 1e-6 || R.determinant() <= 0 ||
-        m.row(3) != Eigen::RowVector4d(0, 0, 0, 1))
-      r.fail(p, std::string(expected).append(": not rigid (rotation part not orthonormal with det 1, or last row not 0 0 0 1)"));
-    tool.T_tracker_target.matrix() = m;
   }
   if (const json* v = r.find(t, "move_start_frame"))
     tool.move_start_frame = static_cast<std::uint64_t>(r.integer(*v, Reader::join(path, "move_start_frame"), 0, std::numeric_limits<std::int64_t>::max()));

@@ -16,6 +16,7 @@
 
 #include "engine/error.h"
 #include "engine/file_io.h"
+#include "engine/transform_json.h"
 #include "engine/gltf_scene.h"
 #include "engine/mesh_io.h"
 #include "planning/landmarks.h"
@@ -26,7 +27,6 @@ namespace {
 namespace fs = std::filesystem;
 using ojson = nlohmann::ordered_json;
 
-constexpr double kRigidTolerance = 1e-6;
 constexpr const char* kFrameName = "CT (DICOM patient LPS)";
 
 /// The pieces joined (avoids GCC 12's false -Wrestrict on "literal" + std::string&&).
@@ -51,17 +51,6 @@ std::string fixed6(double v) {
   std::array<char, 64> buf{};
   std::snprintf(buf.data(), buf.size(), "%.6f", v);
   return buf.data();
-}
-
-/// Why `T` is not a finite rigid transform (proper rotation and translation), or "".
-std::string rigid_problem(const Eigen::Matrix4d& T) {
-  if (!T.allFinite()) return "has a number that is not finite";
-  if (T(3, 0) != 0 || T(3, 1) != 0 || T(3, 2) != 0 || T(3, 3) != 1) return "last row is not 0 0 0 1";
-  const Eigen::Matrix3d R = T.topLeftCorner<3, 3>();
-  const double err = (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
-  if (err > kRigidTolerance) return cat({"not a rotation (|R^T R - I| = ", exact(err), ")"});
-  if (R.determinant() < 0) return "a reflection (det R < 0), not a rotation";
-  return "";
 }
 
 /// The unit quaternion of a rotation, with w >= 0 (the short way from the identity).
@@ -109,13 +98,6 @@ double float_as_decimal(float f) {
 
 ojson vec_json(const Eigen::Vector3d& v) { return ojson::array({v.x(), v.y(), v.z()}); }
 
-ojson matrix_json(const Eigen::Isometry3d& T) {
-  const Eigen::Matrix4d m = T.matrix();
-  ojson rows = ojson::array();
-  for (int r = 0; r < 4; ++r) rows.push_back(ojson::array({m(r, 0), m(r, 1), m(r, 2), m(r, 3)}));
-  return rows;
-}
-
 /// Strict reading of the plan's JSON: every problem names the field.
 class PlanParser {
  public:
@@ -158,16 +140,11 @@ class PlanParser {
   }
 
   Eigen::Isometry3d rigid(const ojson& v, const std::string& path) const {
-    if (!v.is_array() || v.size() != 4) fail(path, "expected 4 rows of 4 numbers");
-    Eigen::Matrix4d m;
-    for (size_t r = 0; r < 4; ++r) {
-      if (!v[r].is_array() || v[r].size() != 4) fail(at(path, r), "expected a row of 4 numbers");
-      for (size_t c = 0; c < 4; ++c) m(int(r), int(c)) = number(v[r][c], at(at(path, r), c));
+    try {
+      return rigid_from_json(v);
+    } catch (const TransformJsonError& e) {
+      fail(std::string(path).append(e.where()), e.problem());
     }
-    if (const std::string p = rigid_problem(m); !p.empty()) fail(path, p);
-    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-    T.matrix() = m;
-    return T;
   }
 
   /// A mesh path: relative, '/'-separated, inside the plan's folder; null gives "".
@@ -398,7 +375,7 @@ std::string format_navigation_plan(const NavigationPlan& plan) {
   j["schema_version"] = kNavigationPlanSchemaVersion;
   j["units"] = "mm";
   j["frame"] = kFrameName;
-  j["anatomical_frame"] = {{"source", plan.frame.source}, {"T_anat_ct", matrix_json(plan.frame.T_anat_ct)}};
+  j["anatomical_frame"] = {{"source", plan.frame.source}, {"T_anat_ct", rigid_to_json<ojson>(plan.frame.T_anat_ct)}};
   j["segments"] = ojson::array();
   for (const NavigationSegment& s : plan.segments) {
     ojson js;
@@ -406,8 +383,8 @@ std::string format_navigation_plan(const NavigationPlan& plan) {
     js["mesh"] = s.mesh.empty() ? ojson(nullptr) : ojson(s.mesh);
     js["planned_mesh"] = s.planned_mesh.empty() ? ojson(nullptr) : ojson(s.planned_mesh);
     js["color"] = ojson::array({float_as_decimal(s.color.x()), float_as_decimal(s.color.y()), float_as_decimal(s.color.z())});
-    js["T_ct_initial"] = matrix_json(s.T_ct_initial);
-    js["T_plan_init"] = matrix_json(s.T_plan_init);
+    js["T_ct_initial"] = rigid_to_json<ojson>(s.T_ct_initial);
+    js["T_plan_init"] = rigid_to_json<ojson>(s.T_plan_init);
     j["segments"].push_back(std::move(js));
   }
   j["points_of_interest"] = ojson::array();

@@ -16,6 +16,7 @@
 #include "engine/mesh_io.h"
 #include "engine/mesh_ops.h"
 #include "engine/paths.h"
+#include "engine/transform_json.h"
 #include "engine/volume_io.h"
 #include "planning/plan_export.h"
 #include "planning/templates.h"
@@ -786,14 +787,9 @@ void write_case(const CaseResult& r, const std::string& out_dir) {
     }
     j["segments"].push_back(js);
   }
-  auto mat4 = [](const Eigen::Isometry3d& T) {
-    nlohmann::json m = nlohmann::json::array();
-    for (int i = 0; i < 4; ++i) m.push_back({T(i, 0), T(i, 1), T(i, 2), T(i, 3)});
-    return m;
-  };
-  j["anatomical_frame"] = {{"source", r.frame.source}, {"T_anat_ct", mat4(r.frame.T_anat_ct)},
+  j["anatomical_frame"] = {{"source", r.frame.source}, {"T_anat_ct", rigid_to_json(r.frame.T_anat_ct)},
                            {"axes", "x patient left->right, y posterior->anterior, z inferior->superior"}};
-  for (size_t i = 0; i < r.segments.size(); ++i) j["segments"][i]["T_plan_init"] = mat4(r.segments[i].T_plan_init);
+  for (size_t i = 0; i < r.segments.size(); ++i) j["segments"][i]["T_plan_init"] = rigid_to_json(r.segments[i].T_plan_init);
   auto movement_json = [](const LandmarkMovement& m) {
     return nlohmann::json{{"name", m.name}, {"segment", m.segment}, {"initial_mm", vec(m.initial_ct_mm)},
                           {"current_mm", vec(m.current_ct_mm)}, {"delta_anat_mm", vec(m.delta_anat_mm)}, {"distance_mm", m.distance_mm}};
@@ -801,7 +797,7 @@ void write_case(const CaseResult& r, const std::string& out_dir) {
   j["steps"] = nlohmann::json::array();
   for (const auto& st : r.steps) {
     nlohmann::json js = {{"operation", to_text(r.operations[st.operation].op)}, {"segment", st.segment},
-                         {"description", st.description}, {"T_move_ct", mat4(st.T_move_ct)}};
+                         {"description", st.description}, {"T_move_ct", rigid_to_json(st.T_move_ct)}};
     if (st.rotation)
       js["rotation"] = {{"angle_deg", st.rotation->angle_deg}, {"theta1_deg", st.rotation->theta1_deg},
                         {"theta2_deg", st.rotation->theta2_deg}, {"radius_mm", st.rotation->radius_mm},

@@ -148,7 +148,7 @@ TEST(Scenario, EveryErrorNamesFileFieldAndExpectation) {
       {doc("", R"("name":"t","move":1)"), "bad.json: tools[0].move: expected true or false"},
       {doc("", R"("name":"t","T_tracker_target":[[1,0,0,0],[0,1,0,0],[0,0,1,0]])"), "bad.json: tools[0].T_tracker_target: expected 4 rows of 4 numbers"},
       {doc("", R"("name":"t","T_tracker_target":[[1,0,0,0],[0,1,0,0],[0,0,1,0],[0,0,0]])"), "bad.json: tools[0].T_tracker_target[3]: expected a row of 4 numbers"},
-      {doc("", R"("name":"t","T_tracker_target":[[2,0,0,0],[0,1,0,0],[0,0,1,0],[0,0,0,1]])"), "bad.json: tools[0].T_tracker_target: expected 4 rows of 4 numbers (a rigid transform): not rigid"},
+      {doc("", R"("name":"t","T_tracker_target":[[2,0,0,0],[0,1,0,0],[0,0,1,0],[0,0,0,1]])"), "bad.json: tools[0].T_tracker_target: not a rigid transform: not a rotation"},
       {doc("", R"("name":"t","move_start_frame":-1)"), "bad.json: tools[0].move_start_frame: expected an integer in [0, "},
       {doc("", R"("name":"t","move_frames":0)"), "bad.json: tools[0].move_frames: expected an integer in [1, "},
       {doc("", R"("name":"t"},{"name":"t","handle":3)"), "bad.json: tools[1].name: expected a unique name"},
