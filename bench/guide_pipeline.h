@@ -24,8 +24,7 @@
 #include "navigation/ring_buffer.h"
 #include "navigation/sim_motion.h"
 #include "navigation/transform_chain.h"
-#include "planning/plan_export.h"
-#include "planning/relocation.h"
+#include "planning/navigation_plan.h"
 
 namespace og::bench {
 

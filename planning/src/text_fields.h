@@ -2,6 +2,7 @@
 // Small text helpers the planning readers share (CSV rows, numbers in fields). Internal to
 // og_planning.
 #include <charconv>
+#include <initializer_list>
 #include <cmath>
 #include <string>
 #include <string_view>
@@ -9,6 +10,13 @@
 #include <vector>
 
 namespace og::plan::text {
+
+/// The pieces joined (avoids GCC 12's false -Wrestrict on "literal" + std::string&&).
+inline std::string cat(std::initializer_list<std::string_view> parts) {
+  std::string out;
+  for (std::string_view p : parts) out.append(p);
+  return out;
+}
 
 /// `s` in single quotes for a message, control and non-ASCII bytes shown as '?', long ones cut.
 inline std::string in_quotes(std::string_view s) {

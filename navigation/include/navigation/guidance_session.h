@@ -54,7 +54,7 @@
 #include "navigation/ring_buffer.h"
 #include "navigation/tracker_source.h"
 #include "navigation/transform_chain.h"
-#include "planning/plan_export.h"
+#include "planning/navigation_plan.h"
 
 namespace og::nav {
 

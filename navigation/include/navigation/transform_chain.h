@@ -45,7 +45,7 @@
 #include <vector>
 
 #include "navigation/tracker_sample.h"
-#include "planning/plan_export.h"
+#include "planning/navigation_plan.h"
 
 namespace og::nav {
 

@@ -14,6 +14,8 @@
 #include <string>
 #include <vector>
 
+#include "planning/anatomical_frame.h"
+
 namespace og::plan {
 
 enum class Axis { X, Y, Z };
@@ -29,14 +31,6 @@ Axis default_displacement_axis(RotationKind kind);
 const char* axis_word(Axis axis);          ///< "x", "y", "z"
 const char* rotation_word(RotationKind k); ///< "roll", "pitch", "yaw"
 
-/// The anatomical frame of a case: T_anat_ct maps a CT-frame (LPS, mm) point to the anatomical
-/// frame; a rotation only (possibly with an offset) and always right-handed.
-struct AnatomicalFrame {
-  Eigen::Isometry3d T_anat_ct = Eigen::Isometry3d::Identity();
-  std::string source = "ct";  ///< "ct" (CT axes renamed) or "nhp"
-};
-/// The frame without NHP: x_anat = -x_ct, y_anat = -y_ct, z_anat = z_ct.
-AnatomicalFrame ct_anatomical_frame();
 
 /// A rigid move expressed in the anatomical frame, converted to the CT frame:
 /// T_ct = T_anat_ct^-1 * T_anat * T_anat_ct.
