@@ -16,6 +16,7 @@
 #include "engine/image.h"
 #include "engine/renderer.h"
 #include "engine/window.h"
+#include "planning/plan_history.h"
 #include "session.h"
 #include "ui_theme.h"
 
@@ -55,7 +56,7 @@ int run_window(const std::string& case_path) {
   {
     Session session;
     session.state().ui.scale = scale;
-    session.state().autosave_dir = default_autosave_dir(std::getenv("XDG_STATE_HOME"), std::getenv("HOME"));
+    session.state().autosave_dir = plan::default_autosave_dir(std::getenv("XDG_STATE_HOME"), std::getenv("HOME"));
     session.nav_use_settings(default_nav_settings_path(std::getenv("XDG_CONFIG_HOME"), std::getenv("HOME")));
     if (!session.state().autosave_dir.empty())
       session.state().nav.record_root = (std::filesystem::path(session.state().autosave_dir).parent_path() / "sessions").string();

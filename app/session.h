@@ -26,10 +26,6 @@ bool plane_from_points(PlanState& p);
 /// label_at finds the segment there, else a vertex of its surface. nullopt for imported segments.
 std::optional<Eigen::Vector3d> point_on_segment(const plan::CaseResult& r, size_t i);
 
-/// $XDG_STATE_HOME/orthoguide/autosave, else $HOME/.local/state/orthoguide/autosave ("" when neither is set).
-std::string default_autosave_dir(const char* xdg_state_home, const char* home);
-/// The autosave file of case `case_path` in `folder`: "<case file name>-<hash of its absolute path>.ogplan-autosave".
-std::string autosave_file(const std::string& folder, const std::string& case_path);
 /// The case line of the Plan panel and status bar: the case's file name, modality and, only when
 /// `show_identifiers`, the patient name and ID.
 std::string case_summary_text(const CaseData& c, bool show_identifiers);

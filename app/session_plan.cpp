@@ -10,6 +10,7 @@
 #include "engine/frames.h"
 #include "engine/error.h"
 #include "engine/file_io.h"
+#include "planning/plan_history.h"
 #include "planning/plane_fit.h"
 #include "planning/templates.h"
 #include "session.h"
@@ -604,8 +605,6 @@ void Session::nudge_plane(float offset_mm, float tilt_a_deg, float tilt_b_deg, b
 namespace og::app {
 namespace {
 
-constexpr const char* kAutosaveHeader = "# OrthoGuide plan autosave 1\n";
-
 /// A file's modification time in ns since the epoch; nullopt when it does not exist.
 std::optional<std::int64_t> mtime_ns(const std::string& path) {
   struct stat st {};
@@ -613,55 +612,7 @@ std::optional<std::int64_t> mtime_ns(const std::string& path) {
   return std::int64_t(st.st_mtim.tv_sec) * 1000000000 + st.st_mtim.tv_nsec;
 }
 
-/// An autosave read back: the whole history, the applied count and the scripts' folder.
-struct Autosave {
-  std::vector<plan::Operation> ops;
-  size_t applied = 0;
-  std::string base_dir;
-};
-
-/// Parses an autosave file (throws IoError / plan::ScriptError on a damaged one).
-Autosave read_autosave(const std::string& path) {
-  const std::string text = read_whole_file(path);
-  if (text.rfind(kAutosaveHeader, 0) != 0) throw IoError(path, "not an OrthoGuide plan autosave");
-  Autosave a;
-  a.ops = plan::parse_script(text);
-  bool have_applied = false;
-  size_t pos = 0;
-  while (pos < text.size() && text[pos] == '#') {
-    const size_t end = std::min(text.find('\n', pos), text.size());
-    const std::string line = text.substr(pos, end - pos);
-    if (line.rfind("# applied ", 0) == 0) {
-      a.applied = size_t(std::strtoull(line.c_str() + 10, nullptr, 10));
-      have_applied = true;
-    } else if (line.rfind("# base ", 0) == 0) {
-      a.base_dir = line.substr(7);
-    }
-    pos = end + 1;
-  }
-  if (!have_applied || a.applied > a.ops.size()) throw IoError(path, "autosave has no valid applied count");
-  return a;
-}
-
 }  // namespace
-
-std::string default_autosave_dir(const char* xdg_state_home, const char* home) {
-  if (xdg_state_home && *xdg_state_home) return (std::filesystem::path(xdg_state_home) / "orthoguide" / "autosave").string();
-  if (home && *home) return (std::filesystem::path(home) / ".local" / "state" / "orthoguide" / "autosave").string();
-  return "";
-}
-
-std::string autosave_file(const std::string& folder, const std::string& case_path) {
-  namespace fs = std::filesystem;
-  const std::string abs = fs::absolute(case_path).lexically_normal().string();
-  std::uint64_t h = 1469598103934665603ull;  // FNV-1a 64: two cases of one file name stay apart
-  for (const char c : abs) h = (h ^ std::uint64_t(static_cast<unsigned char>(c))) * 1099511628211ull;
-  char hex[17];
-  std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(h));
-  fs::path leaf = fs::path(abs).filename();
-  if (leaf.empty()) leaf = fs::path(abs).parent_path().filename();  // a DICOM folder given with a trailing '/'
-  return (fs::path(folder) / leaf.string().append("-").append(hex).append(".ogplan-autosave")).string();
-}
 
 std::string case_summary_text(const CaseData& c, bool show_identifiers) {
   std::string s = std::filesystem::path(c.path).filename().string();
@@ -677,14 +628,14 @@ void Session::plan_check_autosave() {
   PlanState& p = state_.plan;
   if (p.autosave_checked || !state_.case_data.volume) return;
   p.autosave_checked = true;
-  p.autosave_path = state_.autosave_dir.empty() ? "" : autosave_file(state_.autosave_dir, state_.case_data.path);
+  p.autosave_path = state_.autosave_dir.empty() ? "" : plan::autosave_file(state_.autosave_dir, state_.case_data.path);
   if (p.autosave_path.empty()) return;
   const auto autosaved = mtime_ns(p.autosave_path);
   if (!autosaved) return;
   const auto saved = mtime_ns(p.script_path);
   if (saved && *saved >= *autosaved) return;  // the saved plan is newer: nothing unsaved
   try {
-    const Autosave a = read_autosave(p.autosave_path);
+    const plan::PlanHistory a = plan::read_plan_history(p.autosave_path);
     if (a.ops.empty()) return;
     p.recover_ops = a.ops.size();
     const std::time_t t = std::time_t(*autosaved / 1000000000);
@@ -703,13 +654,8 @@ void Session::plan_autosave() {
   PlanState& p = state_.plan;
   // While the recovery is offered the old autosave is the only copy of that work: keep it.
   if (p.autosave_path.empty() || p.recover_ops) return;
-  std::string text = kAutosaveHeader;
-  text.append("# applied ").append(std::to_string(p.applied)).append("\n");
-  if (!p.base_dir.empty()) text.append("# base ").append(p.base_dir).append("\n");
-  text += plan::to_script(p.ops);
   try {
-    std::filesystem::create_directories(std::filesystem::path(p.autosave_path).parent_path());
-    write_file_atomic(p.autosave_path, text);
+    plan::write_plan_history(p.autosave_path, {p.ops, p.applied, p.base_dir});
     p.autosave_error.clear();
   } catch (const std::exception& e) {
     p.autosave_error = std::string("Autosave failed: ").append(e.what());
@@ -720,7 +666,7 @@ void Session::plan_recover() {
   PlanState& p = state_.plan;
   if (!p.recover_ops) return;
   try {
-    Autosave a = read_autosave(p.autosave_path);
+    plan::PlanHistory a = plan::read_plan_history(p.autosave_path);
     p.recover_ops.reset();
     p.ops = std::move(a.ops);
     p.applied = a.applied;

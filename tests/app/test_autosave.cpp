@@ -24,17 +24,6 @@ og::plan::OpLandmark landmark(const std::string& name, double z) { return {name,
 
 }  // namespace
 
-TEST(Autosave, FolderAndFileNamesFollowXdgAndTheCase) {
-  EXPECT_EQ(og::app::default_autosave_dir("/x/state", "/home/u"), "/x/state/orthoguide/autosave");
-  EXPECT_EQ(og::app::default_autosave_dir("", "/home/u"), "/home/u/.local/state/orthoguide/autosave");
-  EXPECT_EQ(og::app::default_autosave_dir(nullptr, nullptr), "");
-  const std::string a = og::app::autosave_file("/s", "/cases/a/ct.inv3");
-  const std::string b = og::app::autosave_file("/s", "/cases/b/ct.inv3");
-  EXPECT_EQ(a.rfind("/s/ct.inv3-", 0), 0u) << a;
-  EXPECT_NE(a, b);  // same file name, other case
-  EXPECT_EQ(a, og::app::autosave_file("/s", "/cases/a/../a/ct.inv3"));
-}
-
 TEST(Autosave, ASessionEndedWithoutSavingIsOfferedBackAndRecoversTheWholeHistory) {
   OG_REQUIRE_SAMPLE(sample);
   og::test::TempFolder dir;
