@@ -1,7 +1,9 @@
 #pragma once
 // Small text helpers the planning readers share (CSV rows, numbers in fields). Internal to
 // og_planning.
+#include <Eigen/Core>
 #include <charconv>
+#include <cstdio>
 #include <initializer_list>
 #include <cmath>
 #include <string>
@@ -10,6 +12,13 @@
 #include <vector>
 
 namespace og::plan::text {
+
+/// "(x, y, z) mm" with one decimal, for reports.
+inline std::string fmt3(const Eigen::Vector3d& p) {
+  char b[96];
+  std::snprintf(b, sizeof b, "(%.1f, %.1f, %.1f) mm", p.x(), p.y(), p.z());
+  return b;
+}
 
 /// The pieces joined (avoids GCC 12's false -Wrestrict on "literal" + std::string&&).
 inline std::string cat(std::initializer_list<std::string_view> parts) {
