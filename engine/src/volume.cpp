@@ -7,9 +7,42 @@
 #include <sstream>
 
 #include "engine/error.h"
+#include "engine/isolated.h"
 #include "engine/volume_io.h"
 
 namespace og {
+
+std::string volume_to_bytes(const Volume& v) {
+  ResultWriter p;
+  for (int a = 0; a < 3; ++a) p.number(std::uint64_t(v.dims[std::size_t(a)]));
+  for (int a = 0; a < 3; ++a) p.real(v.spacing_mm[a]);
+  for (int a = 0; a < 3; ++a) p.real(v.origin_mm[a]);
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) p.real(v.direction(r, c));
+  for (const std::string* s : {&v.modality, &v.series_description, &v.series_uid, &v.source_format, &v.patient_name, &v.patient_id})
+    p.text(*s);
+  p.number(v.voxels.size());
+  p.raw(v.voxels.data(), v.voxels.size() * sizeof(int16_t));
+  return p.take();
+}
+
+Volume volume_from_bytes(const std::string& bytes, const std::string& source) {
+  ResultReader u(bytes);
+  Volume v;
+  for (int a = 0; a < 3; ++a) v.dims[std::size_t(a)] = int(u.number());
+  for (int a = 0; a < 3; ++a) v.spacing_mm[a] = u.real();
+  for (int a = 0; a < 3; ++a) v.origin_mm[a] = u.real();
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) v.direction(r, c) = u.real();
+  for (std::string* s : {&v.modality, &v.series_description, &v.series_uid, &v.source_format, &v.patient_name, &v.patient_id})
+    *s = u.text();
+  const std::uint64_t n = u.number();
+  if (!u.ok() || n != v.voxel_count()) throw IoError(source, "the DICOM reader process sent a malformed result");
+  v.voxels.resize(std::size_t(n));
+  u.raw(v.voxels.data(), v.voxels.size() * sizeof(int16_t));
+  if (!u.ok()) throw IoError(source, "the DICOM reader process sent a malformed result");
+  return v;
+}
 
 Eigen::Matrix4d Volume::T_ct_ijk() const {
   Eigen::Matrix4d T = Eigen::Matrix4d::Identity();

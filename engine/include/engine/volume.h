@@ -49,6 +49,13 @@ struct Volume {
   void validate() const;
 };
 
+/// The volume as bytes, for the reader process (engine/isolated.h): dims, spacing, origin,
+/// direction, the text fields, the voxel count and the voxels (engine's ResultWriter encoding).
+std::string volume_to_bytes(const Volume& v);
+/// The volume volume_to_bytes() wrote. Throws og::IoError(source, "... malformed result") when the
+/// bytes are short or their voxel count does not match the dims.
+Volume volume_from_bytes(const std::string& bytes, const std::string& source);
+
 /// Reads a volume, choosing the reader by what the path is: a folder (DICOM series), `.inv3`,
 /// `.nii` / `.nii.gz`, or a single DICOM file. Throws IoError naming the path and the problem.
 /// `series_uid` selects one series of a DICOM folder that holds several ("" = the only one).
