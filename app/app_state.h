@@ -19,8 +19,6 @@
 #include "planning/plan_replay.h"
 #include "planning/plan_script.h"
 #include "nhp/solve.h"
-#include "navigation/guidance_session.h"
-#include "navigation/usb_devices.h"
 #include "planning/plan_export.h"
 
 namespace og::app {
@@ -153,52 +151,6 @@ struct NhpState {
   std::string message;
 };
 
-/// Navigate mode: the typed setup, the guidance session (tracker, roles, plan, registration,
-/// captures, readings: every rule and number is og_navigation's GuidanceSession, the same one
-/// `orthoguide guide` runs), this frame's view of it, and the session recording.
-struct NavState {
-  std::string source_text = "ndi-tcp:192.168.1.10";        ///< a parse_source_spec text
-  std::string tool_names_text = "head,maxilla,probe,registration-body";  ///< NDI port handles in PHSR order
-  std::string settings_path;                                ///< navigate.json remembering the typed source ("" = none: tests)
-  std::vector<nav::UsbDevice> usb_devices;                  ///< USB-serial adapters found by the last Refresh
-  bool usb_listed = false;                                  ///< Refresh has run (or ran at first show)
-  std::string usb_message;                                  ///< why the list is empty or failed
-  nav::GuidanceSession guidance;                            ///< the workflow
-  // Typed file names.
-  std::string plan_path = "navigation-plan.json";
-  std::string plan_from;                                    ///< "the current plan" or the file ("" = none)
-  std::string registration_path = "registration.json";     ///< orthoguide register --out
-  std::string body_path = "registration-body.json";         ///< orthoguide regbody
-  std::string ct_fiducials_path = "fiducials-ct.csv";       ///< the CT fiducials, name,x,y,z mm
-  std::string tip_path = "probe-tip.json";                  ///< orthoguide pivot --out
-  // This frame's view of the session (nav_update).
-  std::vector<nav::ToolRow> tools;                          ///< the tool table, sorted by name
-  nav::GuidanceReading reading;                             ///< this frame's evaluation
-  std::optional<nav::HoldProgress> hold;                    ///< the hold-still measurement in progress
-  std::string not_tracking;                                 ///< "" unless navigating and the reading is invalid: the banner's reason
-  bool confirm_intermediate = false;                        ///< the "intermediate splint mounted?" question is up
-  /// The outcome of the last hold-still action (capture, fiducial, measurement), shown beside its button.
-  struct HoldNote {
-    nav::HoldKind kind = nav::HoldKind::Measure;
-    std::string text;  ///< "" = nothing to show
-    bool ok = false;   ///< made (green) or refused (orange)
-  } hold_note;
-  std::array<float, 3> thresholds_mm{0.5f, 1.0f, 2.0f};     ///< green < t0 <= yellow < t1 <= orange < t2 <= red
-  std::optional<std::int64_t> clock_override_ns;            ///< fixed "now" (tests, snapshots)
-  bool scroll_to_top = false;                               ///< scroll the panel to its top once (snapshots)
-  bool scroll_to_capture = false;                           ///< scroll the panel to its Capture section once (snapshots)
-  // Session recording (samples + events, next to each other in one folder per session).
-  std::string record_root;                                  ///< where session folders go ("" = none set: no recording)
-  std::string recording_folder;                             ///< the folder being written ("" = not recording)
-  std::size_t recorded_samples = 0;                         ///< samples written to it
-  std::size_t recorded_events = 0;                          ///< events written to it
-  bool record_on_guidance = true;                           ///< start recording when guidance starts
-  std::string last_banner;                                  ///< the banner's reason last frame (events on change)
-  bool last_tracking = false;                               ///< the source was Tracking last frame
-  std::array<float, 3> last_thresholds_mm{0.5f, 1.0f, 2.0f}; ///< thresholds last frame (events on change)
-  std::string message;                                      ///< last action's outcome or error
-};
-
 struct AppState {
   Mode mode = Mode::Plan;
   CaseData case_data;
@@ -207,7 +159,6 @@ struct AppState {
   JobStatus job;
   PlanState plan;
   NhpState nhp;
-  NavState nav;
   std::string status_message;
   /// Folder of the plan autosaves ("" = none: tests and snapshots); the window sets default_autosave_dir().
   std::string autosave_dir;

@@ -1,6 +1,7 @@
 #pragma once
 // The two ways the UI runs: in a window (GLFW), or headless (EGL) rendering frames to PNG.
 #include <array>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -35,12 +36,6 @@ class HeadlessUi {
 /// Opens the window on `case_path` and runs until closed. Returns the exit code.
 int run_window(const std::string& case_path);
 
-/// Navigate-mode states a snapshot can stage with injected samples and a fixed clock (gui.cpp):
-/// no tracker; the registration loaded (its residuals shown); tracking with the maxilla at its plan;
-/// tracking 2.5 mm off (CT +x: beyond the default 2 mm red line, not on it); the maxilla marker
-/// missing; the samples 250 ms old.
-enum class NavScene { None, Disconnected, Registration, Capturing, WithinTolerance, OutOfTolerance, ToolMissing, Stale, Collecting };
-
 struct SnapshotOptions {
   std::string volume;               ///< case to open
   Mode mode = Mode::Plan;
@@ -55,14 +50,12 @@ struct SnapshotOptions {
   float selected_opacity = 1.0f;    ///< that segment's opacity (to look into an interference)
   std::string nhp_photo;            ///< NHP mode: a photograph loaded, its markers detected and solved ("" = none)
   bool nhp_after = false;           ///< with nhp_photo: show the skull in NHP axes instead of the photo
-  NavScene nav = NavScene::None;    ///< Navigate mode staged in this state (needs `plan` with a maxilla)
+  /// Stages the session after the plan and NHP options, before the frames (the tests' Navigate
+  /// scenes: tests/app/nav_scenes.h).
+  std::function<void(Session&)> stage;
+  std::string frame_segment;        ///< frames this plan segment in the 3D view, above a bottom table ("" = the standard view)
   std::string out;                  ///< PNG path
 };
-
-/// Stages Navigate mode in `scene` on the session's current plan (a segment "maxilla"): fixed
-/// tracker poses (tools "head", "maxilla", "probe" at 60 Hz), a registration T_ct_tracker, the
-/// two captures, then the live samples; the clock is fixed. Throws when the plan has no maxilla.
-void stage_nav_scene(Session& session, NavScene scene);
 
 /// Renders the full UI (ImGui included) headless through EGL, deterministically: the case is
 /// loaded and its surface extracted before the frame is captured. Throws on failure.

@@ -2,10 +2,14 @@
 
 #include <imgui.h>
 
+#include <array>
 #include <chrono>
+#include <cstdlib>
+#include <optional>
 
 #include "engine/error.h"
 #include "engine/isosurface.h"
+#include "engine/mesh_io.h"
 #include "engine/mesh_ops.h"
 #include "engine/volume_io.h"
 
@@ -32,6 +36,34 @@ bool parse_mode(const std::string& s, Mode& out) {
 Session::Session() {
   const SliceAxis axes[3] = {SliceAxis::Axial, SliceAxis::Coronal, SliceAxis::Sagittal};
   for (int i = 0; i < 3; ++i) state_.view.slices[size_t(i)].axis = axes[i];
+  nav_load_tool_models();
+}
+
+namespace {
+const char* const kToolModelFiles[nav::kRoleCount] = {"head_reference.glb", "maxilla_marker.glb", "probe.glb",
+                                                      "registration_body.glb"};
+}  // namespace
+
+void Session::nav_load_tool_models() {
+  const char* env = std::getenv("OG_TOOL_MODELS_DIR");
+  const std::string dir = env && *env ? std::string(env) : std::string(OG_ASSET_DIR).append("/tools");
+  io_.run([this, dir] {
+    auto meshes = std::make_shared<std::array<std::optional<Mesh>, nav::kRoleCount>>();
+    std::string missing;
+    for (size_t i = 0; i < nav::kRoleCount; ++i) {
+      const std::string path = dir + "/" + kToolModelFiles[i];
+      try {
+        (*meshes)[i] = read_glb(path);
+      } catch (const std::exception& e) {
+        missing.append(missing.empty() ? "" : "; ").append(e.what());
+      }
+    }
+    return std::function<void()>([this, meshes, missing] {
+      for (size_t i = 0; i < nav::kRoleCount; ++i)
+        if ((*meshes)[i]) nav_tool_gpu_[i] = renderer_.upload(*(*meshes)[i]);
+      if (!missing.empty()) nav_.state().message = "Tool models not loaded: " + missing;
+    });
+  });
 }
 
 Session::~Session() {
@@ -55,7 +87,7 @@ void Session::drain() {
 
 bool Session::busy() const {
   std::lock_guard<std::mutex> lock(queue_mutex_);
-  return state_.job.running() || !queue_.empty();
+  return state_.job.running() || !queue_.empty() || !io_.idle();
 }
 
 void Session::start_job(const std::string& label, std::function<void(Progress&)> work) {
@@ -212,7 +244,7 @@ void Session::set_cursor(const Eigen::Vector3f& p_mm) {
 
 void Session::frame() {
   drain();
-  nav_update();  // Navigate mode: drain the tracker every frame, whatever the mode
+  nav_.update();  // Navigate mode: drain the tracker every frame, whatever the mode
   ++state_.frame;
   const ImGuiIO& io = ImGui::GetIO();
   const float W = io.DisplaySize.x, H = io.DisplaySize.y, s = state_.ui.scale;

@@ -2,7 +2,6 @@
 // One open case in the window: state, GPU resources, the picker and background jobs. Lives on the
 // UI thread; jobs run on a worker and hand their results back through a run queue that the UI
 // thread drains at the start of each frame (no UI state is touched from another thread).
-#include <fstream>
 #include <functional>
 #include <nlohmann/json_fwd.hpp>
 #include <map>
@@ -11,9 +10,9 @@
 #include <vector>
 
 #include "app_state.h"
+#include "background.h"
+#include "nav_controller.h"
 #include "engine/renderer.h"
-#include "navigation/recording.h"
-#include "navigation/tracker_source.h"
 
 namespace og::app {
 
@@ -30,9 +29,6 @@ std::optional<Eigen::Vector3d> point_on_segment(const plan::CaseResult& r, size_
 /// `show_identifiers`, the patient name and ID.
 std::string case_summary_text(const CaseData& c, bool show_identifiers);
 
-/// Where Navigate mode remembers the typed source: $XDG_CONFIG_HOME/orthoguide/navigate.json, else
-/// $HOME/.config/orthoguide/navigate.json; "" when neither variable is set (or empty).
-std::string default_nav_settings_path(const char* xdg_config_home, const char* home);
 
 class Session {
  public:
@@ -113,67 +109,9 @@ class Session {
   void nhp_pair_selected(int ct_index);                 ///< manual pairing: the selected photo marker is CT marker ct_index
   nhp::CameraModel nhp_camera() const;                  ///< from the panel's fields and the photo
 
-  /// Navigate mode (session_nav.cpp): the typed setup, the recording and the event log around
-  /// NavState::guidance, which holds every rule. Connect opens the typed source (disconnecting
-  /// first) and starts it; Disconnect stops it and forgets the samples (the calibration stays, so
-  /// a reconnection resumes guidance). nav_update runs every frame: polls the session, takes its
-  /// events (messages, log, recording), rebuilds the tool table and evaluates.
-  void nav_connect();
-  void nav_disconnect();
-  /// Uses `path` as the settings file and reads it (nav::parse_nav_settings): "source" and "tools"
-  /// fill the typed fields. A missing file is fine; a bad one is ignored with a message naming it.
-  void nav_use_settings(const std::string& path);
-  /// Writes the typed source and tool names to NavState::settings_path atomically (nothing when it
-  /// is ""); a failure only sets the message.
-  void nav_save_settings();
-  /// Starts recording into a new folder <record_root>/session-YYYYMMDD-HHMMSS[-N]/ holding
-  /// samples.ogrec (RecordingWriter: every sample the session keeps) and events.jsonl (one JSON
-  /// object per line: host_time_ns, event, details). False with a message when record_root is ""
-  /// or the folder cannot be made. Stopping closes both files.
-  bool nav_start_recording();
-  void nav_stop_recording();
-  /// Appends an event (when recording): {"host_time_ns": now, "event": name, ...details}.
-  void nav_event(const std::string& name, const nlohmann::json& details);
-  void nav_event(const std::string& name);
-  /// Lists the USB-serial adapters (list_usb_serial_devices); a failure sets usb_message.
-  void nav_refresh_usb();
-  /// Feeds one sample as if a source had delivered it (tests and snapshots; no source needed).
-  void nav_inject(const nav::TrackerSample& sample);
-  void nav_update();
-  /// "Now" for Navigate mode: NavState::clock_override_ns when set, else the host clock.
-  std::int64_t nav_now_ns() const;
-  /// The plan navigated: the current plan's result, a navigation-plan.json, or one given.
-  void nav_use_current_plan();
-  void nav_load_plan(const std::string& path);
-  void nav_set_plan(plan::NavigationPlan p, const std::string& from);
-  /// Tracks `segment` of the plan (a message when it has none such).
-  void nav_select_segment(const std::string& segment);
-  /// Reads a registration file (nav::read_registration_result) and uses it; drops the captures.
-  void nav_load_registration(const std::string& path);
-  /// Uses `r` (from `from`): the message says what comes next.
-  void nav_set_registration(nav::RegistrationResult r, const std::string& from);
-  /// The preoperative registration without probing: the registration body's fiducials (marker
-  /// frame) paired by name with the CT fiducials (name,x,y,z CSV) through the session's
-  /// register_named -> T_ct_maxR; the body's marker tool takes the registration-body role. False
-  /// (with the reason in message, naming the file) on any error.
-  bool nav_register_body(const std::string& body_path, const std::string& ct_path);
-  /// Probe collection (the session's): start (reads tip_path and ct_fiducials_path); record the
-  /// next fiducial (a hold-still measurement; a second touch cancels it); exclude / include one;
-  /// accept (-> the registration) or redo.
-  bool nav_collect_start();
-  bool nav_collect_record();
-  void nav_collect_toggle_exclude(int index);
-  bool nav_collect_accept();
-  void nav_collect_redo();
-  /// Eq. 12 at the "Capture registration pose" touch: starts the hold (head reference and
-  /// registration marker, one device frame at a time). False with the reason in message.
-  bool nav_capture_registration();
-  /// Eq. 13 at the "Capture initial maxilla" touch: starts the hold; the chain follows.
-  bool nav_capture_maxilla();
-  /// The "Measure" touch: an averaged reading over the hold-still window.
-  bool nav_measure();
-  /// The hold-still window, seconds (0 = one frame).
-  void nav_set_hold_window(double seconds);
+  /// Navigate mode's controller (nav_controller.h): its state is what the Navigate panel draws.
+  NavController& nav() { return nav_; }
+  const NavController& nav() const { return nav_; }
 
   /// Camera: a standard view fitted to the bone, or a fit keeping the direction.
   void set_standard_view(StandardView v);
@@ -219,6 +157,8 @@ class Session {
   std::vector<std::function<void()>> queue_;
   std::thread worker_;
   bool worker_running_ = false;
+  BackgroundIo io_{[this](std::function<void()> fn) { post(std::move(fn)); }};  // small I/O off the UI thread
+  NavController nav_{io_.runner()};
 
   // One file each (ui_*.cpp): the parts of the frame.
   void draw_top_bar(float x, float y, float w, float h);
@@ -240,19 +180,14 @@ class Session {
   gfx::Texture2D photo_texture_;
   const Image* photo_uploaded_ = nullptr;
   void draw_nhp_panel();
-  void draw_navigate_panel();                  // ui_nav.cpp
   /// ui_nav.cpp: the banner and the guidance table over the 3D view; returns the banner's bottom (y when
   /// none) and sets table_h to the table's height (0 when none).
   float draw_nav_overlay(float x, float y, float w, float h, float& table_h);
   void add_nav_scene(gfx::Scene3D& scene, std::string& key) const;  // ui_nav.cpp: segments, points, tools in the CT frame
-  std::unique_ptr<nav::RecordingWriter> nav_recorder_;
-  std::unique_ptr<std::ofstream> nav_events_;
-  void nav_record(const nav::TrackerSample& s);
-  void nav_take_event(const nav::GuidanceEvent& e);  // a session event: message, log, recording
-  /// Loads the tool models (once): NavState roles' order, from $OG_TOOL_MODELS_DIR or assets/tools.
+  /// Reads the tool models (once, on the background I/O thread), then uploads them: roles' order,
+  /// from $OG_TOOL_MODELS_DIR or assets/tools.
   void nav_load_tool_models();
   std::array<gfx::MeshId, 4> nav_tool_gpu_{-1, -1, -1, -1};
-  bool nav_tools_loaded_ = false;
   void draw_view3d(float x, float y, float w, float h);
   void draw_slices(float x, float y, float w, float h);
   void draw_status_bar(float x, float y, float w, float h);

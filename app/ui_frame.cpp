@@ -217,7 +217,7 @@ void Session::draw_status_bar(float x, float y, float w, float h) {
     else
       ImGui::TextUnformatted("Frame: CT (patient LPS)");
     ImGui::SameLine(0, 30 * state_.ui.scale);
-    const nav::GuidanceSession& g = state_.nav.guidance;
+    const nav::GuidanceSession& g = nav_.state().guidance;
     ImGui::TextDisabled("Tracker: %s", g.source() ? g.source_state().c_str() : g.any_sample() ? "test samples" : "not connected");
     if (!c.error.empty()) {
       ImGui::SameLine(0, 30 * state_.ui.scale);

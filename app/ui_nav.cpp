@@ -11,6 +11,7 @@
 #include <string>
 
 #include "session.h"
+#include "ui_nav.h"
 #include "ui_theme.h"
 #include "ui_widgets.h"
 
@@ -81,33 +82,39 @@ void hold_note(const NavState& n, bool here) {
   ImGui::PopStyleColor();
 }
 
+// A typed field: its text edited here becomes a SetText action.
+void edit_field(std::vector<NavAction>& out, nav_action::SetText::Field field, const char* id, const char* hint,
+                const std::string& value, float width, float height) {
+  std::string v = value;
+  text_field(id, hint, v, width, height);
+  if (v != value) out.push_back(nav_action::SetText{field, std::move(v)});
+}
+
 }  // namespace
 
-void Session::draw_navigate_panel() {
-  const float s = state_.ui.scale, bh = 52 * s;
-  NavState& n = state_.nav;
+std::vector<NavAction> draw_navigate_panel(const NavState& n, const NavPanelView& view) {
+  namespace a = nav_action;
+  using F = a::SetText::Field;
+  std::vector<NavAction> out;
+  const float s = view.scale, bh = 52 * s;
   const nav::GuidanceSession& g = n.guidance;
-  if (n.scroll_to_top) {
-    ImGui::SetScrollY(0);
-    n.scroll_to_top = false;
-  }
+  if (n.scroll_to_top) ImGui::SetScrollY(0);
 
   section("Tracker");
-  if (!n.usb_listed) nav_refresh_usb();
   for (const nav::UsbDevice& d : n.usb_devices) {
     const std::string label = std::string(d.tty.empty() ? "(no tty yet)" : d.tty.c_str()).append("  ").append(d.description);
     if (d.tty.empty()) ImGui::BeginDisabled();
-    if (ImGui::Button(label.c_str(), ImVec2(button_width(1), bh))) n.source_text = "ndi-serial:" + d.tty;
+    if (ImGui::Button(label.c_str(), ImVec2(button_width(1), bh))) out.push_back(a::SetText{F::Source, "ndi-serial:" + d.tty});
     if (d.tty.empty()) ImGui::EndDisabled();
   }
   if (!n.usb_message.empty()) ImGui::TextDisabled("%s", n.usb_message.c_str());
-  if (ImGui::Button("Refresh USB devices", ImVec2(button_width(1), bh * 0.8f))) nav_refresh_usb();
-  text_field("##navsrc", "ndi-tcp:HOST or ndi-serial:/dev/ttyUSB0", n.source_text, button_width(1), bh);
-  text_field("##navtools", "tool names, PHSR order", n.tool_names_text, button_width(1), bh);
+  if (ImGui::Button("Refresh USB devices", ImVec2(button_width(1), bh * 0.8f))) out.push_back(a::RefreshUsb{});
+  edit_field(out, F::Source, "##navsrc", "ndi-tcp:HOST or ndi-serial:/dev/ttyUSB0", n.source_text, button_width(1), bh);
+  edit_field(out, F::ToolNames, "##navtools", "tool names, PHSR order", n.tool_names_text, button_width(1), bh);
   const float w2 = button_width(2);
-  if (ImGui::Button("Connect", ImVec2(w2, bh))) nav_connect();
+  if (ImGui::Button("Connect", ImVec2(w2, bh))) out.push_back(a::Connect{});
   ImGui::SameLine();
-  if (ImGui::Button("Disconnect", ImVec2(w2, bh))) nav_disconnect();
+  if (ImGui::Button("Disconnect", ImVec2(w2, bh))) out.push_back(a::Disconnect{});
   if (!g.source() && g.any_sample()) ImGui::TextColored(kYellow, "Test samples (no device)");
   else if (!g.source()) ImGui::TextColored(kGrey, "Disconnected");
   else {
@@ -122,11 +129,11 @@ void Session::draw_navigate_panel() {
   }
 
   if (n.recording_folder.empty()) {
-    if (ImGui::Button("Record session", ImVec2(button_width(1), bh))) nav_start_recording();
+    if (ImGui::Button("Record session", ImVec2(button_width(1), bh))) out.push_back(a::StartRecording{});
     ImGui::TextDisabled(n.record_on_guidance ? "starts by itself when guidance starts" : "not recording");
   } else {
     ImGui::PushStyleColor(ImGuiCol_Button, ImVec4(0.65f, 0.12f, 0.10f, 1.0f));
-    if (ImGui::Button("Stop recording", ImVec2(button_width(1), bh))) nav_stop_recording();
+    if (ImGui::Button("Stop recording", ImVec2(button_width(1), bh))) out.push_back(a::StopRecording{});
     ImGui::PopStyleColor();
     ImGui::PushTextWrapPos(0.0f);
     ImGui::TextColored(kRed, "REC %zu samples, %zu events -> %s", n.recorded_samples, n.recorded_events, n.recording_folder.c_str());
@@ -165,9 +172,9 @@ void Session::draw_navigate_panel() {
       ImGui::PushID(int(role));
       ImGui::SetNextItemWidth(button_width(2));
       if (ImGui::BeginCombo(kRoleNames[role], v.empty() ? "(none)" : v.c_str())) {
-        if (ImGui::Selectable("(none)", v.empty())) n.guidance.set_role(r, "");
+        if (ImGui::Selectable("(none)", v.empty())) out.push_back(a::SetRole{r, ""});
         for (const nav::ToolRow& t : n.tools)
-          if (ImGui::Selectable(t.name.c_str(), v == t.name)) n.guidance.set_role(r, t.name);
+          if (ImGui::Selectable(t.name.c_str(), v == t.name)) out.push_back(a::SetRole{r, t.name});
         ImGui::EndCombo();
       }
       ImGui::PopID();
@@ -175,18 +182,18 @@ void Session::draw_navigate_panel() {
   }
 
   section("Plan");
-  if (!state_.plan.result) ImGui::BeginDisabled();
-  if (ImGui::Button("Use the current plan", ImVec2(button_width(1), bh))) nav_use_current_plan();
-  if (!state_.plan.result) ImGui::EndDisabled();
-  text_field("##navplan", "navigation-plan.json", n.plan_path, button_width(1), bh);
-  if (ImGui::Button("Load plan file", ImVec2(button_width(1), bh))) nav_load_plan(n.plan_path);
+  if (!view.have_plan) ImGui::BeginDisabled();
+  if (ImGui::Button("Use the current plan", ImVec2(button_width(1), bh))) out.push_back(a::UseCurrentPlan{});
+  if (!view.have_plan) ImGui::EndDisabled();
+  edit_field(out, F::PlanPath, "##navplan", "navigation-plan.json", n.plan_path, button_width(1), bh);
+  if (ImGui::Button("Load plan file", ImVec2(button_width(1), bh))) out.push_back(a::LoadPlan{});
   if (g.plan()) {
     ImGui::TextWrapped("Plan: %s", n.plan_from.c_str());
     TallFrames tall(bh);
     ImGui::SetNextItemWidth(button_width(2));
     if (ImGui::BeginCombo("tracked segment", g.segment().empty() ? "(choose)" : g.segment().c_str())) {
       for (const auto& sg : g.plan()->segments)
-        if (ImGui::Selectable(sg.name.c_str(), sg.name == g.segment())) nav_select_segment(sg.name);
+        if (ImGui::Selectable(sg.name.c_str(), sg.name == g.segment())) out.push_back(a::SelectSegment{sg.name});
       ImGui::EndCombo();
     }
   } else {
@@ -194,17 +201,17 @@ void Session::draw_navigate_panel() {
   }
 
   section("Registration");
-  text_field("##navreg", "registration.json (orthoguide register --out)", n.registration_path, button_width(1), bh);
-  if (ImGui::Button("Load registration", ImVec2(button_width(1), bh))) nav_load_registration(n.registration_path);
+  edit_field(out, F::RegistrationPath, "##navreg", "registration.json (orthoguide register --out)", n.registration_path, button_width(1), bh);
+  if (ImGui::Button("Load registration", ImVec2(button_width(1), bh))) out.push_back(a::LoadRegistration{});
   disabled_wrapped("Or, without probing: the registration body + CT fiducials.");
-  text_field("##navbody", "registration-body.json (orthoguide regbody)", n.body_path, button_width(1), bh);
-  text_field("##navctfid", "CT fiducials (name,x,y,z mm)", n.ct_fiducials_path, button_width(1), bh);
-  if (ImGui::Button("Register body to CT", ImVec2(button_width(1), bh))) nav_register_body(n.body_path, n.ct_fiducials_path);
+  edit_field(out, F::BodyPath, "##navbody", "registration-body.json (orthoguide regbody)", n.body_path, button_width(1), bh);
+  edit_field(out, F::CtFiducialsPath, "##navctfid", "CT fiducials (name,x,y,z mm)", n.ct_fiducials_path, button_width(1), bh);
+  if (ImGui::Button("Register body to CT", ImVec2(button_width(1), bh))) out.push_back(a::RegisterBody{});
   disabled_wrapped("Or collect the CT fiducials with the probe.");
   const auto& coll = g.collection();
   if (!coll) {
-    text_field("##navtip", "probe-tip.json (orthoguide pivot --out)", n.tip_path, button_width(1), bh);
-    if (ImGui::Button("Collect with the probe", ImVec2(button_width(1), bh))) nav_collect_start();
+    edit_field(out, F::TipPath, "##navtip", "probe-tip.json (orthoguide pivot --out)", n.tip_path, button_width(1), bh);
+    if (ImGui::Button("Collect with the probe", ImVec2(button_width(1), bh))) out.push_back(a::CollectStart{});
   } else {
     const nav::ProbeCollection& c = *coll;
     const int next = c.next();
@@ -216,7 +223,7 @@ void Session::draw_navigate_panel() {
     else if (next >= 0) std::snprintf(label, sizeof label, "Record %s", c.ct[size_t(next)].name.c_str());
     else std::snprintf(label, sizeof label, "All recorded");
     if (next < 0 && !recording) ImGui::BeginDisabled();
-    if (ImGui::Button(label, ImVec2(button_width(1), bh * 1.6f))) nav_collect_record();
+    if (ImGui::Button(label, ImVec2(button_width(1), bh * 1.6f))) out.push_back(a::CollectRecord{});
     if (next < 0 && !recording) ImGui::EndDisabled();
     if (c.fit) ImGui::TextColored(tolerance_color(c.fit->fit.fre_rms_mm, n.thresholds_mm), "FRE %.2f mm", c.fit->fit.fre_rms_mm);
     ImGui::PopFont();
@@ -238,7 +245,7 @@ void Session::draw_navigate_panel() {
       ImGui::PopStyleColor();
       if (c.p_mm[i]) {
         ImGui::SameLine(button_width(1) - 130 * s + ImGui::GetStyle().WindowPadding.x);
-        if (ImGui::Button(ex ? "include" : "exclude", ImVec2(130 * s, bh * 0.9f))) nav_collect_toggle_exclude(int(i));
+        if (ImGui::Button(ex ? "include" : "exclude", ImVec2(130 * s, bh * 0.9f))) out.push_back(a::ToggleExclude{int(i)});
       }
       ImGui::PopID();
     }
@@ -246,10 +253,10 @@ void Session::draw_navigate_panel() {
     if (!c.fit_problem.empty()) disabled_wrapped(c.fit_problem.c_str());
     const float w2c = button_width(2);
     if (!c.fit) ImGui::BeginDisabled();
-    if (ImGui::Button("Accept", ImVec2(w2c, bh))) nav_collect_accept();
+    if (ImGui::Button("Accept", ImVec2(w2c, bh))) out.push_back(a::CollectAccept{});
     if (!c.fit) ImGui::EndDisabled();
     ImGui::SameLine();
-    if (ImGui::Button("Redo", ImVec2(w2c, bh))) nav_collect_redo();
+    if (ImGui::Button("Redo", ImVec2(w2c, bh))) out.push_back(a::CollectRedo{});
   }
   if (const auto& reg = g.registration()) {
     ImGui::TextWrapped("%s (%s)", reg->from.c_str(), reg->marker_frame() ? "T_ct_maxR" : "T_ct_tracker");
@@ -267,10 +274,7 @@ void Session::draw_navigate_panel() {
   }
 
   section("Capture");
-  if (n.scroll_to_capture) {
-    ImGui::SetScrollHereY(0.0f);
-    n.scroll_to_capture = false;
-  }
+  if (n.scroll_to_capture) ImGui::SetScrollHereY(0.0f);
   {
     // The hold-still window: every capture, fiducial and measurement averages that long.
     static const float kWindows_s[] = {0.0f, 0.25f, 0.5f, 1.0f};
@@ -283,14 +287,14 @@ void Session::draw_navigate_panel() {
     ImGui::SetNextItemWidth(button_width(2));
     if (ImGui::BeginCombo("hold still for", kWindowNames[current])) {
       for (int i = 0; i < 4; ++i)
-        if (ImGui::Selectable(kWindowNames[i], i == current, 0, ImVec2(0, bh))) nav_set_hold_window(double(kWindows_s[i]));
+        if (ImGui::Selectable(kWindowNames[i], i == current, 0, ImVec2(0, bh))) out.push_back(a::SetHoldWindow{double(kWindows_s[i])});
       ImGui::EndCombo();
     }
   }
   const bool capturing = n.hold && n.hold->kind != nav::HoldKind::Fiducial && n.hold->kind != nav::HoldKind::Measure;
   const bool can_reg = g.registration().has_value() && !n.hold;
   if (!can_reg) ImGui::BeginDisabled();
-  if (ImGui::Button("Capture registration pose", ImVec2(button_width(1), bh))) nav_capture_registration();
+  if (ImGui::Button("Capture registration pose", ImVec2(button_width(1), bh))) out.push_back(a::CaptureRegistration{});
   if (!can_reg) ImGui::EndDisabled();
   disabled_wrapped("Registration splint on; head reference and registration marker visible.");
   if (capturing && n.hold->kind == nav::HoldKind::RegistrationPose) hold_bar(*n.hold, button_width(1), bh * 0.8f);
@@ -300,15 +304,15 @@ void Session::draw_navigate_panel() {
   const bool can_init = g.registration_pose_captured() && g.plan().has_value() && !n.hold;
   if (!n.confirm_intermediate) {
     if (!can_init) ImGui::BeginDisabled();
-    if (ImGui::Button("Capture initial maxilla", ImVec2(button_width(1), bh))) n.confirm_intermediate = true;
+    if (ImGui::Button("Capture initial maxilla", ImVec2(button_width(1), bh))) out.push_back(a::AskIntermediate{true});
     if (!can_init) ImGui::EndDisabled();
   } else {
     ImGui::PushStyleColor(ImGuiCol_Text, kYellow);
     ImGui::TextWrapped("Intermediate splint mounted, maxilla not yet moved?");
     ImGui::PopStyleColor();
-    if (ImGui::Button("Yes, capture", ImVec2(w2, bh))) nav_capture_maxilla();
+    if (ImGui::Button("Yes, capture", ImVec2(w2, bh))) out.push_back(a::CaptureMaxilla{});
     ImGui::SameLine();
-    if (ImGui::Button("Cancel", ImVec2(w2, bh))) n.confirm_intermediate = false;
+    if (ImGui::Button("Cancel", ImVec2(w2, bh))) out.push_back(a::AskIntermediate{false});
   }
   if (capturing && n.hold->kind == nav::HoldKind::InitialMaxilla) hold_bar(*n.hold, button_width(1), bh * 0.8f);
   ImGui::TextColored(g.initial_captured() ? kGreen : kGrey, g.initial_captured() ? "initial maxilla: captured" : "initial maxilla: not yet");
@@ -318,7 +322,7 @@ void Session::draw_navigate_panel() {
     section("Measure (averaged reading)");
     const bool measuring = n.hold && n.hold->kind == nav::HoldKind::Measure;
     if (measuring) ImGui::BeginDisabled();
-    if (ImGui::Button("Measure: hold the maxilla still", ImVec2(button_width(1), bh))) nav_measure();
+    if (ImGui::Button("Measure: hold the maxilla still", ImVec2(button_width(1), bh))) out.push_back(a::Measure{});
     if (measuring) ImGui::EndDisabled();
     if (measuring) hold_bar(*n.hold, button_width(1), bh * 0.8f);
     hold_note(n, n.hold_note.kind == nav::HoldKind::Measure);
@@ -343,17 +347,19 @@ void Session::draw_navigate_panel() {
     ImGui::PushID(i);
     ImGui::SetNextItemWidth(w3);
     TallFrames tall(bh);
-    ImGui::InputFloat("##thr", &n.thresholds_mm[size_t(i)], 0, 0, "%.2f");
+    float t = n.thresholds_mm[size_t(i)];
+    if (ImGui::InputFloat("##thr", &t, 0, 0, "%.2f")) out.push_back(a::SetThreshold{i, t});
     ImGui::PopID();
   }
   ImGui::TextWrapped("green < %.2f <= yellow < %.2f <= orange < %.2f <= red", double(n.thresholds_mm[0]),
                      double(n.thresholds_mm[1]), double(n.thresholds_mm[2]));
   if (!n.message.empty()) ImGui::TextWrapped("%s", n.message.c_str());
+  return out;
 }
 
 float Session::draw_nav_overlay(float x, float y, float w, float h, float& table_h_out) {
   table_h_out = 0;
-  const NavState& n = state_.nav;
+  const NavState& n = nav_.state();
   const nav::GuidanceSession& g = n.guidance;
   const float s = state_.ui.scale;
   ImDrawList* dl = ImGui::GetWindowDrawList();
@@ -495,7 +501,7 @@ float Session::draw_nav_overlay(float x, float y, float w, float h, float& table
 }
 
 void Session::add_nav_scene(gfx::Scene3D& scene, std::string& key) const {
-  const NavState& n = state_.nav;
+  const NavState& n = nav_.state();
   const nav::GuidanceSession& g = n.guidance;
   const PlanState& plan = state_.plan;
   auto put = [&key](const void* p, size_t sz) { key.append(static_cast<const char*>(p), sz); };
@@ -535,7 +541,7 @@ void Session::add_nav_scene(gfx::Scene3D& scene, std::string& key) const {
   }
   // The tracked tools at their poses in the CT frame (the session's tool_in_ct: through the head
   // reference once the registration pose is captured, else through T_ct_tracker).
-  const auto now = nav_now_ns();
+  const auto now = nav_.now_ns();
   for (size_t role = 0; role < nav::kRoleCount; ++role) {
     const std::string& tool = g.role(nav::Role(role));
     if (tool.empty() || nav_tool_gpu_[role] < 0) continue;

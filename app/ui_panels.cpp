@@ -9,6 +9,7 @@
 #include "engine/isosurface.h"
 #include "keys.h"
 #include "session.h"
+#include "ui_nav.h"
 #include "ui_theme.h"
 #include "ui_widgets.h"
 
@@ -22,7 +23,12 @@ void Session::draw_side_panel(float x, float y, float w, float h) {
     switch (state_.mode) {
       case Mode::Plan: draw_plan_panel(); break;
       case Mode::Nhp: draw_nhp_panel(); break;
-      case Mode::Navigate: draw_navigate_panel(); break;
+      case Mode::Navigate: {
+        for (const NavAction& a : draw_navigate_panel(nav_.state(), {state_.ui.scale, state_.plan.result != nullptr}))
+          nav_.apply(a, state_.plan.result.get());
+        nav_.state().scroll_to_top = nav_.state().scroll_to_capture = false;  // once
+        break;
+      }
     }
   }
   ImGui::End();
@@ -443,6 +449,6 @@ void Session::draw_history_section(bool can_edit) {
   if (!p.message.empty()) ImGui::TextWrapped("%s", p.message.c_str());
 }
 
-// draw_navigate_panel: ui_nav.cpp.
+// draw_navigate_panel: ui_nav.cpp (a free function over the NavController's state).
 
 }  // namespace og::app

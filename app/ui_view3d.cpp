@@ -110,9 +110,8 @@ void Session::draw_view3d(float x, float y, float w, float h) {
     // Navigate mode: the tracked segment planned and current, the points of interest (ui_nav.cpp).
     const bool navigate = state_.mode == Mode::Navigate;
     std::string nav_key;
-    const bool nav_segments = navigate && show_segments && state_.nav.guidance.plan() && state_.nav.plan_from == "the current plan";
+    const bool nav_segments = navigate && show_segments && nav_.state().guidance.plan() && nav_.state().plan_from == "the current plan";
     if (navigate) {
-      nav_load_tool_models();
       add_nav_scene(scene, nav_key);
     }
     if (nav_segments) {

@@ -144,27 +144,16 @@ std::string recording_line(const TrackerSample& sample) {
   return j.dump(-1, ' ', false, json::error_handler_t::replace);
 }
 
-RecordingWriter::RecordingWriter(const std::string& path, std::string_view source) : path_(path) {
+LineWriter::LineWriter(const std::string& path) : path_(path) {
   fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
   if (fd_ < 0) throw IoError(path, std::string("cannot create (").append(sys_reason()).append(")"));
-  json h = json::object();
-  h["format"] = std::string(kRecordingFormat);
-  h["version"] = kRecordingVersion;
-  h["source"] = std::string(source);
-  try {
-    write_line(h.dump(-1, ' ', false, json::error_handler_t::replace));
-  } catch (...) {
-    ::close(fd_);
-    fd_ = -1;
-    throw;
-  }
 }
 
-RecordingWriter::~RecordingWriter() {
+LineWriter::~LineWriter() {
   if (fd_ >= 0) ::close(fd_);
 }
 
-void RecordingWriter::write_line(const std::string& line_no_newline) {
+void LineWriter::write_line(const std::string& line_no_newline) {
   if (fd_ < 0) throw IoError(path_, "write after close");
   const std::string line = std::string(line_no_newline).append("\n");
   std::size_t done = 0;
@@ -178,12 +167,7 @@ void RecordingWriter::write_line(const std::string& line_no_newline) {
   }
 }
 
-void RecordingWriter::write(const TrackerSample& sample) {
-  write_line(recording_line(sample));
-  ++samples_;
-}
-
-void RecordingWriter::close() {
+void LineWriter::close() {
   if (fd_ < 0) return;
   const int fd = fd_;
   fd_ = -1;
@@ -192,6 +176,23 @@ void RecordingWriter::close() {
   if (::close(fd) != 0 && synced) throw IoError(path_, std::string("close failed (").append(sys_reason()).append(")"));
   if (!synced) throw IoError(path_, std::string("fsync failed (").append(reason).append(")"));
 }
+
+RecordingWriter::RecordingWriter(const std::string& path, std::string_view source) : out_(path) {
+  json h = json::object();
+  h["format"] = std::string(kRecordingFormat);
+  h["version"] = kRecordingVersion;
+  h["source"] = std::string(source);
+  out_.write_line(h.dump(-1, ' ', false, json::error_handler_t::replace));
+}
+
+RecordingWriter::~RecordingWriter() = default;
+
+void RecordingWriter::write(const TrackerSample& sample) {
+  out_.write_line(recording_line(sample));
+  ++samples_;
+}
+
+void RecordingWriter::close() { out_.close(); }
 
 Recording read_recording(const std::string& path) {
   const std::string text = read_whole_file(path);

@@ -20,10 +20,9 @@
 #include <vector>
 
 #include "cli_test_support.h"
-#include "gui.h"
 #include "navigation/recording.h"
 #include "planning/plan_export.h"
-#include "session.h"
+#include "nav_controller.h"
 
 namespace {
 
@@ -518,34 +517,33 @@ void same_readings_frame_by_frame(const std::string& protocol) {
   EXPECT_LT((matrix(cal["T_head_maxPi"]) - t.T_head_maxPi_true.matrix()).cwiseAbs().maxCoeff(), 2e-3) << "float poses";
   EXPECT_LT((matrix(cal["T_maxR_head"]) - t.T_head_maxPi_true.inverse().matrix()).cwiseAbs().maxCoeff(), 2e-3);
 
-  og::app::HeadlessUi ui;
-  og::app::Session session;
-  og::app::NavState& n = session.state().nav;
-  session.nav_set_hold_window(0.3);
-  session.nav_set_plan(og::plan::read_navigation_plan(t.g.plan), t.g.plan);
-  session.nav_load_registration(t.reg);
+  og::app::NavController nav;  // Navigate mode's controller: the window's, without a window
+  og::app::NavState& n = nav.state();
+  nav.set_hold_window(0.3);
+  nav.set_plan(og::plan::read_navigation_plan(t.g.plan), t.g.plan);
+  nav.load_registration(t.reg);
   std::size_t injected = 0, valid = 0, invalid = 0, captures = 0;
   std::set<std::string> reasons;
   for (const json& l : lines) {
     const auto upto = l["samples"].get<std::size_t>();
     ASSERT_LE(upto, rec.samples.size());
-    while (injected < upto) session.nav_inject(rec.samples[injected++]);
+    while (injected < upto) nav.inject(rec.samples[injected++]);
     n.clock_override_ns = l["host_time_ns"].get<std::int64_t>();
     if (l.contains("event")) {
       const std::string event = l["event"];
       if (event == "capture_requested") {
         // The touches the guide made by itself, after a frame of the window (roles by name).
-        session.nav_update();
-        const bool started = l["kind"] == "registration_pose" ? session.nav_capture_registration() : session.nav_capture_maxilla();
+        nav.update();
+        const bool started = l["kind"] == "registration_pose" ? nav.capture_registration() : nav.capture_maxilla();
         ASSERT_TRUE(started) << l.dump() << "\n" << n.message;
       } else {
-        session.nav_update();
+        nav.update();
         EXPECT_EQ(n.message, l["message"].get<std::string>()) << l.dump();
         captures += event.rfind("capture_", 0) == 0 && event != "capture_refused";
       }
       continue;
     }
-    session.nav_update();
+    nav.update();
     ASSERT_EQ(n.reading.valid(), l["valid"].get<bool>()) << l.dump() << "\nwindow: " << n.reading.reason;
     if (!n.reading.valid()) {
       EXPECT_EQ(n.reading.reason, l["reason"].get<std::string>());

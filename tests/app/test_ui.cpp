@@ -1,6 +1,8 @@
 // The window's UI, headless: golden snapshots of each mode, and a responsive UI while jobs run.
 #include <gtest/gtest.h>
 
+#include <optional>
+
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -15,6 +17,7 @@
 #include "../engine/test_support.h"
 #include "engine/volume.h"
 #include "gui.h"
+#include "nav_scenes.h"
 #include "nhp/simulate.h"
 #include "session.h"
 
@@ -37,7 +40,7 @@ struct Golden {
   bool preview = false;  ///< and a second cut previewed
   const char* select = nullptr;  ///< a segment selected (its Move panel shown) and faded
   float opacity = 1.0f;
-  og::app::NavScene nav = og::app::NavScene::None;  ///< Navigate mode staged in this state (with the Le Fort I plan)
+  std::optional<og::test::NavScene> nav = std::nullopt;  ///< Navigate mode staged in this state (with the Le Fort I plan)
 };
 const Golden kGoldens[] = {
     {og::app::Mode::Plan, og::StandardView::Frontal, "plan_frontal"},
@@ -45,14 +48,14 @@ const Golden kGoldens[] = {
     {og::app::Mode::Navigate, og::StandardView::Top, "navigate_top"},
     {og::app::Mode::Plan, og::StandardView::LateralRight, "plan_lefort1_lateral-right", true, true},
     {og::app::Mode::Plan, og::StandardView::Frontal, "plan_lefort1_moved_frontal", true, false, "maxilla", 0.4f},
-    {og::app::Mode::Navigate, og::StandardView::Frontal, "navigate_disconnected", true, false, nullptr, 1.0f, og::app::NavScene::Disconnected},
-    {og::app::Mode::Navigate, og::StandardView::Frontal, "navigate_registration", true, false, nullptr, 1.0f, og::app::NavScene::Registration},
-    {og::app::Mode::Navigate, og::StandardView::Frontal, "navigate_capturing", true, false, nullptr, 1.0f, og::app::NavScene::Capturing},
-    {og::app::Mode::Navigate, og::StandardView::Frontal, "navigate_within_tolerance", true, false, nullptr, 1.0f, og::app::NavScene::WithinTolerance},
-    {og::app::Mode::Navigate, og::StandardView::Frontal, "navigate_out_of_tolerance", true, false, nullptr, 1.0f, og::app::NavScene::OutOfTolerance},
-    {og::app::Mode::Navigate, og::StandardView::Frontal, "navigate_tool_missing", true, false, nullptr, 1.0f, og::app::NavScene::ToolMissing},
-    {og::app::Mode::Navigate, og::StandardView::Frontal, "navigate_stale", true, false, nullptr, 1.0f, og::app::NavScene::Stale},
-    {og::app::Mode::Navigate, og::StandardView::Frontal, "navigate_collecting", true, false, nullptr, 1.0f, og::app::NavScene::Collecting},
+    {og::app::Mode::Navigate, og::StandardView::Frontal, "navigate_disconnected", true, false, nullptr, 1.0f, og::test::NavScene::Disconnected},
+    {og::app::Mode::Navigate, og::StandardView::Frontal, "navigate_registration", true, false, nullptr, 1.0f, og::test::NavScene::Registration},
+    {og::app::Mode::Navigate, og::StandardView::Frontal, "navigate_capturing", true, false, nullptr, 1.0f, og::test::NavScene::Capturing},
+    {og::app::Mode::Navigate, og::StandardView::Frontal, "navigate_within_tolerance", true, false, nullptr, 1.0f, og::test::NavScene::WithinTolerance},
+    {og::app::Mode::Navigate, og::StandardView::Frontal, "navigate_out_of_tolerance", true, false, nullptr, 1.0f, og::test::NavScene::OutOfTolerance},
+    {og::app::Mode::Navigate, og::StandardView::Frontal, "navigate_tool_missing", true, false, nullptr, 1.0f, og::test::NavScene::ToolMissing},
+    {og::app::Mode::Navigate, og::StandardView::Frontal, "navigate_stale", true, false, nullptr, 1.0f, og::test::NavScene::Stale},
+    {og::app::Mode::Navigate, og::StandardView::Frontal, "navigate_collecting", true, false, nullptr, 1.0f, og::test::NavScene::Collecting},
 };
 
 // Compares a snapshot with tests/golden/<name>.png (or, with OG_REFRESH_GOLDENS=1, replaces it).
@@ -99,7 +102,10 @@ TEST(UiSnapshots, EveryModeMatchesItsGoldenImage) {
       o.preview_cut = true;
       o.cut = {125, -175, 40, 0, 0.15f, 1, 45};  // a second, higher cut being considered
     }
-    o.nav = g.nav;
+    if (g.nav) {
+      o.stage = og::test::nav_scene(*g.nav);
+      o.frame_segment = "maxilla";
+    }
     if (g.select) {
       o.select_segment = g.select;
       o.selected_opacity = g.opacity;

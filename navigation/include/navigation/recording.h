@@ -29,6 +29,29 @@ std::string_view status_name(ToolStatus status) noexcept;
 /// One sample as its recording line (JSON, no trailing newline).
 std::string recording_line(const TrackerSample& sample);
 
+/// A new text file written line by line, each line in one write() call (so a crash loses at most
+/// the last), fsynced on close: the recording's samples and Navigate mode's event log.
+class LineWriter {
+ public:
+  /// Creates (or truncates) `path`. Throws og::IoError(path, problem) when it cannot.
+  explicit LineWriter(const std::string& path);
+  /// Closes the file (errors on close are ignored here; call close() to see them).
+  ~LineWriter();
+  LineWriter(const LineWriter&) = delete;
+  LineWriter& operator=(const LineWriter&) = delete;
+
+  /// Writes `line` and a newline. Throws og::IoError on a failed write or after close().
+  void write_line(const std::string& line);
+  /// fsyncs and closes the file. Idempotent. Throws og::IoError when either fails.
+  void close();
+  /// The file being written.
+  const std::string& path() const noexcept { return path_; }
+
+ private:
+  std::string path_;
+  int fd_ = -1;
+};
+
 /// Appends samples to a new recording file, one flushed line each.
 class RecordingWriter {
  public:
@@ -47,12 +70,10 @@ class RecordingWriter {
   /// Samples written so far.
   std::size_t samples_written() const noexcept { return samples_; }
   /// The file being written.
-  const std::string& path() const noexcept { return path_; }
+  const std::string& path() const noexcept { return out_.path(); }
 
  private:
-  void write_line(const std::string& line);
-  std::string path_;
-  int fd_ = -1;
+  LineWriter out_;
   std::size_t samples_ = 0;
 };
 

@@ -1,4 +1,5 @@
-// Navigate mode's session side: connect to a simulated NDI tracker over TCP (tools appear; unplug ->
+// Navigate mode's controller (app/nav_controller.h), on its own, without a window or a GL context:
+// actions in, state out. Connect to a simulated NDI tracker over TCP (tools appear; unplug ->
 // not tracking; replug -> tracking again without reconnecting by hand), and the guidance numbers
 // after the two captures against a TransformChain built independently (calibrate_chain) and closed
 // forms (maxilla at its plan -> 0 mm; 2 mm off along CT +x -> 2 mm, dx = -2 in the anatomical frame).
@@ -12,13 +13,12 @@
 #include "../engine/test_support.h"
 #include "cli_test_support.h"
 #include "../navigation/nav_test_support.h"
-#include "gui.h"
 #include "navigation/ndi_simulator.h"
 #include "navigation/registration_body.h"
 #include "navigation/transform_chain.h"
 #include "planning/relocation.h"
 #include "engine/mesh_io.h"
-#include "session.h"
+#include "nav_controller.h"
 
 namespace {
 
@@ -63,12 +63,12 @@ og::nav::RegistrationResult registration(const Isometry3d& T_ct_tracker, std::op
   return r;
 }
 
-// Polls the session's navigation until `done` or 5 s pass.
+// Polls the controller until `done` or 5 s pass.
 template <class F>
-bool wait_for(og::app::Session& session, F done) {
+bool wait_for(og::app::NavController& nav, F done) {
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(5);
   while (std::chrono::steady_clock::now() < deadline) {
-    session.nav_update();
+    nav.update();
     if (done()) return true;
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
@@ -188,8 +188,7 @@ og::Mesh tool_model(const std::string& name) {
 }  // namespace
 
 TEST(NavigateMode, ConnectsToASimulatedTrackerAndSurvivesAnUnplug) {
-  og::app::HeadlessUi ui;
-  og::app::Session session;
+  og::app::NavController nav;
   og::nav::NdiSimulatorConfig cfg;
   og::nav::SimTool head, maxilla;
   head.name = "head";
@@ -202,11 +201,11 @@ TEST(NavigateMode, ConnectsToASimulatedTrackerAndSurvivesAnUnplug) {
   cfg.tools = {head, maxilla};
   cfg.noise_rms_mm = 0.0;
   auto sim = og::nav::NdiSimulator::listen_tcp(cfg);
-  og::app::NavState& n = session.state().nav;
+  og::app::NavState& n = nav.state();
   n.source_text = "ndi-tcp:127.0.0.1:" + std::to_string(sim->tcp_port());
   n.tool_names_text = "head, maxilla";
-  session.nav_connect();
-  ASSERT_TRUE(wait_for(session, [&] {
+  nav.connect();
+  ASSERT_TRUE(wait_for(nav, [&] {
     return n.guidance.source_state() == "tracking" && n.tools.size() == 2 && n.tools[0].status == og::nav::ToolStatus::Ok &&
            n.tools[1].status == og::nav::ToolStatus::Ok;
   })) << n.message << " / " << n.guidance.source_state();
@@ -214,21 +213,21 @@ TEST(NavigateMode, ConnectsToASimulatedTrackerAndSurvivesAnUnplug) {
   EXPECT_EQ(n.tools[1].name, "maxilla");
   EXPECT_EQ(n.guidance.role(og::nav::Role::Head), "head");
   EXPECT_EQ(n.guidance.role(og::nav::Role::Maxilla), "maxilla");
-  EXPECT_TRUE(wait_for(session, [&] { return n.tools.size() == 2 && n.tools[0].rate_hz > 0; })) << "no frame rate";
+  EXPECT_TRUE(wait_for(nav, [&] { return n.tools.size() == 2 && n.tools[0].rate_hz > 0; })) << "no frame rate";
 
   // Registration, the plan and the two captures on live samples, each held still for the default
   // 0.5 s (the progress shows meanwhile): guidance runs.
-  session.nav_set_plan(small_plan(), "test plan");
-  session.nav_set_registration(registration(kTctTracker), "test");
-  ASSERT_TRUE(session.nav_capture_registration()) << n.message;
-  EXPECT_FALSE(session.nav_capture_maxilla()) << "the registration pose first";
-  ASSERT_TRUE(wait_for(session, [&] { return n.hold && n.hold->frames > 5; })) << n.message;
+  nav.set_plan(small_plan(), "test plan");
+  nav.set_registration(registration(kTctTracker), "test");
+  ASSERT_TRUE(nav.capture_registration()) << n.message;
+  EXPECT_FALSE(nav.capture_maxilla()) << "the registration pose first";
+  ASSERT_TRUE(wait_for(nav, [&] { return n.hold && n.hold->frames > 5; })) << n.message;
   EXPECT_DOUBLE_EQ(n.hold->window_s, 0.5);
   EXPECT_LT(n.hold->elapsed_s, 0.5);
-  ASSERT_TRUE(wait_for(session, [&] { return n.guidance.registration_pose_captured(); })) << n.message;
+  ASSERT_TRUE(wait_for(nav, [&] { return n.guidance.registration_pose_captured(); })) << n.message;
   EXPECT_NE(n.message.find("Registration pose captured"), std::string::npos) << n.message;
-  ASSERT_TRUE(session.nav_capture_maxilla()) << n.message;
-  ASSERT_TRUE(wait_for(session, [&] { return n.reading.valid(); })) << n.not_tracking << " / " << n.message;
+  ASSERT_TRUE(nav.capture_maxilla()) << n.message;
+  ASSERT_TRUE(wait_for(nav, [&] { return n.reading.valid(); })) << n.not_tracking << " / " << n.message;
   EXPECT_TRUE(n.not_tracking.empty());
   // The maxilla has not moved since the capture: it is 0 mm from its initial position, i.e. each
   // point is |T_plan_init p - p| from its plan.
@@ -238,41 +237,40 @@ TEST(NavigateMode, ConnectsToASimulatedTrackerAndSurvivesAnUnplug) {
 
   // Unplug: the numbers go, a reason comes.
   sim->unplug();
-  ASSERT_TRUE(wait_for(session, [&] { return !n.reading.valid() && !n.not_tracking.empty(); }));
+  ASSERT_TRUE(wait_for(nav, [&] { return !n.reading.valid() && !n.not_tracking.empty(); }));
   EXPECT_FALSE(n.reading.reading.has_value());
   // Replug: the same source reconnects by itself and guidance resumes with the old calibration.
   sim->replug();
-  ASSERT_TRUE(wait_for(session, [&] { return n.reading.valid(); })) << n.not_tracking;
+  ASSERT_TRUE(wait_for(nav, [&] { return n.reading.valid(); })) << n.not_tracking;
   EXPECT_TRUE(n.not_tracking.empty());
   // Disconnect: every tool forgotten, no numbers.
-  session.nav_disconnect();
-  session.nav_update();
+  nav.disconnect();
+  nav.update();
   EXPECT_TRUE(n.tools.empty());
   EXPECT_FALSE(n.reading.valid());
   EXPECT_NE(n.not_tracking.find("no tracker"), std::string::npos) << n.not_tracking;
 }
 
 TEST(NavigateMode, GuidanceEqualsAnIndependentChainAndTheClosedForm) {
-  og::app::HeadlessUi ui;
-  og::app::Session session;
-  og::app::NavState& n = session.state().nav;
+  og::app::NavController nav;
+  og::app::NavState& n = nav.state();
   const og::plan::NavigationPlan plan = small_plan();
-  session.nav_set_plan(plan, "test plan");
+  nav.set_plan(plan, "test plan");
   EXPECT_EQ(n.guidance.segment(), "maxilla");
-  session.nav_set_hold_window(0);  // one-frame captures: this test is about the numbers
+  nav.set_hold_window(0);  // one-frame captures: this test is about the numbers
   const std::int64_t t0 = 5'000'000'000;
   n.clock_override_ns = t0 + 10'000'000;
-  session.nav_inject(sample_at("head", kHead, t0, 1));
-  session.nav_inject(sample_at("maxilla", kMaxR, t0, 1));
-  session.nav_update();
-  EXPECT_FALSE(session.nav_capture_registration()) << "no registration loaded yet";
-  session.nav_set_registration(registration(kTctTracker, 0.3), "test");
-  ASSERT_TRUE(session.nav_capture_registration()) << n.message;
+  nav.inject(sample_at("head", kHead, t0, 1));
+  nav.inject(sample_at("maxilla", kMaxR, t0, 1));
+  nav.update();
+  EXPECT_FALSE(nav.capture_registration()) << "no registration loaded yet";
+  nav.set_registration(registration(kTctTracker, 0.3), "test");
+  ASSERT_TRUE(nav.capture_registration()) << n.message;
   const std::int64_t t1 = t0 + 1'000'000'000;
-  session.nav_inject(sample_at("head", kHead, t1, 2));
-  session.nav_inject(sample_at("maxilla", kMaxPi, t1, 2));
+  nav.inject(sample_at("head", kHead, t1, 2));
+  nav.inject(sample_at("maxilla", kMaxPi, t1, 2));
   n.clock_override_ns = t1 + 5'000'000;
-  ASSERT_TRUE(session.nav_capture_maxilla()) << n.message;
+  ASSERT_TRUE(nav.capture_maxilla()) << n.message;
 
   const og::nav::ChainCalibration cal = og::nav::calibrate_chain(kTctTracker, kMaxR, kHead, kHead, kMaxPi);
   const og::nav::TransformChain reference(cal, plan, "maxilla");
@@ -284,10 +282,10 @@ TEST(NavigateMode, GuidanceEqualsAnIndependentChainAndTheClosedForm) {
     const Isometry3d head_now = patient * kHead;
     const Isometry3d max_now = head_now * T_ct_head.inverse() * T_now_init * T_ct_maxPi;
     const std::int64_t t2 = t1 + 1'000'000'000 * (off + 1);
-    session.nav_inject(sample_at("head", head_now, t2, std::uint64_t(3 + off)));
-    session.nav_inject(sample_at("maxilla", max_now, t2, std::uint64_t(3 + off)));
+    nav.inject(sample_at("head", head_now, t2, std::uint64_t(3 + off)));
+    nav.inject(sample_at("maxilla", max_now, t2, std::uint64_t(3 + off)));
     n.clock_override_ns = t2 + 12'000'000;
-    session.nav_update();
+    nav.update();
     ASSERT_TRUE(n.reading.valid()) << n.not_tracking;
     ASSERT_TRUE(n.reading.latency_ns.has_value());
     EXPECT_EQ(*n.reading.latency_ns, 12'000'000);
@@ -307,32 +305,31 @@ TEST(NavigateMode, GuidanceEqualsAnIndependentChainAndTheClosedForm) {
   }
   // The maxilla marker missing: no numbers, a reason.
   const std::int64_t t4 = t1 + 4'000'000'000;
-  session.nav_inject(sample_at("head", kHead, t4, 9));
-  session.nav_inject(sample_at("maxilla", kMaxPi, t4, 9, og::nav::ToolStatus::Missing));
+  nav.inject(sample_at("head", kHead, t4, 9));
+  nav.inject(sample_at("maxilla", kMaxPi, t4, 9, og::nav::ToolStatus::Missing));
   n.clock_override_ns = t4 + 1'000'000;
-  session.nav_update();
+  nav.update();
   EXPECT_FALSE(n.reading.valid());
   EXPECT_FALSE(n.not_tracking.empty());
   ASSERT_EQ(n.tools.size(), 2u);
   EXPECT_EQ(n.tools[1].status, og::nav::ToolStatus::Missing);
   // Stale: 150 ms after the last samples (limit 100 ms).
-  session.nav_inject(sample_at("head", kHead, t4, 10));
-  session.nav_inject(sample_at("maxilla", kMaxPi, t4, 10));
+  nav.inject(sample_at("head", kHead, t4, 10));
+  nav.inject(sample_at("maxilla", kMaxPi, t4, 10));
   n.clock_override_ns = t4 + 150'000'000;
-  session.nav_update();
+  nav.update();
   EXPECT_FALSE(n.reading.valid());
   EXPECT_FALSE(n.not_tracking.empty());
   EXPECT_NE(n.tools[0].problem.find("ms old"), std::string::npos) << n.tools[0].problem;
   // Back within the limit: numbers again.
   n.clock_override_ns = t4 + 50'000'000;
-  session.nav_update();
+  nav.update();
   EXPECT_TRUE(n.reading.valid()) << n.not_tracking;
 }
 
 TEST(NavigateMode, LoadsARegistrationFileAndReportsABadOne) {
-  og::app::HeadlessUi ui;
-  og::app::Session session;
-  og::app::NavState& n = session.state().nav;
+  og::app::NavController nav;
+  og::app::NavState& n = nav.state();
   og::test::TempFolder dir;
   const std::string good = (dir.path() / "reg.json").string(), bad = (dir.path() / "bad.json").string();
   {
@@ -342,7 +339,7 @@ TEST(NavigateMode, LoadsARegistrationFileAndReportsABadOne) {
     std::ofstream g(bad);
     g << R"({"T_ct_tracker":[[1,0,0],[0,1,0]]})";
   }
-  session.nav_load_registration(good);
+  nav.load_registration(good);
   ASSERT_TRUE(n.guidance.registration().has_value()) << n.message;
   const og::nav::RegistrationResult& r = n.guidance.registration()->result;
   ASSERT_TRUE(r.T_ct_tracker.has_value()) << n.message;
@@ -351,7 +348,7 @@ TEST(NavigateMode, LoadsARegistrationFileAndReportsABadOne) {
   EXPECT_DOUBLE_EQ(*r.fre_rms_mm, 0.42);
   ASSERT_EQ(r.residuals.size(), 1u);
   EXPECT_EQ(r.residuals[0].name, "F1");
-  session.nav_load_registration(bad);
+  nav.load_registration(bad);
   EXPECT_NE(n.message.find("T_ct_tracker"), std::string::npos) << n.message;
   EXPECT_NE(n.message.find("bad.json"), std::string::npos) << n.message;
 }
@@ -403,9 +400,8 @@ void write_ct_csv(const std::string& path) {
 }  // namespace
 
 TEST(NavigateMode, RegistersTheBodyToTheCtWithoutProbing) {
-  og::app::HeadlessUi ui;
-  og::app::Session session;
-  og::app::NavState& n = session.state().nav;
+  og::app::NavController nav;
+  og::app::NavState& n = nav.state();
   og::test::TempFolder dir;
   const std::string ct = dir.file("ct.csv"), body_path = dir.file("body.json");
   write_ct_csv(ct);
@@ -423,7 +419,7 @@ TEST(NavigateMode, RegistersTheBodyToTheCtWithoutProbing) {
     body.fiducials.push_back(f);
   }
   og::nav::write_registration_body(body_path, body);
-  ASSERT_TRUE(session.nav_register_body(body_path, ct)) << n.message;
+  ASSERT_TRUE(nav.register_body(body_path, ct)) << n.message;
   const auto reg = [&]() -> const og::nav::RegistrationResult& { return n.guidance.registration()->result; };
   ASSERT_TRUE(reg().T_ct_maxR.has_value());
   EXPECT_FALSE(reg().T_ct_tracker.has_value());
@@ -438,7 +434,7 @@ TEST(NavigateMode, RegistersTheBodyToTheCtWithoutProbing) {
   // One fiducial displaced by 0.3 mm: FRE > 0, that residual the largest.
   body.fiducials[2].p_marker_mm += T_ct_maxR.inverse().linear() * Vector3d(0.3, 0, 0);  // F4
   og::nav::write_registration_body(body_path, body);
-  ASSERT_TRUE(session.nav_register_body(body_path, ct)) << n.message;
+  ASSERT_TRUE(nav.register_body(body_path, ct)) << n.message;
   ASSERT_TRUE(reg().fre_rms_mm.has_value());
   EXPECT_GT(*reg().fre_rms_mm, 0.05);
   size_t worst = 0;
@@ -451,17 +447,16 @@ TEST(NavigateMode, RegistersTheBodyToTheCtWithoutProbing) {
     std::ofstream f(ct, std::ios::app);
     f << "F9,1,2,3\n";
   }
-  EXPECT_FALSE(session.nav_register_body(body_path, ct));
+  EXPECT_FALSE(nav.register_body(body_path, ct));
   EXPECT_NE(n.message.find("F9"), std::string::npos) << n.message;
   EXPECT_NE(n.message.find("body.json"), std::string::npos) << n.message;
-  EXPECT_FALSE(session.nav_register_body(dir.file("none.json"), ct));
+  EXPECT_FALSE(nav.register_body(dir.file("none.json"), ct));
   EXPECT_NE(n.message.find("none.json"), std::string::npos) << n.message;
 }
 
 TEST(NavigateMode, LoadsWhatOrthoguideRegisterWrites) {
-  og::app::HeadlessUi ui;
-  og::app::Session session;
-  og::app::NavState& n = session.state().nav;
+  og::app::NavController nav;
+  og::app::NavState& n = nav.state();
   const std::string ct = og::test::cli_tmp("navreg", "ct.csv"), trk = og::test::cli_tmp("navreg", "trk.csv"),
                     out = og::test::cli_tmp("navreg", "reg.json");
   write_ct_csv(ct);
@@ -476,7 +471,7 @@ TEST(NavigateMode, LoadsWhatOrthoguideRegisterWrites) {
   }
   const og::test::CliResult r = og::test::run_cli("register --ct " + ct + " --tracker " + trk + " --exclude F6 --out " + out);
   ASSERT_EQ(r.code, 0) << r.out;
-  session.nav_load_registration(out);
+  nav.load_registration(out);
   ASSERT_TRUE(n.guidance.registration().has_value()) << n.message;
   const og::nav::RegistrationResult& reg = n.guidance.registration()->result;
   ASSERT_TRUE(reg.T_ct_tracker.has_value()) << n.message;
@@ -496,82 +491,79 @@ TEST(NavigateMode, SettingsPathFollowsXdgThenHome) {
 }
 
 TEST(NavigateMode, RemembersTheTypedSourceAndIgnoresABadSettingsFile) {
-  og::app::HeadlessUi ui;
   og::test::TempFolder dir;
   const std::string path = dir.file("cfg/orthoguide/navigate.json");
   {
-    og::app::Session session;
-    og::app::NavState& n = session.state().nav;
-    session.nav_use_settings(path);  // absent: fine, defaults stay
+    og::app::NavController nav;
+    og::app::NavState& n = nav.state();
+    nav.use_settings(path);  // absent: fine, defaults stay
     EXPECT_EQ(n.source_text, og::app::NavState{}.source_text);
     n.source_text = "ndi-tcp:127.0.0.1:1";  // parses; nothing listens there
     n.tool_names_text = "skull,splint";
-    session.nav_connect();
-    session.nav_disconnect();
+    nav.connect();
+    nav.disconnect();
   }
   const auto j = nlohmann::json::parse(og::test::read_bytes(path));
   EXPECT_EQ(j["source"], "ndi-tcp:127.0.0.1:1");
   EXPECT_EQ(j["tools"], "skull,splint");
   {
-    og::app::Session session;
-    session.nav_use_settings(path);
-    EXPECT_EQ(session.state().nav.source_text, "ndi-tcp:127.0.0.1:1");
-    EXPECT_EQ(session.state().nav.tool_names_text, "skull,splint");
+    og::app::NavController nav;
+    nav.use_settings(path);
+    EXPECT_EQ(nav.state().source_text, "ndi-tcp:127.0.0.1:1");
+    EXPECT_EQ(nav.state().tool_names_text, "skull,splint");
   }
   // A text that does not parse is not remembered.
   {
-    og::app::Session session;
-    session.nav_use_settings(path);
-    session.state().nav.source_text = "bogus:thing";
-    session.nav_connect();
+    og::app::NavController nav;
+    nav.use_settings(path);
+    nav.state().source_text = "bogus:thing";
+    nav.connect();
     EXPECT_EQ(nlohmann::json::parse(og::test::read_bytes(path))["source"], "ndi-tcp:127.0.0.1:1");
   }
   for (const char* bad : {"{not json", R"({"source": 3})", "[1]"}) {
     std::ofstream(path) << bad;
-    og::app::Session session;
-    session.nav_use_settings(path);
-    EXPECT_EQ(session.state().nav.source_text, og::app::NavState{}.source_text) << bad;
-    EXPECT_NE(session.state().nav.message.find("navigate.json"), std::string::npos) << session.state().nav.message;
+    og::app::NavController nav;
+    nav.use_settings(path);
+    EXPECT_EQ(nav.state().source_text, og::app::NavState{}.source_text) << bad;
+    EXPECT_NE(nav.state().message.find("navigate.json"), std::string::npos) << nav.state().message;
   }
   // No settings path (tests, snapshots): nothing is written anywhere.
-  og::app::Session session;
-  session.state().nav.source_text = "ndi-tcp:127.0.0.1:2";
-  session.nav_connect();
-  session.nav_disconnect();
-  EXPECT_TRUE(session.state().nav.settings_path.empty());
+  og::app::NavController nav;
+  nav.state().source_text = "ndi-tcp:127.0.0.1:2";
+  nav.connect();
+  nav.disconnect();
+  EXPECT_TRUE(nav.state().settings_path.empty());
 }
 
 TEST(NavigateMode, UsbRefreshNeverThrows) {
-  og::app::HeadlessUi ui;
-  og::app::Session session;
-  EXPECT_NO_THROW(session.nav_refresh_usb());
-  const og::app::NavState& n = session.state().nav;
+  og::app::NavController nav;
+  EXPECT_NO_THROW(nav.refresh_usb());
+  const og::app::NavState& n = nav.state();
   EXPECT_TRUE(n.usb_listed);
   EXPECT_TRUE(!n.usb_devices.empty() || !n.usb_message.empty());
 }
 
 TEST(NavigateMode, RecordsTheSessionWhenGuidanceStartsAndTrackReplaysIt) {
-  og::app::HeadlessUi ui;
-  og::app::Session session;
-  og::app::NavState& n = session.state().nav;
+  og::app::NavController nav;
+  og::app::NavState& n = nav.state();
   const std::string root = og::test::cli_tmp("navrec", "sessions");
   std::filesystem::remove_all(root);
   n.record_root = root;
-  session.nav_set_hold_window(0);
-  session.nav_set_plan(small_plan(), "test plan");
+  nav.set_hold_window(0);
+  nav.set_plan(small_plan(), "test plan");
   const std::int64_t t0 = 5'000'000'000;
   n.clock_override_ns = t0 + 10'000'000;
-  session.nav_inject(sample_at("head", kHead, t0, 1));
-  session.nav_inject(sample_at("maxilla", kMaxR, t0, 1));
-  session.nav_update();
+  nav.inject(sample_at("head", kHead, t0, 1));
+  nav.inject(sample_at("maxilla", kMaxR, t0, 1));
+  nav.update();
   EXPECT_TRUE(n.recording_folder.empty()) << "not before guidance";
-  session.nav_set_registration(registration(kTctTracker, 0.3), "test");
-  ASSERT_TRUE(session.nav_capture_registration()) << n.message;
+  nav.set_registration(registration(kTctTracker, 0.3), "test");
+  ASSERT_TRUE(nav.capture_registration()) << n.message;
   const std::int64_t t1 = t0 + 1'000'000'000;
-  session.nav_inject(sample_at("head", kHead, t1, 2));
-  session.nav_inject(sample_at("maxilla", kMaxPi, t1, 2));
+  nav.inject(sample_at("head", kHead, t1, 2));
+  nav.inject(sample_at("maxilla", kMaxPi, t1, 2));
   n.clock_override_ns = t1 + 5'000'000;
-  ASSERT_TRUE(session.nav_capture_maxilla()) << n.message;
+  ASSERT_TRUE(nav.capture_maxilla()) << n.message;
   ASSERT_FALSE(n.recording_folder.empty()) << n.message;
   const std::string folder = n.recording_folder;
   EXPECT_EQ(std::filesystem::path(folder).parent_path(), std::filesystem::path(root));
@@ -582,14 +574,14 @@ TEST(NavigateMode, RecordsTheSessionWhenGuidanceStartsAndTrackReplaysIt) {
     live.push_back(sample_at("head", kHead, t, 3 + k));
     live.push_back(sample_at("maxilla", kMaxPi, t, 3 + k));
     if (k == 2) live.back().status = og::nav::ToolStatus::Missing;
-    for (size_t i = live.size() - 2; i < live.size(); ++i) session.nav_inject(live[i]);
+    for (size_t i = live.size() - 2; i < live.size(); ++i) nav.inject(live[i]);
     n.clock_override_ns = t + 5'000'000;
     if (k == 1) n.thresholds_mm[0] = 0.25f;
-    session.nav_update();
+    nav.update();
     EXPECT_EQ(n.reading.valid(), k != 2) << k;
   }
   EXPECT_EQ(n.recorded_samples, 10u);
-  session.nav_stop_recording();
+  nav.stop_recording();
   EXPECT_TRUE(n.recording_folder.empty());
 
   // The samples: what was injected after the start, bit-exact.
@@ -629,20 +621,19 @@ TEST(NavigateMode, RecordsTheSessionWhenGuidanceStartsAndTrackReplaysIt) {
 }
 
 TEST(NavigateMode, RecordingNeedsAFolderAndLogsTheRegistration) {
-  og::app::HeadlessUi ui;
-  og::app::Session session;
-  og::app::NavState& n = session.state().nav;
-  EXPECT_FALSE(session.nav_start_recording());
+  og::app::NavController nav;
+  og::app::NavState& n = nav.state();
+  EXPECT_FALSE(nav.start_recording());
   EXPECT_NE(n.message.find("no session folder"), std::string::npos) << n.message;
   og::test::TempFolder dir;
   n.record_root = dir.path().string();
-  ASSERT_TRUE(session.nav_start_recording()) << n.message;
+  ASSERT_TRUE(nav.start_recording()) << n.message;
   og::nav::RegistrationResult body_reg;
   body_reg.T_ct_maxR = kTctTracker;
   body_reg.fre_rms_mm = 0.42;
-  session.nav_set_registration(body_reg, "body.json + ct.csv");
+  nav.set_registration(body_reg, "body.json + ct.csv");
   const std::string folder = n.recording_folder;
-  session.nav_stop_recording();
+  nav.stop_recording();
   std::ifstream ev(folder + "/events.jsonl");
   std::string first, second;
   std::getline(ev, first);
@@ -652,23 +643,22 @@ TEST(NavigateMode, RecordingNeedsAFolderAndLogsTheRegistration) {
   EXPECT_EQ(j["kind"], "T_ct_maxR");
   EXPECT_DOUBLE_EQ(j["fre_rms_mm"].get<double>(), 0.42);
   // Two sessions in the same second get two folders.
-  ASSERT_TRUE(session.nav_start_recording());
+  ASSERT_TRUE(nav.start_recording());
   EXPECT_NE(n.recording_folder, folder);
 }
 
 TEST(NavigateMode, CollectsFiducialsWithTheProbeRelativeToTheBody) {
-  og::app::HeadlessUi ui;
-  og::app::Session session;
-  og::app::NavState& n = session.state().nav;
+  og::app::NavController nav;
+  og::app::NavState& n = nav.state();
   og::test::TempFolder dir;
   n.ct_fiducials_path = dir.file("ct.csv");
   write_ct_csv(n.ct_fiducials_path);
   n.tip_path = dir.file("tip.json");
   const Vector3d tip(0.5, -0.25, -160);
   std::ofstream(n.tip_path) << R"({"format":"orthoguide-pivot","version":1,"tool":"probe","tip_probe_mm":[0.5,-0.25,-160]})";
-  session.nav_set_plan(small_plan(), "test plan");
+  nav.set_plan(small_plan(), "test plan");
   n.guidance.set_role(og::nav::Role::RegistrationBody, "body");
-  ASSERT_TRUE(session.nav_collect_start()) << n.message;
+  ASSERT_TRUE(nav.collect_start()) << n.message;
   const auto c = [&]() -> const og::nav::ProbeCollection& { return *n.guidance.collection(); };
   EXPECT_EQ(n.guidance.role(og::nav::Role::Probe), "probe");
   EXPECT_EQ(c().reference_tool, "body");
@@ -679,17 +669,17 @@ TEST(NavigateMode, CollectsFiducialsWithTheProbeRelativeToTheBody) {
   std::int64_t t = 2'000'000'000;
   auto record = [&](size_t i, const Vector3d& error_mm) {
     n.clock_override_ns = t;
-    ASSERT_TRUE(session.nav_collect_record()) << n.message;
+    ASSERT_TRUE(nav.collect_record()) << n.message;
     const Isometry3d T_tracker_body = pose(0.1 * double(i), Vector3d(0, 1, 1), Vector3d(10.0 * double(i), 0, -1500));
     const Vector3d p_body = T_ct_maxR.inverse() * kCtFiducials[i].second + error_mm;
     for (int k = 0; k < 40 && n.guidance.hold(); ++k, ++frame, t += 16'666'667) {
       Isometry3d T_body_probe = pose(0.3 + 0.01 * k, Vector3d(1, 0.2, 0), Vector3d::Zero());
       T_body_probe.translation() = p_body - T_body_probe.linear() * tip;
-      session.nav_inject(sample_at("body", T_tracker_body, t, frame));
-      session.nav_inject(sample_at("probe", T_tracker_body * T_body_probe, t, frame));
-      if (k == 5) session.nav_inject(sample_at("probe", T_tracker_body, t, frame, og::nav::ToolStatus::Missing));  // a repeated frame: dropped
+      nav.inject(sample_at("body", T_tracker_body, t, frame));
+      nav.inject(sample_at("probe", T_tracker_body * T_body_probe, t, frame));
+      if (k == 5) nav.inject(sample_at("probe", T_tracker_body, t, frame, og::nav::ToolStatus::Missing));  // a repeated frame: dropped
     }
-    session.nav_update();
+    nav.update();
     EXPECT_FALSE(n.guidance.hold()) << "0.5 s at 60 Hz is 31 frames";
     ASSERT_TRUE(c().p_mm[i].has_value()) << n.message;
     EXPECT_EQ(c().frames[i], 31u);
@@ -712,18 +702,18 @@ TEST(NavigateMode, CollectsFiducialsWithTheProbeRelativeToTheBody) {
   // TRE at the plan's points: Fitzpatrick's formula on the four used CT fiducials.
   ASSERT_EQ(c().predicted_tre_mm.size(), small_plan().points.size());
   // Exclude F4 with one touch: the fit of the other three is exact again.
-  session.nav_collect_toggle_exclude(3);
+  nav.collect_toggle_exclude(3);
   EXPECT_EQ(c().excluded, "F4");
   EXPECT_LT(c().fit->fit.fre_rms_mm, 1e-9);
   EXPECT_NEAR(*c().residual_mm(3), 2.0, 1e-6);  // measured with the new transform
   EXPECT_LT((c().fit->fit.T_ct_tracker.matrix() - T_ct_maxR.matrix()).cwiseAbs().maxCoeff(), 1e-9);
   for (const auto& [name, tre] : c().predicted_tre_mm) EXPECT_LT(tre, 1e-9) << name;  // FLE estimate 0
-  session.nav_collect_toggle_exclude(3);
+  nav.collect_toggle_exclude(3);
   EXPECT_EQ(c().excluded, "");
   EXPECT_GT(c().fit->fit.fre_rms_mm, 0.3);
-  session.nav_collect_toggle_exclude(3);
+  nav.collect_toggle_exclude(3);
   // Accept: the registration is the body marker's (T_ct_maxR).
-  ASSERT_TRUE(session.nav_collect_accept()) << n.message;
+  ASSERT_TRUE(nav.collect_accept()) << n.message;
   const og::nav::RegistrationResult& reg = n.guidance.registration()->result;
   ASSERT_TRUE(reg.T_ct_maxR.has_value());
   EXPECT_FALSE(reg.T_ct_tracker.has_value());
@@ -733,40 +723,75 @@ TEST(NavigateMode, CollectsFiducialsWithTheProbeRelativeToTheBody) {
   EXPECT_FALSE(n.guidance.collection().has_value());
 
   // Redo clears; a missing tip file is reported by name.
-  ASSERT_TRUE(session.nav_collect_start());
+  ASSERT_TRUE(nav.collect_start());
   record(0, Vector3d::Zero());
-  session.nav_collect_redo();
+  nav.collect_redo();
   EXPECT_FALSE(c().p_mm[0].has_value());
   n.tip_path = dir.file("none.json");
-  EXPECT_FALSE(session.nav_collect_start());
+  EXPECT_FALSE(nav.collect_start());
   EXPECT_NE(n.message.find("none.json"), std::string::npos) << n.message;
 }
 
 TEST(NavigateMode, CollectsInTheTrackerFrameWithoutABody) {
-  og::app::HeadlessUi ui;
-  og::app::Session session;
-  og::app::NavState& n = session.state().nav;
+  og::app::NavController nav;
+  og::app::NavState& n = nav.state();
   og::test::TempFolder dir;
   n.ct_fiducials_path = dir.file("ct.csv");
   write_ct_csv(n.ct_fiducials_path);
   n.tip_path = dir.file("tip.json");
   std::ofstream(n.tip_path) << R"({"format":"orthoguide-pivot","version":1,"tool":"probe","tip_probe_mm":[0,0,-160]})";
-  session.nav_set_hold_window(0.1);
-  ASSERT_TRUE(session.nav_collect_start()) << n.message;
+  nav.set_hold_window(0.1);
+  ASSERT_TRUE(nav.collect_start()) << n.message;
   EXPECT_TRUE(n.guidance.collection()->reference_tool.empty());
   std::uint64_t frame = 1;
   std::int64_t t = 1'000'000'000;
   for (size_t i = 0; i < 3; ++i) {
     n.clock_override_ns = t;
-    ASSERT_TRUE(session.nav_collect_record()) << n.message;
+    ASSERT_TRUE(nav.collect_record()) << n.message;
     for (int k = 0; k < 20 && n.guidance.hold(); ++k, ++frame, t += 10'000'000) {
       Isometry3d T = pose(0.2, Vector3d::UnitX(), Vector3d::Zero());
       T.translation() = kTctTracker.inverse() * kCtFiducials[i].second - T.linear() * Vector3d(0, 0, -160);
-      session.nav_inject(sample_at("probe", T, t, frame));
+      nav.inject(sample_at("probe", T, t, frame));
     }
     EXPECT_EQ(n.guidance.collection()->frames[i], 11u) << "0.1 s at 100 Hz";
   }
-  ASSERT_TRUE(session.nav_collect_accept()) << n.message;
+  ASSERT_TRUE(nav.collect_accept()) << n.message;
   ASSERT_TRUE(n.guidance.registration()->result.T_ct_tracker.has_value());
   EXPECT_LT((n.guidance.registration()->result.T_ct_tracker->matrix() - kTctTracker.matrix()).cwiseAbs().maxCoeff(), 1e-9);
+}
+
+TEST(NavigateMode, ThePanelsActionsChangeTheStateTheyName) {
+  namespace a = og::app::nav_action;
+  using F = a::SetText::Field;
+  og::app::NavController nav;
+  const og::app::NavState& n = nav.state();
+  nav.apply(a::SetText{F::Source, "ndi-tcp:10.0.0.2"}, nullptr);
+  nav.apply(a::SetText{F::TipPath, "tip.json"}, nullptr);
+  EXPECT_EQ(n.source_text, "ndi-tcp:10.0.0.2");
+  EXPECT_EQ(n.tip_path, "tip.json");
+  nav.apply(a::SetThreshold{2, 3.5f}, nullptr);
+  EXPECT_FLOAT_EQ(n.thresholds_mm[2], 3.5f);
+  nav.apply(a::SetThreshold{7, 1.0f}, nullptr);  // no such threshold: nothing
+  nav.apply(a::SetRole{og::nav::Role::Probe, "wand"}, nullptr);
+  EXPECT_EQ(n.guidance.role(og::nav::Role::Probe), "wand");
+  nav.apply(a::AskIntermediate{true}, nullptr);
+  EXPECT_TRUE(n.confirm_intermediate);
+  nav.apply(a::AskIntermediate{false}, nullptr);
+  EXPECT_FALSE(n.confirm_intermediate);
+  nav.apply(a::SetHoldWindow{1.0}, nullptr);
+  EXPECT_EQ(n.guidance.options().hold.window_ns, 1'000'000'000);
+  // No plan in Plan mode: "Use the current plan" says so; a bad source text is named.
+  nav.apply(a::UseCurrentPlan{}, nullptr);
+  EXPECT_NE(n.message.find("No plan in Plan mode"), std::string::npos) << n.message;
+  nav.apply(a::SetText{F::Source, "bogus:x"}, nullptr);
+  nav.apply(a::Connect{}, nullptr);
+  EXPECT_NE(n.message.find("bogus:x"), std::string::npos) << n.message;
+  // A capture before a registration is refused with the reason beside its button.
+  nav.apply(a::CaptureRegistration{}, nullptr);
+  EXPECT_EQ(n.hold_note.kind, og::nav::HoldKind::RegistrationPose);
+  EXPECT_NE(n.hold_note.text.find("registration first"), std::string::npos) << n.hold_note.text;
+  // The first update asks for the USB listing (run inline here).
+  nav.update();
+  EXPECT_TRUE(n.usb_listed);
+  EXPECT_TRUE(!n.usb_devices.empty() || !n.usb_message.empty());
 }
