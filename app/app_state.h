@@ -18,7 +18,6 @@
 #include "engine/volume.h"
 #include "planning/plan_replay.h"
 #include "planning/plan_script.h"
-#include "nhp/solve.h"
 #include "planning/plan_export.h"
 
 namespace og::app {
@@ -130,27 +129,6 @@ struct PlanState {
   std::string autosave_error;         ///< the last autosave failure ("" = the last one worked)
 };
 
-/// NHP mode: the photograph, its markers and the CT's, the solution, and the editing fields.
-struct NhpState {
-  std::string photo_path;                       ///< typed in the panel
-  std::shared_ptr<const Image> photo;           ///< the loaded photograph (null until loaded)
-  std::string photo_loaded;                     ///< its path
-  float focal_mm = 105.0f, sensor_mm = 23.6f;   ///< lens (eq. 11); the thesis's camera by default
-  float f_px = 0.0f;                            ///< typed focal length in pixels (0 = from the lens)
-  std::string camera_file;                      ///< a calibration (camera.json from `nhp calibrate`); overrides the fields
-  std::vector<nhp::PhotoMarker> photo_markers;  ///< detected, then edited by the user
-  std::vector<nhp::CtMarker> ct_markers;        ///< detected in the CT
-  std::optional<nhp::NhpSolution> solution;     ///< the last solve
-  int selected_marker = -1;                     ///< photo marker selected in the photo view
-  std::vector<nhp::MarkerPair> manual_pairs;    ///< the user's pairing (photo marker = CT marker)
-  bool use_manual_pairs = false;                ///< solve with manual_pairs instead of the search
-  enum class Tool { None, Add, Move } tool = Tool::None;  ///< what the next click on the photo does
-  bool scroll_to_result = false;                ///< scroll the panel to the Result section once
-  bool view_photo = true;                       ///< the centre shows the photograph (else the skull)
-  bool show_after = true;                       ///< skull view: in NHP axes (after) or the CT's (before)
-  std::string message;
-};
-
 struct AppState {
   Mode mode = Mode::Plan;
   CaseData case_data;
@@ -158,7 +136,6 @@ struct AppState {
   UiSettings ui;
   JobStatus job;
   PlanState plan;
-  NhpState nhp;
   std::string status_message;
   /// Folder of the plan autosaves ("" = none: tests and snapshots); the window sets default_autosave_dir().
   std::string autosave_dir;

@@ -7,7 +7,10 @@
 #include <deque>
 #include <functional>
 #include <mutex>
+#include <string>
 #include <thread>
+
+#include "engine/progress.h"
 
 namespace og::app {
 
@@ -19,6 +22,18 @@ using IoRunner = std::function<void(IoTask)>;
 /// Runs the task and then its result, at once, on the calling thread (tests, headless tools).
 inline void run_inline(IoTask task) {
   if (auto apply = task()) apply();
+}
+
+/// A long job (reading a photograph, finding markers, solving): runs on the Session's worker behind
+/// a progress bar, returns what the UI thread then runs. Its errors go into its result.
+using Job = std::function<std::function<void()>(Progress&)>;
+/// How a controller has a job run: the Session's worker (one at a time, a new one cancels the
+/// last), or run_job_inline in tests.
+using JobRunner = std::function<void(const std::string& label, Job)>;
+
+inline void run_job_inline(const std::string&, Job job) {
+  Progress progress;
+  if (auto apply = job(progress)) apply();
 }
 
 /// The window's background I/O thread.

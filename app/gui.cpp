@@ -157,16 +157,17 @@ void snapshots(const std::vector<SnapshotOptions>& list) {
           std::this_thread::sleep_for(std::chrono::milliseconds(5));
         }
       };
-      session.state().nhp = {};
+      session.nhp().reset();
       if (!o.nhp_photo.empty()) {
-        session.nhp_load_photo(o.nhp_photo);
+        const NhpState& n = session.nhp().state();
+        session.nhp_apply(nhp_action::LoadPhoto{o.nhp_photo});
         settle("reading the photograph");
-        if (!session.state().nhp.photo) throw std::runtime_error(session.state().nhp.message);
-        session.nhp_detect();
+        if (!n.photo) throw std::runtime_error(n.message);
+        session.nhp_apply(nhp_action::Detect{});
         settle("finding the markers");
-        session.nhp_solve();
+        session.nhp_apply(nhp_action::Solve{});
         settle("solving the head position");
-        if (!session.state().nhp.solution) throw std::runtime_error(session.state().nhp.message);
+        if (!n.solution) throw std::runtime_error(n.message);
       }
       nhp_loaded = o.nhp_photo;
     }
@@ -196,7 +197,7 @@ void snapshots(const std::vector<SnapshotOptions>& list) {
     ui.frame(session, o.width, o.height);
     ui.frame(session, o.width, o.height);
     if (!o.nhp_photo.empty()) {
-      NhpState& n = session.state().nhp;
+      NhpState& n = session.nhp().state();
       n.view_photo = !o.nhp_after;
       n.scroll_to_result = true;
       n.show_after = o.nhp_after;

@@ -112,6 +112,22 @@ void Session::start_job(const std::string& label, std::function<void(Progress&)>
   });
 }
 
+void Session::run_job(const std::string& label, Job job) {
+  start_job(label, [this, job = std::move(job)](Progress& progress) {
+    if (auto apply = job(progress)) post(std::move(apply));
+  });
+}
+
+NhpEffect Session::nhp_apply(const NhpAction& action) {
+  NhpEffect effect = nhp_.apply(action, {state_.case_data.volume, state_.view.cursor_mm}, state_.job.running());
+  if (effect.frame_op) plan_push(*effect.frame_op);
+  if (effect.view_frame) {
+    state_.view.camera.view_frame = effect.view_frame->cast<float>();
+    set_standard_view(StandardView::Frontal);
+  }
+  return effect;
+}
+
 void Session::extract_on_worker(const std::shared_ptr<const Volume>& volume, float iso, Progress& progress) {
   IsoSurfaceOptions opt;
   opt.iso = iso;
@@ -245,6 +261,7 @@ void Session::set_cursor(const Eigen::Vector3f& p_mm) {
 void Session::frame() {
   drain();
   nav_.update();  // Navigate mode: drain the tracker every frame, whatever the mode
+  nhp_.update();
   ++state_.frame;
   const ImGuiIO& io = ImGui::GetIO();
   const float W = io.DisplaySize.x, H = io.DisplaySize.y, s = state_.ui.scale;
@@ -253,7 +270,7 @@ void Session::frame() {
   handle_shortcuts();
   draw_top_bar(0, 0, W, top_h);
   draw_side_panel(0, top_h, side_w, H - top_h - status_h);
-  if (state_.mode == Mode::Nhp && state_.nhp.photo && state_.nhp.view_photo)
+  if (state_.mode == Mode::Nhp && nhp_.state().photo && nhp_.state().view_photo)
     draw_photo_view(side_w, top_h, W - side_w - slice_w, H - top_h - status_h);
   else
     draw_view3d(side_w, top_h, W - side_w - slice_w, H - top_h - status_h);

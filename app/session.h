@@ -12,6 +12,7 @@
 #include "app_state.h"
 #include "background.h"
 #include "nav_controller.h"
+#include "nhp_controller.h"
 #include "engine/renderer.h"
 
 namespace og::app {
@@ -96,18 +97,12 @@ class Session {
   void plan_recover();           ///< takes the offered autosave's history and replays it
   void plan_discard_autosave();  ///< removes the offered autosave
 
-  /// NHP mode (session_nhp.cpp): load the photograph, detect both marker sets, solve, apply the
-  /// NHP frame to the case (a `frame nhp` plan operation), edit photo markers.
-  void nhp_load_photo(const std::string& path);
-  void nhp_detect();
-  void nhp_solve();
-  void nhp_apply();
-  void nhp_photo_click(const Eigen::Vector2d& p_px);   ///< the active tool: add or move a marker, else select
-  void nhp_delete_selected();
-  void nhp_delete_ct_marker(int index);                 ///< a CT marker that is not one (a dense speck)
-  void nhp_add_ct_marker_at_cursor();                   ///< a CT marker the detection missed, at the slice cursor
-  void nhp_pair_selected(int ct_index);                 ///< manual pairing: the selected photo marker is CT marker ct_index
-  nhp::CameraModel nhp_camera() const;                  ///< from the panel's fields and the photo
+  /// NHP mode's controller (nhp_controller.h): its state is what the NHP panel and photo view draw.
+  NhpController& nhp() { return nhp_; }
+  const NhpController& nhp() const { return nhp_; }
+  /// Hands an NHP action to the controller with this window's CT and cursor, and carries out its
+  /// effect: the `frame nhp` operation into the plan, the skull's view frame.
+  NhpEffect nhp_apply(const NhpAction& action);
 
   /// Navigate mode's controller (nav_controller.h): its state is what the Navigate panel draws.
   NavController& nav() { return nav_; }
@@ -125,6 +120,7 @@ class Session {
   void post(std::function<void()> fn);   // from the worker: run on the UI thread
   void drain();
   void start_job(const std::string& label, std::function<void(Progress&)> work);
+  void run_job(const std::string& label, Job job);  // a controller's job: its result through the run queue
   void extract_on_worker(const std::shared_ptr<const Volume>& volume, float iso, Progress& progress);
   void apply_volume(std::shared_ptr<const Volume> v);
   void apply_bone(std::shared_ptr<const Mesh> m, float iso, SurfaceStats stats);
@@ -159,6 +155,7 @@ class Session {
   bool worker_running_ = false;
   BackgroundIo io_{[this](std::function<void()> fn) { post(std::move(fn)); }};  // small I/O off the UI thread
   NavController nav_{io_.runner()};
+  NhpController nhp_{[this](const std::string& label, Job job) { run_job(label, std::move(job)); }, io_.runner()};
 
   // One file each (ui_*.cpp): the parts of the frame.
   void draw_top_bar(float x, float y, float w, float h);
@@ -179,7 +176,6 @@ class Session {
   void draw_photo_view(float x, float y, float w, float h);  // ui_nhp.cpp
   gfx::Texture2D photo_texture_;
   const Image* photo_uploaded_ = nullptr;
-  void draw_nhp_panel();
   /// ui_nav.cpp: the banner and the guidance table over the 3D view; returns the banner's bottom (y when
   /// none) and sets table_h to the table's height (0 when none).
   float draw_nav_overlay(float x, float y, float w, float h, float& table_h);

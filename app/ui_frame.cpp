@@ -106,9 +106,9 @@ void Session::handle_shortcuts() {
   if (pressed_repeat(keys::kPageDown)) nudge_plane(-1.0f, 0, 0, true);
   if (state_.mode == Mode::Nhp) {
     // NHP mode: detect, solve, delete the selected photo marker.
-    if (pressed('D') && !state_.job.running()) nhp_detect();
-    if ((pressed(keys::kEnter) || pressed(keys::kKpEnter)) && !state_.job.running()) nhp_solve();
-    if (pressed(keys::kDelete)) nhp_delete_selected();
+    if (pressed('D') && !state_.job.running()) nhp_apply(nhp_action::Detect{});
+    if ((pressed(keys::kEnter) || pressed(keys::kKpEnter)) && !state_.job.running()) nhp_apply(nhp_action::Solve{});
+    if (pressed(keys::kDelete)) nhp_apply(nhp_action::DeleteSelected{});
   } else {
     plan_shortcuts(shift);
   }

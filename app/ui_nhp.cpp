@@ -1,5 +1,6 @@
-// NHP mode: the panel (photograph, camera, markers, result, apply) and the photo view with the
-// markers numbered and matched.
+// NHP mode, the UI side: the panel (photograph, camera, markers, result, apply), drawn from the
+// NhpController's state and returning actions, and the photo view with the markers numbered and
+// matched.
 #include <imgui.h>
 
 #include <algorithm>
@@ -7,79 +8,91 @@
 #include <cstdio>
 
 #include "session.h"
-#include "engine/frames.h"
+#include "ui_nhp.h"
 #include "ui_theme.h"
 #include "ui_widgets.h"
 
 namespace og::app {
 using namespace ui;
 
-void Session::draw_nhp_panel() {
-  const float s = state_.ui.scale, bh = 52 * s;
-  NhpState& n = state_.nhp;
-  const bool idle = !state_.job.running();
+std::vector<NhpAction> draw_nhp_panel(const NhpState& n, const NhpPanelView& view) {
+  namespace a = nhp_action;
+  using F = a::SetText::Field;
+  std::vector<NhpAction> out;
+  const float s = view.scale, bh = 52 * s;
+  const bool idle = !view.busy;
   section("Natural head position");
   disabled_wrapped("From one photograph of the patient in NHP with ceramic markers, and the CT with the same markers (POSIT).");
 
   section("Photograph");
-  bool go = text_field("##photo", "photo file (JPEG, PNG, TIFF)", n.photo_path, button_width(1), bh);
+  std::string photo_path = n.photo_path;
+  bool go = text_field("##photo", "photo file (JPEG, PNG, TIFF)", photo_path, button_width(1), bh);
+  if (photo_path != n.photo_path) out.push_back(a::SetText{F::PhotoPath, photo_path});
   if (!idle) ImGui::BeginDisabled();
   go |= ImGui::Button("Load photograph", ImVec2(button_width(1), bh));
-  if (go) nhp_load_photo(n.photo_path);
+  if (go && idle) out.push_back(a::LoadPhoto{});
   if (!idle) ImGui::EndDisabled();
   if (n.photo) ImGui::Text("%d x %d px", n.photo->width, n.photo->height);
   else ImGui::TextDisabled("none loaded");
 
   section("Camera (eq. 11)");
   const float w2 = button_width(2);
+  a::SetLens lens{n.focal_mm, n.sensor_mm, n.f_px};
   ImGui::SetNextItemWidth(w2);
-  ImGui::InputFloat("lens mm", &n.focal_mm, 0, 0, "%.1f");
+  bool lens_changed = ImGui::InputFloat("lens mm", &lens.focal_mm, 0, 0, "%.1f");
   ImGui::SetNextItemWidth(w2);
-  ImGui::InputFloat("sensor width mm", &n.sensor_mm, 0, 0, "%.2f");
+  lens_changed |= ImGui::InputFloat("sensor width mm", &lens.sensor_mm, 0, 0, "%.2f");
   ImGui::SetNextItemWidth(w2);
-  ImGui::InputFloat("or f px", &n.f_px, 0, 0, "%.1f");
-  text_field("##camfile", "or a calibration: camera.json", n.camera_file, button_width(1), bh * 0.8f);
+  lens_changed |= ImGui::InputFloat("or f px", &lens.f_px, 0, 0, "%.1f");
+  if (lens_changed) out.push_back(lens);
+  std::string camera_file = n.camera_file;
+  const bool read_calibration = text_field("##camfile", "or a calibration: camera.json", camera_file, button_width(1), bh * 0.8f);
+  if (camera_file != n.camera_file) out.push_back(a::SetText{F::CameraFile, camera_file});
+  if (camera_file != n.calibration_from) {
+    // Typed but not read yet: the file is read on Enter or this button, never while drawing.
+    if (ImGui::Button(camera_file.empty() ? "Use the lens fields" : "Use this calibration", ImVec2(button_width(1), bh * 0.8f)) ||
+        read_calibration)
+      out.push_back(a::LoadCalibration{});
+  } else if (read_calibration) {
+    out.push_back(a::LoadCalibration{});
+  }
+  if (n.calibration) ImGui::TextWrapped("calibration: %s", n.calibration_from.c_str());
   if (n.photo) {
-    try {
-      const nhp::CameraModel cam = nhp_camera();
-      ImGui::TextWrapped("f = %.2f px, principal point %.1f, %.1f px", cam.f_px, cam.cx_px, cam.cy_px);
-    } catch (const std::exception& e) {
+    if (n.camera) {
+      ImGui::TextWrapped("f = %.2f px, principal point %.1f, %.1f px", n.camera->f_px, n.camera->cx_px, n.camera->cy_px);
+    } else {
       ImGui::PushTextWrapPos(0.0f);
-      ImGui::TextColored(ImVec4(1.0f, 0.45f, 0.40f, 1.0f), "%s", e.what());
+      ImGui::TextColored(ImVec4(1.0f, 0.45f, 0.40f, 1.0f), "%s", n.camera_problem.c_str());
       ImGui::PopTextWrapPos();
     }
   }
 
   section("Markers");
   if (!idle || !n.photo) ImGui::BeginDisabled();
-  if (ImGui::Button("Detect markers [D]", ImVec2(button_width(1), bh))) nhp_detect();
+  if (ImGui::Button("Detect markers [D]", ImVec2(button_width(1), bh))) out.push_back(a::Detect{});
   const float w3 = button_width(3);
-  if (tool_button("Add", n.tool == NhpState::Tool::Add, ImVec2(w3, bh)))
-    n.tool = n.tool == NhpState::Tool::Add ? NhpState::Tool::None : NhpState::Tool::Add;
+  if (tool_button("Add", n.tool == NhpState::Tool::Add, ImVec2(w3, bh))) out.push_back(a::ToggleTool{NhpState::Tool::Add});
   ImGui::SameLine();
   const bool has_sel = n.selected_marker >= 0 && size_t(n.selected_marker) < n.photo_markers.size();
   if (!has_sel) ImGui::BeginDisabled();
-  if (tool_button("Move", n.tool == NhpState::Tool::Move, ImVec2(w3, bh)))
-    n.tool = n.tool == NhpState::Tool::Move ? NhpState::Tool::None : NhpState::Tool::Move;
+  if (tool_button("Move", n.tool == NhpState::Tool::Move, ImVec2(w3, bh))) out.push_back(a::ToggleTool{NhpState::Tool::Move});
   ImGui::SameLine();
-  if (ImGui::Button("Delete", ImVec2(w3, bh))) nhp_delete_selected();
+  if (ImGui::Button("Delete", ImVec2(w3, bh))) out.push_back(a::DeleteSelected{});
   if (!has_sel) ImGui::EndDisabled();
   if (!idle || !n.photo) ImGui::EndDisabled();
   ImGui::Text("%zu in the photograph, %zu in the CT", n.photo_markers.size(), n.ct_markers.size());
-  int remove_ct = -1;
   for (size_t i = 0; i < n.ct_markers.size() && i < 24; ++i) {
     const auto& m = n.ct_markers[i];
     ImGui::PushID(int(i));
-    if (ImGui::SmallButton("x")) remove_ct = int(i);
+    if (ImGui::SmallButton("x")) out.push_back(a::DeleteCtMarker{int(i)});
     ImGui::SameLine();
     ImGui::TextDisabled("CT %zu: %.1f, %.1f, %.1f mm  (%.0f mm\xc2\xb3)", i + 1, m.centre_ct_mm.x(), m.centre_ct_mm.y(),
                         m.centre_ct_mm.z(), m.volume_mm3);
     ImGui::PopID();
   }
-  if (remove_ct >= 0) nhp_delete_ct_marker(remove_ct);
-  if (!idle || !state_.view.cursor_mm) ImGui::BeginDisabled();
-  if (ImGui::Button("Add CT marker at the slice cursor", ImVec2(button_width(1), bh * 0.8f))) nhp_add_ct_marker_at_cursor();
-  if (!idle || !state_.view.cursor_mm) ImGui::EndDisabled();
+  if (!idle || !view.have_cursor) ImGui::BeginDisabled();
+  if (ImGui::Button("Add CT marker at the slice cursor", ImVec2(button_width(1), bh * 0.8f))) out.push_back(a::AddCtMarkerAtCursor{});
+  if (!idle || !view.have_cursor) ImGui::EndDisabled();
   // Manual pairing: the selected photo marker is which CT marker.
   if (has_sel && !n.ct_markers.empty()) {
     int partner = -1;
@@ -93,26 +106,24 @@ void Session::draw_nhp_panel() {
       for (size_t i = 0; i < n.ct_markers.size(); ++i) {
         char b[24];
         std::snprintf(b, sizeof b, "CT %zu", i + 1);
-        if (ImGui::Selectable(b, int(i) == partner)) nhp_pair_selected(int(i));
+        if (ImGui::Selectable(b, int(i) == partner)) out.push_back(a::PairSelected{int(i)});
       }
       ImGui::EndCombo();
     }
   }
-  ImGui::Checkbox("use my pairing", &n.use_manual_pairs);
+  bool use_pairs = n.use_manual_pairs;
+  if (ImGui::Checkbox("use my pairing", &use_pairs)) out.push_back(a::UseManualPairs{use_pairs});
   if (!n.manual_pairs.empty()) {
     ImGui::SameLine();
-    if (ImGui::SmallButton("clear")) n.manual_pairs.clear();
+    if (ImGui::SmallButton("clear")) out.push_back(a::ClearPairs{});
     ImGui::TextDisabled("%zu pairs set by hand", n.manual_pairs.size());
   }
 
-  if (n.scroll_to_result) {
-    ImGui::SetScrollHereY(0.0f);
-    n.scroll_to_result = false;
-  }
+  if (n.scroll_to_result) ImGui::SetScrollHereY(0.0f);  // once: the Session clears the flag
   section("Result");
   const bool can_solve = idle && n.photo_markers.size() >= 4 && n.ct_markers.size() >= 4;
   if (!can_solve) ImGui::BeginDisabled();
-  if (ImGui::Button("Solve [Enter]", ImVec2(button_width(1), bh))) nhp_solve();
+  if (ImGui::Button("Solve [Enter]", ImVec2(button_width(1), bh))) out.push_back(a::Solve{});
   if (!can_solve) ImGui::EndDisabled();
   if (n.solution) {
     const auto& sol = *n.solution;
@@ -131,33 +142,24 @@ void Session::draw_nhp_panel() {
     if (sol.correspondence.ambiguous)
       ImGui::TextColored(ImVec4(1.0f, 0.45f, 0.40f, 1.0f), "Ambiguous pairing: check the numbers.");
     const float w = button_width(3);
-    if (tool_button("Photo", n.view_photo, ImVec2(w, bh))) n.view_photo = true;
+    if (tool_button("Photo", n.view_photo, ImVec2(w, bh))) out.push_back(a::ShowPhoto{});
     ImGui::SameLine();
-    if (tool_button("Before", !n.view_photo && !n.show_after, ImVec2(w, bh))) {
-      n.view_photo = false;
-      n.show_after = false;
-      state_.view.camera.view_frame.setIdentity();
-      set_standard_view(StandardView::Frontal);
-    }
+    if (tool_button("Before", !n.view_photo && !n.show_after, ImVec2(w, bh))) out.push_back(a::ShowSkull{false});
     ImGui::SameLine();
-    if (tool_button("After", !n.view_photo && n.show_after, ImVec2(w, bh))) {
-      n.view_photo = false;
-      n.show_after = true;
-      state_.view.camera.view_frame = view_frame_of(sol.R_nhp_ct).cast<float>();
-      set_standard_view(StandardView::Frontal);
-    }
-    if (!idle || !state_.case_data.volume) ImGui::BeginDisabled();
-    if (ImGui::Button("Apply to case", ImVec2(button_width(1), bh))) nhp_apply();
-    if (!idle || !state_.case_data.volume) ImGui::EndDisabled();
+    if (tool_button("After", !n.view_photo && n.show_after, ImVec2(w, bh))) out.push_back(a::ShowSkull{true});
+    if (!idle || !view.have_volume) ImGui::BeginDisabled();
+    if (ImGui::Button("Apply to case", ImVec2(button_width(1), bh))) out.push_back(a::ApplyToCase{});
+    if (!idle || !view.have_volume) ImGui::EndDisabled();
   } else {
     ImGui::TextDisabled("not solved");
   }
-  if (state_.plan.result && state_.plan.result->frame.source == "nhp") ImGui::TextWrapped("The case is in its natural head position.");
+  if (view.case_in_nhp) ImGui::TextWrapped("The case is in its natural head position.");
   if (!n.message.empty()) ImGui::TextWrapped("%s", n.message.c_str());
+  return out;
 }
 
 void Session::draw_photo_view(float x, float y, float w, float h) {
-  NhpState& n = state_.nhp;
+  const NhpState& n = nhp_.state();
   ImGui::SetNextWindowPos(ImVec2(x, y));
   ImGui::SetNextWindowSize(ImVec2(w, h));
   ImGui::PushStyleVar(ImGuiStyleVar_WindowPadding, ImVec2(0, 0));
@@ -185,11 +187,8 @@ void Session::draw_photo_view(float x, float y, float w, float h) {
         for (const auto& pr : n.solution->correspondence.pairs)
           if (pr.photo == int(i)) {
             ct = pr.ct;
-            const auto& pose = n.solution->refined.pose;
-            try {
-              proj = nhp::project_distorted(nhp_camera(), pose.apply(n.ct_markers[size_t(pr.ct)].centre_ct_mm));
-            } catch (const std::exception&) {
-            }
+            if (n.camera && size_t(pr.ct) < n.ct_markers.size())
+              proj = nhp::project_distorted(*n.camera, n.solution->refined.pose.apply(n.ct_markers[size_t(pr.ct)].centre_ct_mm));
           }
       const ImU32 col = ct >= 0 ? IM_COL32(80, 230, 120, 255) : IM_COL32(255, 210, 60, 255);
       const float r = std::max(9.0f * sc, float(m.radius_px) * scale + 4.0f);
@@ -210,7 +209,7 @@ void Session::draw_photo_view(float x, float y, float w, float h) {
     if (ImGui::IsItemHovered() && ImGui::IsMouseReleased(ImGuiMouseButton_Left)) {
       const ImVec2 mp = ImGui::GetIO().MousePos;
       const Eigen::Vector2d px((mp.x - o.x) / scale, (mp.y - o.y) / scale);
-      if (px.x() >= 0 && px.y() >= 0 && px.x() < n.photo->width && px.y() < n.photo->height) nhp_photo_click(px);
+      if (px.x() >= 0 && px.y() >= 0 && px.x() < n.photo->width && px.y() < n.photo->height) nhp_apply(nhp_action::ClickPhoto{px});
     }
     const char* hint = n.tool == NhpState::Tool::Add    ? "Click where the marker is"
                        : n.tool == NhpState::Tool::Move ? "Click the marker's new place"

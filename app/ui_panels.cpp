@@ -10,6 +10,7 @@
 #include "keys.h"
 #include "session.h"
 #include "ui_nav.h"
+#include "ui_nhp.h"
 #include "ui_theme.h"
 #include "ui_widgets.h"
 
@@ -22,7 +23,14 @@ void Session::draw_side_panel(float x, float y, float w, float h) {
   if (ImGui::Begin("##side", nullptr, kFixedPanel)) {
     switch (state_.mode) {
       case Mode::Plan: draw_plan_panel(); break;
-      case Mode::Nhp: draw_nhp_panel(); break;
+      case Mode::Nhp: {
+        const NhpPanelView view{state_.ui.scale, state_.job.running(), state_.case_data.volume != nullptr,
+                                state_.view.cursor_mm.has_value(),
+                                state_.plan.result && state_.plan.result->frame.source == "nhp"};
+        for (const NhpAction& a : draw_nhp_panel(nhp_.state(), view)) nhp_apply(a);
+        nhp_.state().scroll_to_result = false;  // once
+        break;
+      }
       case Mode::Navigate: {
         for (const NavAction& a : draw_navigate_panel(nav_.state(), {state_.ui.scale, state_.plan.result != nullptr}))
           nav_.apply(a, state_.plan.result.get());

@@ -462,17 +462,18 @@ TEST(UiNhp, LoadDetectSolveAndApplyPutTheCaseInItsNaturalHeadPosition) {
   session.open_case((sim / "ct_markers.nii.gz").string());
   settle(ui, session);
   session.state().mode = og::app::Mode::Nhp;
-  og::app::NhpState& n = session.state().nhp;
-  session.nhp_solve();  // nothing loaded yet: says so
+  const og::app::NhpState& n = session.nhp().state();
+  namespace act = og::app::nhp_action;
+  session.nhp_apply(act::Solve{});  // nothing loaded yet: says so
   EXPECT_NE(n.message.find("photograph"), std::string::npos) << n.message;
-  session.nhp_load_photo((sim / "photo.png").string());
+  session.nhp_apply(act::LoadPhoto{(sim / "photo.png").string()});
   settle(ui, session);
   ASSERT_TRUE(n.photo) << n.message;
-  session.nhp_detect();
+  session.nhp_apply(act::Detect{});
   settle(ui, session);
   ASSERT_GE(n.photo_markers.size(), 8u);
   ASSERT_GE(n.ct_markers.size(), 8u);
-  session.nhp_solve();
+  session.nhp_apply(act::Solve{});
   settle(ui, session);
   ASSERT_TRUE(n.solution) << n.message;
   EXPECT_NEAR(n.solution->angles.roll_deg, so.pose.roll_deg, 0.3);
@@ -482,27 +483,27 @@ TEST(UiNhp, LoadDetectSolveAndApplyPutTheCaseInItsNaturalHeadPosition) {
   // A CT marker added at the cursor and deleted again leaves the list as it was.
   const size_t ct_count = n.ct_markers.size();
   session.state().view.cursor_mm = Eigen::Vector3f(120, -190, 60);
-  session.nhp_add_ct_marker_at_cursor();
+  session.nhp_apply(act::AddCtMarkerAtCursor{});
   ASSERT_EQ(n.ct_markers.size(), ct_count + 1);
   EXPECT_TRUE(n.ct_markers.back().centre_ct_mm.isApprox(Eigen::Vector3d(120, -190, 60)));
-  session.nhp_delete_ct_marker(int(ct_count));
+  session.nhp_apply(act::DeleteCtMarker{int(ct_count)});
   EXPECT_EQ(n.ct_markers.size(), ct_count);
 
   // The same pairing given by hand gives the same pose.
   for (const auto& pr : automatic.correspondence.pairs) {
-    n.selected_marker = pr.photo;
-    session.nhp_pair_selected(pr.ct);
+    session.nhp().state().selected_marker = pr.photo;
+    session.nhp_apply(act::PairSelected{pr.ct});
   }
   EXPECT_TRUE(n.use_manual_pairs);
   EXPECT_FALSE(n.solution) << "a changed pairing invalidates the solution";
-  session.nhp_solve();
+  session.nhp_apply(act::Solve{});
   settle(ui, session);
   ASSERT_TRUE(n.solution) << n.message;
   EXPECT_NEAR(n.solution->angles.pitch_deg, automatic.angles.pitch_deg, 0.05);
 
   // Apply: one `frame nhp` operation; the case's frame and the movement axes are the NHP's.
   const size_t ops = session.state().plan.ops.size();
-  session.nhp_apply();
+  session.nhp_apply(act::ApplyToCase{});
   settle(ui, session);
   const auto& plan = session.state().plan;
   ASSERT_EQ(plan.ops.size(), ops + 1);
