@@ -136,16 +136,16 @@ void snapshots(const std::vector<SnapshotOptions>& list) {
     if (o.volume != list.front().volume) throw std::invalid_argument("snapshots of one run must share the volume");
     if (o.plan != plan_loaded) {
       if (o.plan.empty()) {
-        session.state().plan = {};
+        session.plan().reset();
       } else {
-        session.plan_load(o.plan);
+        session.plan_apply(plan_action::Load{o.plan});
         while (session.busy()) {
           ui.frame(session, o.width, o.height);
           if (std::chrono::steady_clock::now() > deadline) throw std::runtime_error("timed out replaying " + o.plan);
           std::this_thread::sleep_for(std::chrono::milliseconds(5));
         }
-        const std::string& msg = session.state().plan.message;
-        if (!session.state().plan.result) throw std::runtime_error("the plan did not replay: " + msg);
+        const std::string& msg = session.plan().state().message;
+        if (!session.plan().state().result) throw std::runtime_error("the plan did not replay: " + msg);
       }
       plan_loaded = o.plan;
     }
@@ -171,7 +171,7 @@ void snapshots(const std::vector<SnapshotOptions>& list) {
       }
       nhp_loaded = o.nhp_photo;
     }
-    PlanState& ps = session.state().plan;
+    PlanState& ps = session.plan().state();
     ps.preview_cut = o.preview_cut;
     for (int a = 0; a < 3; ++a) {
       ps.cut_point_mm[size_t(a)] = o.cut[size_t(a)];

@@ -1,21 +1,13 @@
-// Navigate mode's controller (nav_controller.h): the typed setup and its settings file, the
-// recording and event log, and the calls into NavState::guidance (nav::GuidanceSession), which
-// holds every navigation rule: freshness, roles, registration, probe collection, captures of one
-// device frame averaged while held still, and the live evaluation (eq. 12-15).
+// Navigate mode's controller (nav_controller.h): the actions, update(), and the calls into
+// NavState::guidance (nav::GuidanceSession), which holds every navigation rule: freshness, roles,
+// registration, probe collection, captures of one device frame averaged while held still, and the
+// live evaluation (eq. 12-15). Its files and devices: nav_files.cpp.
 #include <cmath>
-#include <cstdio>
-#include <cstdlib>
-#include <ctime>
-#include <filesystem>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <type_traits>
 
 #include "engine/error.h"
-#include "engine/file_io.h"
-#include "navigation/chain_files.h"
-#include "navigation/fiducials.h"
-#include "navigation/registration_body.h"
 #include "planning/plan_export.h"
 #include "nav_controller.h"
 
@@ -34,139 +26,6 @@ std::vector<std::string> split_names(const std::string& text) {
 }
 
 }  // namespace
-
-std::string default_nav_settings_path(const char* xdg_config_home, const char* home) {
-  if (xdg_config_home && *xdg_config_home) return std::string(xdg_config_home).append("/orthoguide/navigate.json");
-  if (home && *home) return std::string(home).append("/.config/orthoguide/navigate.json");
-  return "";
-}
-
-void NavController::use_settings(const std::string& path) {
-  NavState& n = n_;
-  n.settings_path = path;
-  if (path.empty() || !std::filesystem::exists(path)) return;
-  try {
-    const nav::NavSettings s = nav::parse_nav_settings(read_whole_file(path), path);
-    if (s.source) n.source_text = *s.source;
-    if (s.tools) n.tool_names_text = *s.tools;
-  } catch (const std::exception& e) {
-    n.message = std::string("Settings ignored: ").append(e.what());
-  }
-}
-
-void NavController::save_settings() {
-  NavState& n = n_;
-  if (n.settings_path.empty()) return;
-  try {
-    const std::filesystem::path dir = std::filesystem::path(n.settings_path).parent_path();
-    if (!dir.empty()) std::filesystem::create_directories(dir);
-    write_file_atomic(n.settings_path, nav::format_nav_settings({n.source_text, n.tool_names_text}));
-  } catch (const std::exception& e) {
-    n.message = std::string("Settings not saved: ").append(n.settings_path).append(": ").append(e.what());
-  }
-}
-
-void NavController::refresh_usb() {
-  n_.usb_listed = true;
-  io_([this] {
-    std::vector<nav::UsbDevice> devices;
-    std::string message;
-    try {
-      devices = nav::list_usb_serial_devices();
-      if (devices.empty()) message = "no USB-serial adapter found";
-    } catch (const std::exception& e) {
-      message = std::string("USB not listed: ").append(e.what());
-    }
-    return std::function<void()>([this, devices = std::move(devices), message] {
-      n_.usb_devices = devices;
-      n_.usb_message = message;
-    });
-  });
-}
-
-bool NavController::start_recording() {
-  NavState& n = n_;
-  if (!n.recording_folder.empty()) return true;
-  if (n.record_root.empty()) {
-    n.message = "Not recording: no session folder set.";
-    return false;
-  }
-  try {
-    const std::time_t t = std::time(nullptr);
-    std::tm tm{};
-    localtime_r(&t, &tm);
-    char stamp[32];
-    std::strftime(stamp, sizeof stamp, "session-%Y%m%d-%H%M%S", &tm);
-    std::filesystem::path folder = std::filesystem::path(n.record_root) / stamp;
-    for (int k = 2; std::filesystem::exists(folder); ++k)
-      folder = std::filesystem::path(n.record_root) / std::string(stamp).append("-").append(std::to_string(k));
-    std::filesystem::create_directories(folder);
-    const std::string description = n.guidance.source() ? n.guidance.source()->description()
-                                                        : std::string(n.guidance.any_sample() ? "test samples" : "none");
-    recorder_ = std::make_unique<nav::RecordingWriter>((folder / "samples.ogrec").string(), description);
-    events_ = std::make_unique<nav::LineWriter>((folder / "events.jsonl").string());
-    n.recording_folder = folder.string();
-    n.recorded_samples = 0;
-    n.recorded_events = 0;
-    event("recording_started", {{"source", description}});
-    n.message = "Recording to " + n.recording_folder;
-    return true;
-  } catch (const std::exception& e) {
-    recorder_.reset();
-    events_.reset();
-    n.recording_folder.clear();
-    n.message = std::string("Not recording: ").append(e.what());
-    return false;
-  }
-}
-
-void NavController::stop_recording() {
-  NavState& n = n_;
-  if (n.recording_folder.empty()) return;
-  event("recording_stopped", {{"samples", n.recorded_samples}});
-  try {
-    if (recorder_) recorder_->close();
-  } catch (const std::exception& e) {
-    n.message = std::string("Recording not closed cleanly: ").append(e.what());
-  }
-  try {
-    if (events_) events_->close();
-  } catch (const std::exception& e) {
-    n.message = std::string("Events not closed cleanly: ").append(e.what());
-  }
-  recorder_.reset();
-  events_.reset();
-  n.message = "Recorded " + std::to_string(n.recorded_samples) + " samples to " + n.recording_folder;
-  n.recording_folder.clear();
-}
-
-void NavController::event(const std::string& name) { event(name, nlohmann::json::object()); }
-
-void NavController::event(const std::string& name, const nlohmann::json& details) {
-  NavState& n = n_;
-  if (!events_) return;
-  nlohmann::json j = {{"host_time_ns", now_ns()}, {"event", name}};
-  for (auto it = details.begin(); it != details.end(); ++it) j[it.key()] = it.value();
-  try {
-    events_->write_line(j.dump());
-  } catch (const std::exception& e) {
-    n.message = std::string("Events not written: ").append(e.what());
-    events_.reset();
-    return;
-  }
-  ++n.recorded_events;
-}
-
-void NavController::record(const nav::TrackerSample& s) {
-  if (!recorder_) return;
-  try {
-    recorder_->write(s);
-    ++n_.recorded_samples;
-  } catch (const std::exception& e) {
-    n_.message = std::string("Recording stopped: ").append(e.what());
-    recorder_.reset();
-  }
-}
 
 std::int64_t NavController::now_ns() const {
   return n_.clock_override_ns ? *n_.clock_override_ns : nav::host_now_ns();
@@ -280,14 +139,6 @@ void NavController::use_current_plan(const plan::CaseResult* current_plan) {
   }
 }
 
-void NavController::load_plan(const std::string& path) {
-  try {
-    set_plan(plan::read_navigation_plan(path), path);
-  } catch (const std::exception& e) {
-    n_.message = std::string("Plan not loaded: ").append(e.what());
-  }
-}
-
 void NavController::set_plan(plan::NavigationPlan p, const std::string& from) {
   NavState& n = n_;
   // Keep the tracked segment the operator chose, when the new plan has it.
@@ -307,56 +158,12 @@ void NavController::select_segment(const std::string& segment) {
   }
 }
 
-void NavController::load_registration(const std::string& path) {
-  try {
-    set_registration(nav::read_registration_result(path), path);
-  } catch (const std::exception& e) {
-    n_.message = std::string("Registration not loaded: ").append(e.what());
-  }
-}
-
 void NavController::set_registration(nav::RegistrationResult r, const std::string& from) {
   NavState& n = n_;
   n.confirm_intermediate = false;
   n.guidance.set_registration(std::move(r), from);
   take_events();
   n.message = "Registration loaded. Next: " + n.guidance.next_step() + ".";
-}
-
-bool NavController::register_body(const std::string& body_path, const std::string& ct_path) {
-  NavState& n = n_;
-  try {
-    const nav::RegistrationBody body = nav::read_registration_body(body_path);
-    const std::vector<nav::NamedPoint> ct = nav::read_points_csv(ct_path);
-    std::vector<nav::NamedPoint> moving;
-    for (const nav::BodyFiducial& f : body.fiducials) moving.push_back({f.name, f.p_marker_mm});
-    try {
-      n.guidance.register_named_points(ct, moving, true, body.marker_tool, std::string(body_path).append(" + ").append(ct_path), "", ct_path);
-    } catch (const ArgumentError& e) {
-      throw IoError(body_path, e.what());
-    }
-    take_events();
-    n.confirm_intermediate = false;
-    n.message = "Registration made. Next: " + n.guidance.next_step() + ".";
-    return true;
-  } catch (const std::exception& e) {
-    n.message = std::string("Registration not made: ").append(e.what());
-    return false;
-  }
-}
-
-bool NavController::collect_start() {
-  NavState& n = n_;
-  try {
-    n.guidance.start_collection(nav::read_probe_tip(n.tip_path), nav::read_points_csv(n.ct_fiducials_path));
-    const nav::ProbeCollection& c = *n.guidance.collection();
-    n.message = std::string("Collecting ").append(std::to_string(c.ct.size())).append(" fiducials with '").append(c.probe_tool)
-                    .append(c.reference_tool.empty() ? "' in the tracker frame" : std::string("' relative to '").append(c.reference_tool).append("'"));
-    return true;
-  } catch (const std::exception& e) {
-    n.message = std::string("Collection not started: ").append(e.what());
-    return false;
-  }
 }
 
 bool NavController::collect_record() {

@@ -151,7 +151,8 @@ class NavController {
   /// Uses `path` as the settings file and reads it (nav::parse_nav_settings): "source" and "tools"
   /// fill the typed fields. A missing file is fine; a bad one is ignored with a message naming it.
   void use_settings(const std::string& path);
-  /// Writes the typed source and tool names to settings_path atomically (nothing when "").
+  /// Writes the typed source and tool names to settings_path atomically, through the I/O runner
+  /// (nothing when "").
   void save_settings();
   /// Opens the typed source (disconnecting first) and starts it; remembers a text that parses.
   void connect();
@@ -174,14 +175,16 @@ class NavController {
   void load_plan(const std::string& path);
   void set_plan(plan::NavigationPlan p, const std::string& from);
   void select_segment(const std::string& segment);
-  /// Reads a registration file (nav::read_registration_result) and uses it; drops the captures.
+  /// Reads a registration file (nav::read_registration_result, through the I/O runner) and uses it;
+  /// drops the captures.
   void load_registration(const std::string& path);
   void set_registration(nav::RegistrationResult r, const std::string& from);
-  /// The registration body's fiducials paired by name with the CT fiducials: T_ct_maxR, no probing.
-  bool register_body(const std::string& body_path, const std::string& ct_path);
-  /// Probe collection: start (reads tip_path and ct_fiducials_path); record the next fiducial (a
-  /// second touch cancels its hold); exclude / include one; accept or redo.
-  bool collect_start();
+  /// The registration body's fiducials paired by name with the CT fiducials: T_ct_maxR, no probing
+  /// (the files read through the I/O runner; the outcome in message).
+  void register_body(const std::string& body_path, const std::string& ct_path);
+  /// Probe collection: start (reads tip_path and ct_fiducials_path through the I/O runner); record
+  /// the next fiducial (a second touch cancels its hold); exclude / include one; accept or redo.
+  void collect_start();
   bool collect_record();
   void collect_toggle_exclude(int index);
   bool collect_accept();

@@ -2,12 +2,15 @@
 
 #include <imgui.h>
 
+#include <algorithm>
 #include <array>
 #include <chrono>
+#include <filesystem>
 #include <cstdlib>
 #include <optional>
 
 #include "engine/error.h"
+#include "engine/frames.h"
 #include "engine/isosurface.h"
 #include "engine/mesh_io.h"
 #include "engine/mesh_ops.h"
@@ -128,6 +131,72 @@ NhpEffect Session::nhp_apply(const NhpAction& action) {
   return effect;
 }
 
+PlanContext Session::plan_context() const {
+  return {state_.case_data.volume, state_.case_data.path, state_.case_data.bone_iso_hu, state_.autosave_dir};
+}
+
+PlanEffect Session::plan_apply(const PlanAction& action) {
+  const PlanEffect effect = plan_.apply(action, plan_context());
+  if (effect.focus_selected) focus_selected();
+  return effect;
+}
+
+void Session::plan_push(plan::Op op) { plan_apply(plan_action::AddOps{{std::move(op)}}); }
+
+void Session::sync_plan_result() {
+  const std::shared_ptr<const plan::CaseResult>& r = plan_.state().result;
+  if (r == synced_result_) return;
+  synced_result_ = r;
+  std::map<const Mesh*, gfx::MeshId> gpu;
+  std::map<const Mesh*, int> pick;
+  segment_gpu_.clear();
+  segment_pick_.clear();
+  for (size_t i = 0; r && i < r->segments.size(); ++i) {
+    const plan::CaseSegment& s = r->segments[i];
+    const Mesh* m = s.mesh.get();
+    gfx::MeshId id = -1;
+    int pk = -1;
+    if (m) {
+      if (auto it = segment_gpu_cache_.find(m); it != segment_gpu_cache_.end()) id = it->second;
+      else id = renderer_.upload(*m);
+      if (auto it = segment_pick_cache_.find(m); it != segment_pick_cache_.end()) pk = it->second;
+      else pk = picker_.add_mesh(*m);
+      gpu[m] = id;
+      pick[m] = pk;
+      picker_.set_transform(pk, s.T_plan_init.matrix().cast<float>());
+      picker_.set_visible(pk, true);
+    }
+    segment_gpu_.push_back(id);
+    segment_pick_.push_back(pk);
+  }
+  for (const auto& [m, id] : segment_gpu_cache_)
+    if (!gpu.count(m)) renderer_.release(id);
+  for (const auto& [m, id] : segment_pick_cache_)
+    if (!pick.count(m)) picker_.remove(id);
+  segment_gpu_cache_ = std::move(gpu);
+  segment_pick_cache_ = std::move(pick);
+  if (r) {
+    // Standard views in the case's anatomical axes (the NHP's once it has one): the CT-axis
+    // convention of Camera::set_view, x patient left, y posterior, z superior, in the world (CT) frame.
+    const Eigen::Matrix3d view_frame = view_frame_of(r->frame.T_anat_ct.linear());
+    state_.view.camera.view_frame = view_frame.cast<float>();
+    for (auto& sl : state_.view.slices) sl.frame = view_frame.cast<float>();
+  }
+  // Picks go to the segments when there are any (the whole-bone surface is hidden then).
+  if (bone_pick_ >= 0)
+    picker_.set_visible(bone_pick_, std::all_of(segment_pick_.begin(), segment_pick_.end(), [](int k) { return k < 0; }));
+}
+
+std::string case_summary_text(const CaseData& c, bool show_identifiers) {
+  std::string s = std::filesystem::path(c.path).filename().string();
+  if (show_identifiers && c.volume) {
+    const Volume& v = *c.volume;
+    if (!v.patient_name.empty()) s.append("\npatient ").append(v.patient_name);
+    if (!v.patient_id.empty()) s.append("\npatient ID ").append(v.patient_id);
+  }
+  return s;
+}
+
 void Session::extract_on_worker(const std::shared_ptr<const Volume>& volume, float iso, Progress& progress) {
   IsoSurfaceOptions opt;
   opt.iso = iso;
@@ -155,9 +224,7 @@ void Session::extract_on_worker(const std::shared_ptr<const Volume>& volume, flo
 
 void Session::open_case(const std::string& path) {
   state_.case_data = {};
-  state_.plan = {};
-  for (gfx::MeshId id : segment_gpu_) renderer_.release(id);
-  segment_gpu_.clear();
+  plan_.reset();  // its surfaces go at the next sync_plan_result
   state_.case_data.path = path;
   state_.view.cursor_mm.reset();
   state_.view.last_pick.reset();
@@ -230,7 +297,7 @@ void Session::fit_view() {
 }
 
 void Session::focus_selected() {
-  const PlanState& p = state_.plan;
+  const PlanState& p = plan_.state();
   if (!p.result || p.selected_segment < 0 || size_t(p.selected_segment) >= segment_gpu_.size() ||
       segment_gpu_[size_t(p.selected_segment)] < 0)
     return;
@@ -260,6 +327,8 @@ void Session::set_cursor(const Eigen::Vector3f& p_mm) {
 
 void Session::frame() {
   drain();
+  sync_plan_result();
+  plan_.update(plan_context());  // once per case: the look for an autosave to offer
   nav_.update();  // Navigate mode: drain the tracker every frame, whatever the mode
   nhp_.update();
   ++state_.frame;

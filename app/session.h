@@ -13,18 +13,10 @@
 #include "background.h"
 #include "nav_controller.h"
 #include "nhp_controller.h"
+#include "plan_controller.h"
 #include "engine/renderer.h"
 
 namespace og::app {
-
-/// Fills p's cutting plane from p.plane_points (three): the point is their centroid, the normal
-/// their plane's (pointing superior, +z; for a vertical plane posterior, then left), the radius 1.5
-/// times the largest distance from the centroid; turns the preview on. False (with p.message) when
-/// the points are fewer than three or (nearly) on one line.
-bool plane_from_points(PlanState& p);
-/// A point on segment i of r that `name ... at` / `join ... at` find it by: its centroid when
-/// label_at finds the segment there, else a vertex of its surface. nullopt for imported segments.
-std::optional<Eigen::Vector3d> point_on_segment(const plan::CaseResult& r, size_t i);
 
 /// The case line of the Plan panel and status bar: the case's file name, modality and, only when
 /// `show_identifiers`, the patient name and ID.
@@ -51,51 +43,16 @@ class Session {
 
   AppState& state() { return state_; }
   gfx::Renderer& renderer() { return renderer_; }
-  /// Plan editing: adds an operation after the applied ones (dropping undone ones) and replays;
-  /// undo/redo move the applied count and replay; load/save read and write the plan script.
+  /// Plan mode's controller (plan_controller.h): its state is what the Plan panel and the views draw.
+  PlanController& plan() { return plan_; }
+  const PlanController& plan() const { return plan_; }
+  /// Hands a plan action to the controller with this window's case, and carries out its effect
+  /// (the view fitted to the selected segment).
+  PlanEffect plan_apply(const PlanAction& action);
+  /// Adds operations to the plan (a convenience for plan_apply(AddOps)).
   void plan_push(plan::Op op);
-  void plan_push_all(std::vector<plan::Op> ops);
-  /// Expands a template from the current landmarks into its cuts and adds them (message on failure).
-  void plan_apply_template(const plan::OpTemplate& t);
-  void plan_undo();
-  /// Moves the typed cutting plane by offset_mm along its normal (when `move`), or tilts its
-  /// normal by tilt_a_deg / tilt_b_deg about its two in-plane axes; turns the preview on.
-  void nudge_plane(float offset_mm, float tilt_a_deg, float tilt_b_deg, bool move);
-
-  void plan_redo();
-  void plan_load(const std::string& path);
-  void plan_save(const std::string& path);
-  /// The Plan panel's tools. A click on the bone (on_bone) or on a slice goes to the active tool:
-  /// landmarks are placed or moved from either; plane points and curve points only from the bone.
-  /// Returns whether the tool took the click.
-  bool plan_click(const Eigen::Vector3f& p_mm, bool on_bone);
-  /// Switches a click tool on (or off when it is the active one); starting one clears its points.
-  void plan_toggle_tool(PlanState::Tool tool);
-  void plan_move_landmark(const std::string& name);  ///< the next click moves landmark `name`
-  void plan_cut_curve();       ///< OpCutCurve from the curve points, depth, kerf, along the camera's forward
-  void plan_name_selected();   ///< OpName for the selected segment, at a point on it
-  void plan_join_selected();   ///< OpJoin of the selected segment into the one typed in join_into_field
-  void plan_import();          ///< OpImport of import_path as import_segment
-  void plan_cut_plane();       ///< OpCutPlane from the typed cutting plane (the Cut button, Enter in its fields)
-  void plan_rename_landmark(const std::string& name);  ///< OpLandmarkRename to landmark_rename_fields[name]
-  void plan_remove_landmark(const std::string& name);  ///< OpLandmarkRemove
-  void plan_import_landmarks();  ///< OpLandmarksImport of landmarks_path (made absolute)
-  void plan_export_landmarks();  ///< writes the current result's landmarks to landmarks_path (not an operation)
-  void plan_color_selected(const Eigen::Vector3f& rgb);  ///< OpColor for the selected segment
-  void plan_select_segment(int step);  ///< selects the next (step 1) or previous (-1) segment
-  /// Moves the selected segment: `translate` from move_mm, or the rotation typed in the Move panel.
-  void plan_move_selected(bool translate);
-  /// Moves the selected segment by step along an anatomical axis (0 x, 1 y, 2 z); consecutive nudges
-  /// of one segment add up into one translate operation (one undo step).
-  void plan_nudge(int axis, float step_mm);
-  void plan_load_table();      ///< OpPlanTable of plan_table_path (made absolute) with plan_tolerance_mm
-  /// Autosave: writes the whole history (undone tail and applied count included) to the case's
-  /// autosave file; runs after every plan change. Failures go to PlanState::autosave_error.
-  void plan_autosave();
-  /// Once per opened case (after it loads): offers an autosave newer than the saved plan (script_path).
-  void plan_check_autosave();
-  void plan_recover();           ///< takes the offered autosave's history and replays it
-  void plan_discard_autosave();  ///< removes the offered autosave
+  /// The case the plan is for: the CT, its path, the surface threshold, the autosave folder.
+  PlanContext plan_context() const;
 
   /// NHP mode's controller (nhp_controller.h): its state is what the NHP panel and photo view draw.
   NhpController& nhp() { return nhp_; }
@@ -124,8 +81,9 @@ class Session {
   void extract_on_worker(const std::shared_ptr<const Volume>& volume, float iso, Progress& progress);
   void apply_volume(std::shared_ptr<const Volume> v);
   void apply_bone(std::shared_ptr<const Mesh> m, float iso, SurfaceStats stats);
-  void replay_plan();
-  void apply_plan_result(std::shared_ptr<const plan::CaseResult> r, size_t applied);
+  /// A new plan result (or none): its surfaces uploaded and made pickable (kept while they stay the
+  /// same), the views in its anatomical axes. Once a frame, after the run queue.
+  void sync_plan_result();
   void apply_bone_lod(const std::shared_ptr<const Mesh>& full, const std::shared_ptr<const Mesh>& lod);
   void init_camera();
 
@@ -156,23 +114,13 @@ class Session {
   BackgroundIo io_{[this](std::function<void()> fn) { post(std::move(fn)); }};  // small I/O off the UI thread
   NavController nav_{io_.runner()};
   NhpController nhp_{[this](const std::string& label, Job job) { run_job(label, std::move(job)); }, io_.runner()};
+  PlanController plan_{[this](const std::string& label, Job job) { run_job(label, std::move(job)); }, io_.runner()};
+  std::shared_ptr<const plan::CaseResult> synced_result_;  // the result whose surfaces are uploaded
 
   // One file each (ui_*.cpp): the parts of the frame.
   void draw_top_bar(float x, float y, float w, float h);
   void draw_side_panel(float x, float y, float w, float h);
   void draw_plan_panel();
-  void draw_plan_editing();
-  void draw_landmark_section(bool can_edit);
-  void draw_plane_section(bool can_edit);
-  void draw_curve_section(bool can_edit);
-  void draw_template_section(bool can_edit);
-  void draw_segment_section(bool can_edit);
-  void draw_selected_segment(bool can_edit);
-  void draw_import_section(bool can_edit);
-  void draw_history_section(bool can_edit);
-  void draw_move_section(bool can_edit);       // ui_move.cpp
-  void draw_movement_table();                  // ui_move.cpp
-  void draw_collision_section();               // ui_move.cpp
   void draw_photo_view(float x, float y, float w, float h);  // ui_nhp.cpp
   gfx::Texture2D photo_texture_;
   const Image* photo_uploaded_ = nullptr;
@@ -191,7 +139,6 @@ class Session {
   void draw_help();
   void handle_shortcuts();
   void plan_shortcuts(bool shift);
-  float* selected_opacity();  ///< the selected segment's opacity, null when none is selected
   void set_cursor(const Eigen::Vector3f& p_mm);
 };
 

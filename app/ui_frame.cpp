@@ -65,8 +65,8 @@ void Session::handle_shortcuts() {
   if (io.WantTextInput) return;  // typing into a field
   const bool ctrl = io.KeyCtrl, shift = io.KeyShift;
   if (ctrl && pressed('Q')) state_.quit_requested = true;
-  if (ctrl && !state_.job.running() && pressed('Z')) shift ? plan_redo() : plan_undo();
-  if (ctrl && !state_.job.running() && pressed('Y')) plan_redo();
+  if (ctrl && !state_.job.running() && pressed('Z')) shift ? plan_apply(plan_action::Redo{}) : plan_apply(plan_action::Undo{});
+  if (ctrl && !state_.job.running() && pressed('Y')) plan_apply(plan_action::Redo{});
   if (ctrl && (pressed(keys::kEqual) || pressed(keys::kKpAdd))) state_.ui.scale = std::min(2.5f, state_.ui.scale + 0.25f);
   if (ctrl && (pressed(keys::kMinus) || pressed(keys::kKpSubtract))) state_.ui.scale = std::max(0.75f, state_.ui.scale - 0.25f);
   if (ctrl) return;
@@ -76,7 +76,7 @@ void Session::handle_shortcuts() {
   if (pressed('H') || pressed(keys::kF1)) state_.ui.show_help = !state_.ui.show_help;
   if (pressed(keys::kEscape)) {
     state_.ui.show_help = false;
-    state_.plan.tool = PlanState::Tool::None;
+    plan_apply(plan_action::CancelTool{});
   }
   if (pressed('S')) state_.ui.show_slices = !state_.ui.show_slices;
   if (pressed('W')) {
@@ -91,19 +91,19 @@ void Session::handle_shortcuts() {
     // Alt: the selected segment's nudges (anatomical axes; Shift for half steps).
     const float step = shift ? 0.5f : 1.0f;
     if (!state_.job.running()) {
-      if (pressed_repeat(keys::kRight)) plan_nudge(0, step);
-      if (pressed_repeat(keys::kLeft)) plan_nudge(0, -step);
-      if (pressed_repeat(keys::kPageUp)) plan_nudge(1, step);
-      if (pressed_repeat(keys::kPageDown)) plan_nudge(1, -step);
-      if (pressed_repeat(keys::kUp)) plan_nudge(2, step);
-      if (pressed_repeat(keys::kDown)) plan_nudge(2, -step);
+      if (pressed_repeat(keys::kRight)) plan_apply(plan_action::Nudge{0, step});
+      if (pressed_repeat(keys::kLeft)) plan_apply(plan_action::Nudge{0, -step});
+      if (pressed_repeat(keys::kPageUp)) plan_apply(plan_action::Nudge{1, step});
+      if (pressed_repeat(keys::kPageDown)) plan_apply(plan_action::Nudge{1, -step});
+      if (pressed_repeat(keys::kUp)) plan_apply(plan_action::Nudge{2, step});
+      if (pressed_repeat(keys::kDown)) plan_apply(plan_action::Nudge{2, -step});
     }
     return;
   }
-  if (pressed('C') && !shift) state_.plan.preview_cut = !state_.plan.preview_cut;
-  if (pressed('K')) state_.plan.show_collision_lines = !state_.plan.show_collision_lines;
-  if (pressed_repeat(keys::kPageUp)) nudge_plane(1.0f, 0, 0, true);
-  if (pressed_repeat(keys::kPageDown)) nudge_plane(-1.0f, 0, 0, true);
+  if (pressed('C') && !shift) plan_apply(plan_action::TogglePreview{});
+  if (pressed('K')) plan_apply(plan_action::ToggleCollisionLines{});
+  if (pressed_repeat(keys::kPageUp)) plan_apply(plan_action::NudgePlane{1.0f, 0, 0, true});
+  if (pressed_repeat(keys::kPageDown)) plan_apply(plan_action::NudgePlane{-1.0f, 0, 0, true});
   if (state_.mode == Mode::Nhp) {
     // NHP mode: detect, solve, delete the selected photo marker.
     if (pressed('D') && !state_.job.running()) nhp_apply(nhp_action::Detect{});
@@ -113,9 +113,15 @@ void Session::handle_shortcuts() {
     plan_shortcuts(shift);
   }
   if (pressed('E') && state_.case_data.volume && !state_.job.running()) extract_surface(state_.ui.iso_field_hu);
-  float& opacity = shift && selected_opacity() ? *selected_opacity() : state_.view.bone_opacity;
-  if (pressed_repeat(keys::kLeftBracket)) opacity = std::max(0.1f, opacity - 0.1f);
-  if (pressed_repeat(keys::kRightBracket)) opacity = std::min(1.0f, opacity + 0.1f);
+  const float d_opacity = pressed_repeat(keys::kLeftBracket) ? -0.1f : pressed_repeat(keys::kRightBracket) ? 0.1f : 0.0f;
+  if (d_opacity != 0) {
+    const PlanState& p = plan_.state();
+    const int sel = p.selected_segment;
+    if (shift && sel >= 0 && size_t(sel) < p.segment_opacity.size())
+      plan_apply(plan_action::SetSegmentOpacity{sel, p.segment_opacity[size_t(sel)] + d_opacity});
+    else
+      state_.view.bone_opacity = std::clamp(state_.view.bone_opacity + d_opacity, 0.1f, 1.0f);
+  }
   if (!state_.case_data.bone) return;
   if (pressed('F')) set_standard_view(StandardView::Frontal);
   if (pressed('L')) set_standard_view(StandardView::LateralLeft);
@@ -138,31 +144,23 @@ void Session::handle_shortcuts() {
 
 // The Plan panel's tools (no Ctrl, not typing).
 void Session::plan_shortcuts(bool shift) {
-  PlanState& p = state_.plan;
+  namespace act = plan_action;
+  const PlanState& p = plan_.state();
   const bool idle = state_.case_data.volume && !state_.job.running(), has_bone = state_.case_data.bone != nullptr;
-  if (pressed('N') && has_bone) plan_toggle_tool(PlanState::Tool::PlaceLandmark);
-  if (pressed('M') && has_bone) {
-    const std::string name(plan::standard_landmarks()[size_t(p.landmark_choice)].name);
-    if (p.result && p.result->landmarks.find(name)) plan_move_landmark(name);
-    else p.message = name + " is not placed yet: Place [N] it first.";
-  }
-  if (pressed('C') && shift && has_bone) plan_toggle_tool(PlanState::Tool::PlanePoints);
-  if (pressed('U') && has_bone) plan_toggle_tool(PlanState::Tool::Curve);
-  if ((pressed(keys::kEnter) || pressed(keys::kKpEnter)) && idle && !p.curve_points.empty()) plan_cut_curve();
-  if (pressed(keys::kBackspace)) p.curve_points.clear();
+  const std::string chosen(plan::standard_landmarks()[size_t(p.landmark_choice)].name);
+  if (pressed('N') && has_bone) plan_apply(act::ToggleTool{PlanState::Tool::PlaceLandmark});
+  if (pressed('M') && has_bone) plan_apply(act::MoveLandmark{chosen});
+  if (pressed('C') && shift && has_bone) plan_apply(act::ToggleTool{PlanState::Tool::PlanePoints});
+  if (pressed('U') && has_bone) plan_apply(act::ToggleTool{PlanState::Tool::Curve});
+  if ((pressed(keys::kEnter) || pressed(keys::kKpEnter)) && idle && !p.curve_points.empty())
+    plan_apply(act::CutCurve{state_.view.camera.forward()});
+  if (pressed(keys::kBackspace)) plan_apply(act::ClearCurve{});
   if (pressed(keys::kDelete) && idle) {
-    const std::string name(plan::standard_landmarks()[size_t(p.landmark_choice)].name);
-    if (p.result && p.result->landmarks.find(name)) plan_remove_landmark(name);
-    else p.message = name + " is not placed.";
+    if (p.result && p.result->landmarks.find(chosen)) plan_apply(act::RemoveLandmark{chosen});
+    else plan_.state().message = chosen + " is not placed.";
   }
-  if (pressed('G')) plan_select_segment(shift ? -1 : 1);
-  if (pressed('I') && idle) plan_import();
-}
-
-float* Session::selected_opacity() {
-  PlanState& p = state_.plan;
-  if (p.selected_segment < 0 || size_t(p.selected_segment) >= p.segment_opacity.size()) return nullptr;
-  return &p.segment_opacity[size_t(p.selected_segment)];
+  if (pressed('G')) plan_apply(act::SelectStep{shift ? -1 : 1});
+  if (pressed('I') && idle) plan_apply(act::ImportSegment{});
 }
 
 void Session::draw_top_bar(float x, float y, float w, float h) {
@@ -212,7 +210,7 @@ void Session::draw_status_bar(float x, float y, float w, float h) {
     ImGui::SameLine(0, 30 * state_.ui.scale);
     ImGui::TextUnformatted("Units: mm");
     ImGui::SameLine(0, 30 * state_.ui.scale);
-    if (state_.plan.result && state_.plan.result->frame.source == "nhp")
+    if (plan_.state().result && plan_.state().result->frame.source == "nhp")
       ImGui::TextUnformatted("Frame: CT (patient LPS); moves in NHP axes");
     else
       ImGui::TextUnformatted("Frame: CT (patient LPS)");

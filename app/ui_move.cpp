@@ -1,5 +1,6 @@
 // The Plan panel's relocation part: the Move panel for the selected segment, the live landmark
-// movement table (against the conventional plan table) and the collision list.
+// movement table (against the conventional plan table) and the collision list; drawn from the
+// PlanController's state, edits into the fields' copy, touches into plan actions.
 #include <imgui.h>
 
 #include <algorithm>
@@ -7,14 +8,13 @@
 #include <cstdio>
 #include <string>
 
-#include "keys.h"
 #include "engine/frames.h"
-#include "session.h"
-#include "ui_theme.h"
+#include "ui_plan.h"
 #include "ui_widgets.h"
 
 namespace og::app {
 using namespace ui;
+namespace a = plan_action;
 namespace {
 
 // A combo of the case's landmarks bound to `name` ("" = none chosen).
@@ -34,22 +34,19 @@ const ImVec4 kOver(1.0f, 0.45f, 0.40f, 1.0f);
 
 }  // namespace
 
-void Session::draw_move_section(bool can_edit) {
-  PlanState& p = state_.plan;
+void draw_move_section(const PlanState& p, PlanFields& f, const PlanPanelView& v, std::vector<PlanAction>& out) {
   if (!p.result || p.result->segments.empty()) return;
-  const float s = state_.ui.scale, bh = 52 * s;
+  const bool can_edit = v.can_edit;
+  const float s = v.scale, bh = 52 * s;
   const bool has = p.selected_segment >= 0 && size_t(p.selected_segment) < p.result->segments.size();
-  if (p.scroll_to_move) {
-    ImGui::SetScrollHereY(0.0f);
-    p.scroll_to_move = false;
-  }
+  if (p.scroll_to_move) ImGui::SetScrollHereY(0.0f);  // once: the Session clears the flag
   section(has ? ("Move " + p.result->segments[size_t(p.selected_segment)].name).c_str() : "Move segment");
   if (!has) {
     ImGui::TextDisabled("Select a segment (a row above, or G) to move it.");
     return;
   }
   disabled_wrapped("Anatomical axes: x toward the patient's right, y anterior, z superior (mm, degrees).");
-  if (ImGui::Button("Focus on it [V]", ImVec2(button_width(1), bh * 0.8f))) focus_selected();
+  if (ImGui::Button("Focus on it [V]", ImVec2(button_width(1), bh * 0.8f))) out.push_back(a::Focus{});
   if (!can_edit) ImGui::BeginDisabled();
   // Steps: buttons per axis, the step size, Alt + arrows / Page Up / Page Down.
   const float w3 = button_width(3);
@@ -58,19 +55,19 @@ void Session::draw_move_section(bool can_edit) {
     if (k) ImGui::SameLine();
     char b[32];
     std::snprintf(b, sizeof b, "step %.1f mm", double(steps[k]));
-    if (tool_button(b, p.nudge_step_mm == steps[k], ImVec2(button_width(2 - k), bh * 0.8f))) p.nudge_step_mm = steps[k];
+    if (tool_button(b, f.nudge_step_mm == steps[k], ImVec2(button_width(2 - k), bh * 0.8f))) f.nudge_step_mm = steps[k];
   }
   const char* axis_names[] = {"x", "y", "z"};
   const float w6 = button_width(6);
-  for (int a = 0; a < 3; ++a) {
-    ImGui::PushID(a);
+  for (int ax = 0; ax < 3; ++ax) {
+    ImGui::PushID(ax);
     char minus[16], plus[16];
-    std::snprintf(minus, sizeof minus, "%s -", axis_names[a]);
-    std::snprintf(plus, sizeof plus, "%s +", axis_names[a]);
-    if (a) ImGui::SameLine();
-    if (ImGui::Button(minus, ImVec2(w6, bh))) plan_nudge(a, -p.nudge_step_mm);
+    std::snprintf(minus, sizeof minus, "%s -", axis_names[ax]);
+    std::snprintf(plus, sizeof plus, "%s +", axis_names[ax]);
+    if (ax) ImGui::SameLine();
+    if (ImGui::Button(minus, ImVec2(w6, bh))) out.push_back(a::Nudge{ax, -f.nudge_step_mm});
     ImGui::SameLine();
-    if (ImGui::Button(plus, ImVec2(w6, bh))) plan_nudge(a, p.nudge_step_mm);
+    if (ImGui::Button(plus, ImVec2(w6, bh))) out.push_back(a::Nudge{ax, f.nudge_step_mm});
     ImGui::PopID();
   }
   // Typed translation.
@@ -78,56 +75,56 @@ void Session::draw_move_section(bool can_edit) {
   {
     TallFrames tall(bh * 0.8f);
     ImGui::SetNextItemWidth(button_width(1));
-    ImGui::InputFloat3("##move", p.move_mm.data(), "%.2f");
+    ImGui::InputFloat3("##move", f.move_mm.data(), "%.2f");
   }
   go |= left_with_enter();
   go |= ImGui::Button("Translate by x y z [Enter]", ImVec2(button_width(1), bh));
-  if (go) plan_move_selected(true);
+  if (go) out.push_back(a::MoveSelected{true});
 
   // Rotation: roll / pitch / yaw, by landmarks (eq. 1-5) or by an angle.
   const char* kinds[] = {"Roll (cant)", "Pitch", "Yaw"};
   for (int k = 0; k < 3; ++k) {
     if (k) ImGui::SameLine();
-    if (tool_button(kinds[k], p.rotation_kind == k, ImVec2(w3, bh * 0.8f))) p.rotation_kind = k;
+    if (tool_button(kinds[k], f.rotation_kind == k, ImVec2(w3, bh * 0.8f))) f.rotation_kind = k;
   }
   const float w2 = button_width(2);
-  if (tool_button("R, T and D (mm)", p.rotate_by_landmarks, ImVec2(w2, bh * 0.8f))) p.rotate_by_landmarks = true;
+  if (tool_button("R, T and D (mm)", f.rotate_by_landmarks, ImVec2(w2, bh * 0.8f))) f.rotate_by_landmarks = true;
   ImGui::SameLine();
-  if (tool_button("Angle (deg)", !p.rotate_by_landmarks, ImVec2(w2, bh * 0.8f))) p.rotate_by_landmarks = false;
+  if (tool_button("Angle (deg)", !f.rotate_by_landmarks, ImVec2(w2, bh * 0.8f))) f.rotate_by_landmarks = false;
   {
     TallFrames tall(bh * 0.8f);
-    landmark_combo("##rc", "centre R", p.rotate_center, *p.result, w2);
+    landmark_combo("##rc", "centre R", f.rotate_center, *p.result, w2);
     ImGui::SameLine();
   }
   go = false;
-  if (p.rotate_by_landmarks) {
+  if (f.rotate_by_landmarks) {
     {
       TallFrames tall(bh * 0.8f);
-      landmark_combo("##rt", "target T", p.rotate_target, *p.result, w2);
+      landmark_combo("##rt", "target T", f.rotate_target, *p.result, w2);
       ImGui::SetNextItemWidth(w3);
-      ImGui::InputFloat("##disp", &p.rotate_displacement_mm, 0, 0, "D %.2f mm");
+      ImGui::InputFloat("##disp", &f.rotate_displacement_mm, 0, 0, "D %.2f mm");
     }
     go |= left_with_enter();
-    const plan::RotationKind kind = plan::RotationKind(std::clamp(p.rotation_kind, 0, 2));
+    const plan::RotationKind kind = plan::RotationKind(std::clamp(f.rotation_kind, 0, 2));
     const int rot_axis = int(plan::rotation_axis(kind)), def_axis = int(plan::default_displacement_axis(kind));
-    for (int a = 0; a < 3; ++a) {
-      if (a == rot_axis) continue;
+    for (int ax = 0; ax < 3; ++ax) {
+      if (ax == rot_axis) continue;
       char b[24];
-      std::snprintf(b, sizeof b, "along %s", axis_names[a]);
-      const bool active = p.rotate_along == a || ((p.rotate_along < 0 || p.rotate_along == rot_axis) && a == def_axis);
+      std::snprintf(b, sizeof b, "along %s", axis_names[ax]);
+      const bool active = f.rotate_along == ax || ((f.rotate_along < 0 || f.rotate_along == rot_axis) && ax == def_axis);
       ImGui::SameLine();
-      if (tool_button(b, active, ImVec2(w3, bh * 0.8f))) p.rotate_along = a;
+      if (tool_button(b, active, ImVec2(w3, bh * 0.8f))) f.rotate_along = ax;
     }
   } else {
     {
       TallFrames tall(bh * 0.8f);
       ImGui::SetNextItemWidth(w2);
-      ImGui::InputFloat("##angle", &p.rotate_angle_deg, 0, 0, "%.2f deg");
+      ImGui::InputFloat("##angle", &f.rotate_angle_deg, 0, 0, "%.2f deg");
     }
     go |= left_with_enter();
   }
   go |= ImGui::Button("Rotate [Enter]", ImVec2(button_width(1), bh));
-  if (go) plan_move_selected(false);
+  if (go) out.push_back(a::MoveSelected{false});
   if (!can_edit) ImGui::EndDisabled();
   // The selected segment's planned move, as a surgeon reads it.
   const auto& seg = p.result->segments[size_t(p.selected_segment)];
@@ -141,10 +138,9 @@ void Session::draw_move_section(bool can_edit) {
   }
 }
 
-void Session::draw_movement_table() {
-  PlanState& p = state_.plan;
+void draw_movement_table(const PlanState& p, PlanFields& f, const PlanPanelView& v, std::vector<PlanAction>& out) {
   if (!p.result || p.result->initial_landmarks.empty()) return;
-  const float s = state_.ui.scale, bh = 52 * s;
+  const float s = v.scale, bh = 52 * s;
   section("Landmark movements (mm)");
   const auto& r = *p.result;
   const bool with_plan = !r.plan_table.empty();
@@ -167,9 +163,9 @@ void Session::draw_movement_table() {
       ImGui::TableNextColumn();
       if (over) ImGui::TextColored(kOver, "%s", m.name.c_str());
       else ImGui::TextUnformatted(m.name.c_str());
-      for (int a = 0; a < 3; ++a) {
+      for (int ax = 0; ax < 3; ++ax) {
         ImGui::TableNextColumn();
-        ImGui::Text("%+.2f", m.delta_anat_mm[a]);
+        ImGui::Text("%+.2f", m.delta_anat_mm[ax]);
       }
       ImGui::TableNextColumn();
       ImGui::Text("%.2f", m.distance_mm);
@@ -191,25 +187,24 @@ void Session::draw_movement_table() {
     for (const auto& d : r.deviations)
       if (!d.present) ImGui::TextColored(kOver, "%s is in the plan table but not placed", d.name.c_str());
   }
-  const bool can_edit = state_.case_data.volume && !state_.job.running();
+  const bool can_edit = v.can_edit;
   if (!can_edit) ImGui::BeginDisabled();
   const float w2 = button_width(2);
   char buf[512];
-  std::snprintf(buf, sizeof buf, "%s", p.plan_table_path.c_str());
+  std::snprintf(buf, sizeof buf, "%s", f.plan_table_path.c_str());
   ImGui::SetNextItemWidth(button_width(1));
   ImGui::InputTextWithHint("##ptable", "plan table: CSV landmark,dx,dy,dz", buf, sizeof buf);
-  p.plan_table_path = buf;
+  f.plan_table_path = buf;
   bool go = left_with_enter();
   ImGui::SetNextItemWidth(w2);
-  ImGui::InputFloat("tolerance mm", &p.plan_tolerance_mm, 0, 0, "%.2f");
+  ImGui::InputFloat("tolerance mm", &f.plan_tolerance_mm, 0, 0, "%.2f");
   ImGui::SameLine();
   go |= ImGui::Button("Compare with table", ImVec2(ImGui::GetContentRegionAvail().x, bh * 0.8f));
-  if (go) plan_load_table();
+  if (go) out.push_back(a::LoadTable{});
   if (!can_edit) ImGui::EndDisabled();
 }
 
-void Session::draw_collision_section() {
-  PlanState& p = state_.plan;
+void draw_collision_section(const PlanState& p, PlanFields& f) {
   if (!p.result) return;
   const bool any_moved = std::any_of(p.result->segments.begin(), p.result->segments.end(), [](const plan::CaseSegment& c) { return c.moved(); });
   if (!any_moved && p.result->collisions.empty()) return;
@@ -228,7 +223,7 @@ void Session::draw_collision_section() {
     ImGui::Text("  %zu triangle pairs, lines %.1f mm", res.pairs.size(), res.line_length_mm);
     ImGui::Text("  depth %.2f mm, overlap %.1f mm\xc2\xb3", res.max_penetration_mm, res.overlap_volume_mm3);
   }
-  ImGui::Checkbox("red intersection lines [K]", &p.show_collision_lines);
+  ImGui::Checkbox("red intersection lines [K]", &f.show_collision_lines);
   ImGui::TextDisabled("Fade a segment (Shift [ ]) to look into the interference.");
 }
 

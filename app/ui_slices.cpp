@@ -75,7 +75,7 @@ void Session::draw_slices(float x, float y, float w, float h) {
         if (ImGui::IsMouseClicked(ImGuiMouseButton_Left)) {
           const Eigen::Vector3f at = sv.to_world(io.MousePos.x - p0.x, io.MousePos.y - p0.y);
           set_cursor(at);
-          plan_click(at, false);  // places or moves a landmark when that tool is on
+          plan_apply(plan_action::Click{at, false});  // places or moves a landmark when that tool is on
         }
         if (io.MouseWheel != 0.0f && state_.case_data.volume) {
           const Eigen::Vector3d sp = state_.case_data.volume->spacing_mm;

@@ -104,7 +104,7 @@ void Session::draw_view3d(float x, float y, float w, float h) {
     // Scene: the bone (or, once the plan has split it, its segments), landmarks, the cut being
     // previewed, the cursor and its label.
     gfx::Scene3D scene;
-    const PlanState& plan = state_.plan;
+    const PlanState& plan = plan_.state();
     const bool show_segments = plan.result && !segment_gpu_.empty() &&
                                std::any_of(segment_gpu_.begin(), segment_gpu_.end(), [](gfx::MeshId id) { return id >= 0; });
     // Navigate mode: the tracked segment planned and current, the points of interest (ui_nav.cpp).
@@ -204,7 +204,7 @@ void Session::draw_view3d(float x, float y, float w, float h) {
           if (segment_pick_[i] == hit->object && plan.result)
             p_ct = (plan.result->segments[i].T_plan_init.inverse() * hit->point_mm.cast<double>()).cast<float>();
         set_cursor(p_ct);
-        plan_click(p_ct, true);
+        plan_apply(plan_action::Click{p_ct, true});
       }
     }
 

@@ -23,7 +23,7 @@ void stage_nav_scene(og::app::Session& session, NavScene scene) {
   ftdi.description = "FTDI FT232R USB-serial";
   ftdi.tty = "/dev/ttyUSB0";
   n.usb_devices = {ftdi};
-  nc.use_current_plan(session.state().plan.result.get());
+  nc.use_current_plan(session.plan().state().result.get());
   const auto& staged_plan = n.guidance.plan();
   if (!staged_plan || !staged_plan->find_segment("maxilla")) throw std::runtime_error("navigate snapshots need a plan with a maxilla");
   if (scene == NavScene::Disconnected) return;

@@ -419,7 +419,8 @@ TEST(NavigateMode, RegistersTheBodyToTheCtWithoutProbing) {
     body.fiducials.push_back(f);
   }
   og::nav::write_registration_body(body_path, body);
-  ASSERT_TRUE(nav.register_body(body_path, ct)) << n.message;
+  nav.register_body(body_path, ct);
+  ASSERT_EQ(n.message.rfind("Registration made", 0), 0u) << n.message;
   const auto reg = [&]() -> const og::nav::RegistrationResult& { return n.guidance.registration()->result; };
   ASSERT_TRUE(reg().T_ct_maxR.has_value());
   EXPECT_FALSE(reg().T_ct_tracker.has_value());
@@ -434,7 +435,8 @@ TEST(NavigateMode, RegistersTheBodyToTheCtWithoutProbing) {
   // One fiducial displaced by 0.3 mm: FRE > 0, that residual the largest.
   body.fiducials[2].p_marker_mm += T_ct_maxR.inverse().linear() * Vector3d(0.3, 0, 0);  // F4
   og::nav::write_registration_body(body_path, body);
-  ASSERT_TRUE(nav.register_body(body_path, ct)) << n.message;
+  nav.register_body(body_path, ct);
+  ASSERT_EQ(n.message.rfind("Registration made", 0), 0u) << n.message;
   ASSERT_TRUE(reg().fre_rms_mm.has_value());
   EXPECT_GT(*reg().fre_rms_mm, 0.05);
   size_t worst = 0;
@@ -447,10 +449,12 @@ TEST(NavigateMode, RegistersTheBodyToTheCtWithoutProbing) {
     std::ofstream f(ct, std::ios::app);
     f << "F9,1,2,3\n";
   }
-  EXPECT_FALSE(nav.register_body(body_path, ct));
+  nav.register_body(body_path, ct);
+  EXPECT_EQ(n.message.rfind("Registration not made", 0), 0u) << n.message;
   EXPECT_NE(n.message.find("F9"), std::string::npos) << n.message;
   EXPECT_NE(n.message.find("body.json"), std::string::npos) << n.message;
-  EXPECT_FALSE(nav.register_body(dir.file("none.json"), ct));
+  nav.register_body(dir.file("none.json"), ct);
+  EXPECT_EQ(n.message.rfind("Registration not made", 0), 0u) << n.message;
   EXPECT_NE(n.message.find("none.json"), std::string::npos) << n.message;
 }
 
@@ -658,7 +662,8 @@ TEST(NavigateMode, CollectsFiducialsWithTheProbeRelativeToTheBody) {
   std::ofstream(n.tip_path) << R"({"format":"orthoguide-pivot","version":1,"tool":"probe","tip_probe_mm":[0.5,-0.25,-160]})";
   nav.set_plan(small_plan(), "test plan");
   n.guidance.set_role(og::nav::Role::RegistrationBody, "body");
-  ASSERT_TRUE(nav.collect_start()) << n.message;
+  nav.collect_start();
+  ASSERT_EQ(n.message.rfind("Collecting", 0), 0u) << n.message;
   const auto c = [&]() -> const og::nav::ProbeCollection& { return *n.guidance.collection(); };
   EXPECT_EQ(n.guidance.role(og::nav::Role::Probe), "probe");
   EXPECT_EQ(c().reference_tool, "body");
@@ -723,12 +728,14 @@ TEST(NavigateMode, CollectsFiducialsWithTheProbeRelativeToTheBody) {
   EXPECT_FALSE(n.guidance.collection().has_value());
 
   // Redo clears; a missing tip file is reported by name.
-  ASSERT_TRUE(nav.collect_start());
+  nav.collect_start();
+  ASSERT_EQ(n.message.rfind("Collecting", 0), 0u) << n.message;
   record(0, Vector3d::Zero());
   nav.collect_redo();
   EXPECT_FALSE(c().p_mm[0].has_value());
   n.tip_path = dir.file("none.json");
-  EXPECT_FALSE(nav.collect_start());
+  nav.collect_start();
+  EXPECT_EQ(n.message.rfind("Collection not started", 0), 0u) << n.message;
   EXPECT_NE(n.message.find("none.json"), std::string::npos) << n.message;
 }
 
@@ -741,7 +748,8 @@ TEST(NavigateMode, CollectsInTheTrackerFrameWithoutABody) {
   n.tip_path = dir.file("tip.json");
   std::ofstream(n.tip_path) << R"({"format":"orthoguide-pivot","version":1,"tool":"probe","tip_probe_mm":[0,0,-160]})";
   nav.set_hold_window(0.1);
-  ASSERT_TRUE(nav.collect_start()) << n.message;
+  nav.collect_start();
+  ASSERT_EQ(n.message.rfind("Collecting", 0), 0u) << n.message;
   EXPECT_TRUE(n.guidance.collection()->reference_tool.empty());
   std::uint64_t frame = 1;
   std::int64_t t = 1'000'000'000;

@@ -23,6 +23,8 @@
 
 namespace fs = std::filesystem;
 
+namespace pa = og::app::plan_action;
+
 namespace {
 
 // Snapshot tolerance: llvmpipe renders the same bytes run after run on one machine; this absorbs
@@ -220,31 +222,31 @@ TEST(UiPlanTools, MovePlaneCurveNameJoinAndImportArePlanOperations) {
   og::app::Session session;
   session.open_case(sample);
   settle(ui, session);
-  session.plan_load(std::string(OG_SOURCE_DIR) + "/assets/plans/lefort1_sample.ogplan");
+  session.plan_apply(pa::Load{std::string(OG_SOURCE_DIR) + "/assets/plans/lefort1_sample.ogplan"});
   settle(ui, session);
-  og::app::PlanState& p = session.state().plan;
+  og::app::PlanState& p = session.plan().state();
   ASSERT_TRUE(p.result) << p.message;
   using Tool = og::app::PlanState::Tool;
 
   // Move: the next click (a slice's point) re-places the landmark under the same name.
-  session.plan_move_landmark("N");
-  EXPECT_TRUE(session.plan_click({122.0f, -200.0f, 70.0f}, false));
+  session.plan_apply(pa::MoveLandmark{"N"});
+  EXPECT_TRUE(session.plan_apply(pa::Click{{122.0f, -200.0f, 70.0f}, false}).took_click);
   ASSERT_NE(last_op<og::plan::OpLandmark>(p), nullptr);
   EXPECT_EQ(last_op<og::plan::OpLandmark>(p)->name, "N");
   EXPECT_EQ(p.tool, Tool::None);
   settle(ui, session);
   ASSERT_NE(p.result->landmarks.find("N"), nullptr);
   EXPECT_NEAR(p.result->landmarks.find("N")->p_ct_mm.z(), 70.0, 1e-4);
-  session.plan_undo();
+  session.plan_apply(pa::Undo{});
   settle(ui, session);
   EXPECT_NEAR(p.result->landmarks.find("N")->p_ct_mm.z(), 72.0, 1e-4);
 
   // Three points: slices do not take them, the bone does; the third fills the plane fields.
   const size_t ops_before = p.ops.size();
-  session.plan_toggle_tool(Tool::PlanePoints);
-  EXPECT_FALSE(session.plan_click({0, 0, 0}, false));
+  session.plan_apply(pa::ToggleTool{Tool::PlanePoints});
+  EXPECT_FALSE(session.plan_apply(pa::Click{{0, 0, 0}, false}).took_click);
   for (const Eigen::Vector3f& q : {Eigen::Vector3f(100, -180, 30), Eigen::Vector3f(150, -180, 30), Eigen::Vector3f(125, -210, 30)})
-    EXPECT_TRUE(session.plan_click(q, true));
+    EXPECT_TRUE(session.plan_apply(pa::Click{q, true}).took_click);
   EXPECT_EQ(p.tool, Tool::None);
   EXPECT_TRUE(p.preview_cut);
   EXPECT_NEAR(p.cut_normal[2], 1.0f, 1e-5);
@@ -260,7 +262,7 @@ TEST(UiPlanTools, MovePlaneCurveNameJoinAndImportArePlanOperations) {
   ASSERT_GE(unnamed, 0);
   p.selected_segment = unnamed;
   p.segment_name_field = "piece-a";
-  session.plan_name_selected();
+  session.plan_apply(pa::NameSelected{});
   ASSERT_NE(last_op<og::plan::OpName>(p), nullptr) << p.message;
   EXPECT_EQ(last_op<og::plan::OpName>(p)->by, og::plan::OpName::By::Point);
   settle(ui, session);
@@ -272,7 +274,7 @@ TEST(UiPlanTools, MovePlaneCurveNameJoinAndImportArePlanOperations) {
   for (size_t i = 0; i < segments; ++i)
     if (p.result->segments[i].name == "piece-a") p.selected_segment = int(i);
   p.join_into_field = "maxilla";
-  session.plan_join_selected();
+  session.plan_apply(pa::JoinSelected{});
   ASSERT_NE(last_op<og::plan::OpJoin>(p), nullptr) << p.message;
   settle(ui, session);
   EXPECT_EQ(p.result->segments.size(), segments - 1) << p.message;
@@ -283,7 +285,8 @@ TEST(UiPlanTools, MovePlaneCurveNameJoinAndImportArePlanOperations) {
   og::write_stl(*p.result->segments[0].mesh, stl.string());
   p.import_path = stl.string();
   p.import_segment = "guide";
-  session.plan_import();
+  session.plan_apply(pa::ImportSegment{});
+  settle(ui, session);  // the file is looked at on the I/O thread
   ASSERT_NE(last_op<og::plan::OpImport>(p), nullptr) << p.message;
   settle(ui, session);
   EXPECT_EQ(named("guide"), 1) << p.message;
@@ -295,11 +298,11 @@ TEST(UiPlanTools, MovePlaneCurveNameJoinAndImportArePlanOperations) {
   og::write_png(ui.capture(), (fs::path(OG_BINARY_DIR) / "snapshots" / "plan_tools.png").string());
 
   // Curve: points from the bone only, the camera's forward as the direction.
-  session.plan_toggle_tool(Tool::Curve);
-  EXPECT_FALSE(session.plan_click({0, 0, 0}, false));
-  EXPECT_TRUE(session.plan_click({100, -200, 20}, true));
-  EXPECT_TRUE(session.plan_click({150, -200, 20}, true));
-  session.plan_cut_curve();
+  session.plan_apply(pa::ToggleTool{Tool::Curve});
+  EXPECT_FALSE(session.plan_apply(pa::Click{{0, 0, 0}, false}).took_click);
+  EXPECT_TRUE(session.plan_apply(pa::Click{{100, -200, 20}, true}).took_click);
+  EXPECT_TRUE(session.plan_apply(pa::Click{{150, -200, 20}, true}).took_click);
+  session.plan_apply(pa::CutCurve{session.state().view.camera.forward()});
   const auto* c = last_op<og::plan::OpCutCurve>(p);
   ASSERT_NE(c, nullptr) << p.message;
   EXPECT_EQ(c->points_mm.size(), 2u);
@@ -307,22 +310,6 @@ TEST(UiPlanTools, MovePlaneCurveNameJoinAndImportArePlanOperations) {
   EXPECT_TRUE(c->direction.isApprox(session.state().view.camera.forward().cast<double>(), 1e-6));
   EXPECT_TRUE(p.curve_points.empty());
   settle(ui, session);
-}
-
-TEST(UiPlanTools, NudgingMovesThePlaneAlongItsNormalAndTiltsItByTheAngle) {
-  og::app::HeadlessUi ui;
-  og::app::Session session;
-  auto& p = session.state().plan;
-  p.cut_point_mm = {1, 2, 3};
-  p.cut_normal = {0, 0, 2};  // not unit: the nudge normalises
-  session.nudge_plane(1.0f, 0, 0, true);
-  EXPECT_FLOAT_EQ(p.cut_point_mm[2], 4.0f);
-  EXPECT_FLOAT_EQ(p.cut_point_mm[0], 1.0f);
-  session.nudge_plane(0, 2.0f, 0, false);
-  const Eigen::Vector3f n(p.cut_normal.data());
-  EXPECT_NEAR(n.norm(), 1.0f, 1e-6f);
-  EXPECT_NEAR(std::acos(n.dot(Eigen::Vector3f(0, 0, 1))) * 180.0f / 3.14159265f, 2.0f, 1e-3f);
-  EXPECT_TRUE(p.preview_cut);
 }
 
 TEST(UiPlanTools, ATemplateButtonAddsItsCutsAsOrdinaryOperations) {
@@ -340,23 +327,23 @@ TEST(UiPlanTools, ATemplateButtonAddsItsCutsAsOrdinaryOperations) {
   settle();
   // Without landmarks the template says what it needs and adds nothing.
   og::plan::OpTemplate lefort;
-  session.plan_apply_template(lefort);
-  EXPECT_NE(session.state().plan.message.find("U6-L"), std::string::npos) << session.state().plan.message;
-  EXPECT_TRUE(session.state().plan.ops.empty());
+  session.plan_apply(pa::ApplyTemplate{lefort.kind});
+  EXPECT_NE(session.plan().state().message.find("U6-L"), std::string::npos) << session.plan().state().message;
+  EXPECT_TRUE(session.plan().state().ops.empty());
   const fs::path script = fs::path(::testing::TempDir()) / "landmarks_only.ogplan";
   std::ofstream(script) << "landmark U1 126.3 -206.7 0\nlandmark U6-R 101.9 -171.2 3\nlandmark U6-L 151.1 -172 3\n";
-  session.plan_load(script.string());
+  session.plan_apply(pa::Load{script.string()});
   settle();
-  session.plan_apply_template(lefort);
+  session.plan_apply(pa::ApplyTemplate{lefort.kind});
   settle();
-  const auto& ops = session.state().plan.ops;
+  const auto& ops = session.plan().state().ops;
   ASSERT_EQ(ops.size(), 3u + 1u + 2u) << "landmarks, the threshold, two cuts";
   EXPECT_TRUE(std::holds_alternative<og::plan::OpThreshold>(ops[3].op));
   EXPECT_EQ(std::get<og::plan::OpCutPlane>(ops[4].op).name, "lefort1-horizontal");
   EXPECT_EQ(std::get<og::plan::OpCutPlane>(ops[5].op).name, "lefort1-pterygomaxillary");
-  session.plan_undo();
+  session.plan_apply(pa::Undo{});
   settle();
-  EXPECT_EQ(session.state().plan.applied, 5u) << "each cut undoes on its own";
+  EXPECT_EQ(session.plan().state().applied, 5u) << "each cut undoes on its own";
 }
 
 TEST(UiPlanMoves, NudgesAddUpIntoOneTranslateTypedMovesAndRotationsArePlanOperations) {
@@ -366,9 +353,9 @@ TEST(UiPlanMoves, NudgesAddUpIntoOneTranslateTypedMovesAndRotationsArePlanOperat
   og::app::Session session;
   session.open_case(sample);
   settle(ui, session);
-  session.plan_load(std::string(OG_SOURCE_DIR) + "/assets/plans/lefort1_sample.ogplan");
+  session.plan_apply(pa::Load{std::string(OG_SOURCE_DIR) + "/assets/plans/lefort1_sample.ogplan"});
   settle(ui, session);
-  og::app::PlanState& p = session.state().plan;
+  og::app::PlanState& p = session.plan().state();
   ASSERT_TRUE(p.result) << p.message;
   int maxilla = -1;
   for (size_t i = 0; i < p.result->segments.size(); ++i)
@@ -386,15 +373,15 @@ TEST(UiPlanMoves, NudgesAddUpIntoOneTranslateTypedMovesAndRotationsArePlanOperat
   // Without a selection a nudge only says what to do.
   p.selected_segment = -1;
   const size_t n0 = p.ops.size();
-  session.plan_nudge(2, 1.0f);
+  session.plan_apply(pa::Nudge{2, 1.0f});
   EXPECT_EQ(p.ops.size(), n0);
   EXPECT_NE(p.message.find("Select the segment"), std::string::npos);
 
   // Two nudges up: one operation, +2 mm along z; the surfaces are not made again.
   p.selected_segment = maxilla;
-  session.plan_nudge(2, 1.0f);
+  session.plan_apply(pa::Nudge{2, 1.0f});
   settle(ui, session);
-  session.plan_nudge(2, 1.0f);
+  session.plan_apply(pa::Nudge{2, 1.0f});
   settle(ui, session);
   ASSERT_EQ(p.ops.size(), n0 + 1);
   const auto* nudge = last_op<og::plan::OpMove>(p);
@@ -405,14 +392,14 @@ TEST(UiPlanMoves, NudgesAddUpIntoOneTranslateTypedMovesAndRotationsArePlanOperat
   EXPECT_NEAR(u1().y() - u1_before.y(), 0.0, 1e-9);
   EXPECT_EQ(p.result->segments[size_t(maxilla)].mesh, mesh_before);
   // Nudged back to where it was: the operation goes away.
-  session.plan_nudge(2, -2.0f);
+  session.plan_apply(pa::Nudge{2, -2.0f});
   settle(ui, session);
   EXPECT_EQ(p.ops.size(), n0);
   EXPECT_NEAR(u1().z(), u1_before.z(), 1e-9);
 
   // A typed translation and a landmark-driven roll, each one operation, undone one at a time.
   p.move_mm = {0, 1.5f, 0};
-  session.plan_move_selected(true);
+  session.plan_apply(pa::MoveSelected{true});
   settle(ui, session);
   EXPECT_NEAR(u1().y() - u1_before.y(), 1.5, 1e-6);
   p.rotation_kind = 0;
@@ -420,7 +407,7 @@ TEST(UiPlanMoves, NudgesAddUpIntoOneTranslateTypedMovesAndRotationsArePlanOperat
   p.rotate_center = "U6-L";
   p.rotate_target = "U6-R";
   p.rotate_displacement_mm = 1.0f;
-  session.plan_move_selected(false);
+  session.plan_apply(pa::MoveSelected{false});
   const auto* roll = last_op<og::plan::OpMove>(p);
   ASSERT_NE(roll, nullptr);
   EXPECT_EQ(roll->kind, og::plan::OpMove::Kind::RotateLandmarks);
@@ -431,16 +418,16 @@ TEST(UiPlanMoves, NudgesAddUpIntoOneTranslateTypedMovesAndRotationsArePlanOperat
       EXPECT_NEAR(m.delta_anat_mm.z(), 6.0, 1e-6);  // 3 + 2 (the plan) + 1
     }
   }
-  session.plan_undo();
+  session.plan_apply(pa::Undo{});
   settle(ui, session);
-  session.plan_undo();
+  session.plan_apply(pa::Undo{});
   settle(ui, session);
   EXPECT_NEAR((u1() - u1_before).norm(), 0.0, 1e-9);
 
   // A rotation without its landmarks says so and adds nothing.
   p.rotate_target = "";
   const size_t n1 = p.ops.size();
-  session.plan_move_selected(false);
+  session.plan_apply(pa::MoveSelected{false});
   EXPECT_EQ(p.ops.size(), n1);
   EXPECT_NE(p.message.find("target"), std::string::npos);
 }
@@ -502,10 +489,10 @@ TEST(UiNhp, LoadDetectSolveAndApplyPutTheCaseInItsNaturalHeadPosition) {
   EXPECT_NEAR(n.solution->angles.pitch_deg, automatic.angles.pitch_deg, 0.05);
 
   // Apply: one `frame nhp` operation; the case's frame and the movement axes are the NHP's.
-  const size_t ops = session.state().plan.ops.size();
+  const size_t ops = session.plan().state().ops.size();
   session.nhp_apply(act::ApplyToCase{});
   settle(ui, session);
-  const auto& plan = session.state().plan;
+  const auto& plan = session.plan().state();
   ASSERT_EQ(plan.ops.size(), ops + 1);
   ASSERT_TRUE(std::holds_alternative<og::plan::OpFrame>(plan.ops.back().op));
   ASSERT_TRUE(plan.result) << plan.message;
@@ -516,7 +503,7 @@ TEST(UiNhp, LoadDetectSolveAndApplyPutTheCaseInItsNaturalHeadPosition) {
   const Eigen::Vector3d sup = n.solution->R_nhp_ct.row(2).transpose(), ant = n.solution->R_nhp_ct.row(1).transpose();
   EXPECT_GT(std::abs(session.state().view.slices[0].normal().cast<double>().dot(sup)), 1.0 - 1e-5);
   EXPECT_GT(std::abs(session.state().view.slices[1].normal().cast<double>().dot(ant)), 1.0 - 1e-5);
-  session.plan_undo();
+  session.plan_apply(pa::Undo{});
   settle(ui, session);
   EXPECT_EQ(plan.result->frame.source, "ct");
   EXPECT_TRUE(session.state().view.slices[0].frame.isIdentity(1e-6f));
