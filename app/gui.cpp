@@ -192,9 +192,15 @@ void snapshots(const std::vector<SnapshotOptions>& list) {
     session.state().ui.scale = o.scale;
     session.state().mode = o.mode;
     session.state().ui.show_help = o.show_help;
-    // Two frames for ImGui to settle the layout, a view change once the 3D target has its size,
-    // then the frame that is captured.
+    // Two frames for ImGui to settle the layout (and whatever the first frame asked of the I/O
+    // thread, such as the USB listing, back in the state: a snapshot must not depend on its timing),
+    // a view change once the 3D target has its size, then the frame that is captured.
     ui.frame(session, o.width, o.height);
+    while (session.busy()) {
+      if (std::chrono::steady_clock::now() > deadline) throw std::runtime_error("timed out settling " + o.out);
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+      ui.frame(session, o.width, o.height);
+    }
     ui.frame(session, o.width, o.height);
     if (!o.nhp_photo.empty()) {
       NhpState& n = session.nhp().state();
