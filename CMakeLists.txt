@@ -68,6 +68,7 @@ find_path(STB_INCLUDE_DIR stb_image.h PATH_SUFFIXES stb REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(EPOXY REQUIRED IMPORTED_TARGET epoxy)
 find_package(glfw3 3.3 REQUIRED)
+find_package(glm REQUIRED)  # the renderer's GPU-side types and uniforms (engine/render/gl_types.h)
 # Dear ImGui from Debian's libimgui-dev (the core as a static library); its GLFW and OpenGL3
 # backends are compiled from the sources the package ships, with GL through libepoxy.
 set(OG_IMGUI_BACKENDS /usr/share/doc/libimgui-dev/examples/backends)

@@ -18,8 +18,8 @@ packages=(
   libopencv-dev libexif-dev
   # navigation: OpenIGTLink (the client; its example servers are built for the tests), libusb (USB devices)
   libopenigtlink-dev openigtlink-examples libusb-1.0-0-dev
-  # renderer and window: GL through libepoxy, EGL/Mesa (llvmpipe) for headless, GLFW, Dear ImGui, fonts
-  libepoxy-dev libglfw3-dev libimgui-dev libegl1 libegl-mesa0 libgl1 libopengl0 libgl1-mesa-dri fonts-dejavu-core
+  # renderer and window: GL through libepoxy, GLM for its GPU-side types and uniforms, EGL/Mesa (llvmpipe) for headless, GLFW, Dear ImGui, fonts
+  libepoxy-dev libglfw3-dev libglm-dev libimgui-dev libegl1 libegl-mesa0 libgl1 libopengl0 libgl1-mesa-dri fonts-dejavu-core
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev
   # independent reference writers/readers used by the tests

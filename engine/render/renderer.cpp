@@ -12,6 +12,7 @@
 
 #include "engine/error.h"
 #include "engine/mesh_ops.h"
+#include "gl_types.h"
 
 namespace og::gfx {
 namespace {
@@ -189,23 +190,20 @@ unsigned link(const char* vs, const char* fs, const char* gs = nullptr) {
 }
 
 struct GpuMesh {
-  GLuint vao = 0, vbo_pos = 0, vbo_nrm = 0, ebo = 0;
+  GLuint vao = 0, vbo = 0, ebo = 0;  // interleaved MeshVertex, triangle indices
   GLsizei index_count = 0;
   Box3 bounds;  // object frame
 };
 
-void set_mat4(GLuint prog, const char* name, const Eigen::Matrix4f& m) {
-  glUniformMatrix4fv(glGetUniformLocation(prog, name), 1, GL_FALSE, m.data());
+// Uniform uploads (GLM values: gl_types.h converts).
+void set_mat4(GLuint prog, const char* name, const glm::mat4& m) {
+  glUniformMatrix4fv(glGetUniformLocation(prog, name), 1, GL_FALSE, glm::value_ptr(m));
 }
-void set_mat3(GLuint prog, const char* name, const Eigen::Matrix3f& m) {
-  glUniformMatrix3fv(glGetUniformLocation(prog, name), 1, GL_FALSE, m.data());
+void set_mat3(GLuint prog, const char* name, const glm::mat3& m) {
+  glUniformMatrix3fv(glGetUniformLocation(prog, name), 1, GL_FALSE, glm::value_ptr(m));
 }
-void set_vec4(GLuint prog, const char* name, const Eigen::Vector4f& v) {
-  glUniform4fv(glGetUniformLocation(prog, name), 1, v.data());
-}
-void set_vec3(GLuint prog, const char* name, const Eigen::Vector3f& v) {
-  glUniform3fv(glGetUniformLocation(prog, name), 1, v.data());
-}
+void set_vec4(GLuint prog, const char* name, const glm::vec4& v) { glUniform4fv(glGetUniformLocation(prog, name), 1, glm::value_ptr(v)); }
+void set_vec3(GLuint prog, const char* name, const glm::vec3& v) { glUniform3fv(glGetUniformLocation(prog, name), 1, glm::value_ptr(v)); }
 
 }  // namespace
 
@@ -296,16 +294,15 @@ struct Renderer::Impl {
     GpuMesh g;
     glGenVertexArrays(1, &g.vao);
     glBindVertexArray(g.vao);
-    glGenBuffers(1, &g.vbo_pos);
-    glBindBuffer(GL_ARRAY_BUFFER, g.vbo_pos);
-    glBufferData(GL_ARRAY_BUFFER, GLsizeiptr(m.positions_mm.size() * sizeof(Eigen::Vector3f)), m.positions_mm.data(), GL_STATIC_DRAW);
+    std::vector<MeshVertex> vertices(m.positions_mm.size());
+    for (size_t i = 0; i < vertices.size(); ++i) vertices[i] = {to_glm(m.positions_mm[i]), to_glm(m.normals[i])};
+    glGenBuffers(1, &g.vbo);
+    glBindBuffer(GL_ARRAY_BUFFER, g.vbo);
+    glBufferData(GL_ARRAY_BUFFER, GLsizeiptr(vertices.size() * sizeof(MeshVertex)), vertices.data(), GL_STATIC_DRAW);
     glEnableVertexAttribArray(0);
-    glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, sizeof(Eigen::Vector3f), nullptr);
-    glGenBuffers(1, &g.vbo_nrm);
-    glBindBuffer(GL_ARRAY_BUFFER, g.vbo_nrm);
-    glBufferData(GL_ARRAY_BUFFER, GLsizeiptr(m.normals.size() * sizeof(Eigen::Vector3f)), m.normals.data(), GL_STATIC_DRAW);
+    glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, sizeof(MeshVertex), reinterpret_cast<void*>(offsetof(MeshVertex, position_mm)));
     glEnableVertexAttribArray(1);
-    glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, sizeof(Eigen::Vector3f), nullptr);
+    glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, sizeof(MeshVertex), reinterpret_cast<void*>(offsetof(MeshVertex, normal)));
     glGenBuffers(1, &g.ebo);
     glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, g.ebo);
     glBufferData(GL_ELEMENT_ARRAY_BUFFER, GLsizeiptr(m.triangles.size() * sizeof(m.triangles[0])), m.triangles.data(), GL_STATIC_DRAW);
@@ -321,8 +318,7 @@ struct Renderer::Impl {
     return g;
   }
   static void free_gpu(GpuMesh& g) {
-    glDeleteBuffers(1, &g.vbo_pos);
-    glDeleteBuffers(1, &g.vbo_nrm);
+    glDeleteBuffers(1, &g.vbo);
     glDeleteBuffers(1, &g.ebo);
     glDeleteVertexArrays(1, &g.vao);
   }
@@ -342,10 +338,10 @@ Renderer::Renderer() : impl_(std::make_unique<Impl>()) {
   glGenBuffers(1, &d.sphere_instances);
   glBindBuffer(GL_ARRAY_BUFFER, d.sphere_instances);
   glEnableVertexAttribArray(2);
-  glVertexAttribPointer(2, 4, GL_FLOAT, GL_FALSE, 8 * sizeof(float), nullptr);
+  glVertexAttribPointer(2, 4, GL_FLOAT, GL_FALSE, sizeof(SphereInstance), reinterpret_cast<void*>(offsetof(SphereInstance, center_radius_mm)));
   glVertexAttribDivisor(2, 1);
   glEnableVertexAttribArray(3);
-  glVertexAttribPointer(3, 4, GL_FLOAT, GL_FALSE, 8 * sizeof(float), reinterpret_cast<void*>(4 * sizeof(float)));
+  glVertexAttribPointer(3, 4, GL_FLOAT, GL_FALSE, sizeof(SphereInstance), reinterpret_cast<void*>(offsetof(SphereInstance, color)));
   glVertexAttribDivisor(3, 1);
   glBindVertexArray(0);
   glGenVertexArrays(1, &d.line_vao);
@@ -353,7 +349,7 @@ Renderer::Renderer() : impl_(std::make_unique<Impl>()) {
   glBindVertexArray(d.line_vao);
   glBindBuffer(GL_ARRAY_BUFFER, d.line_vbo);
   glEnableVertexAttribArray(0);
-  glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, sizeof(Eigen::Vector3f), nullptr);
+  glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, sizeof(LineVertex), nullptr);
   glBindVertexArray(0);
   glGenVertexArrays(1, &d.empty_vao);
 }
@@ -430,21 +426,22 @@ std::vector<ProjectedLabel> Renderer::render_3d(RenderTarget& target, const Scen
   for (const DrawPlane& p : scene.planes) grow(p.center_mm, p.half_size_mm * 1.5f);
   for (const DrawPolyline& l : scene.polylines)
     for (const auto& p : l.points_mm) grow(p, 0);
-  const Eigen::Matrix4f V = camera.view(), P = camera.projection(aspect, radius);
+  const Eigen::Matrix4f V = camera.view();  // view z for the transparent sort; the normal matrices
+  const glm::mat4 V_gl = to_glm(V), P_gl = to_glm(camera.projection(aspect, radius));
 
   // Meshes: opaque first, then transparent back to front.
   std::vector<std::pair<float, const DrawMesh*>> transparent;
   glUseProgram(d.mesh_prog);
-  set_mat4(d.mesh_prog, "u_view", V);
-  set_mat4(d.mesh_prog, "u_proj", P);
+  set_mat4(d.mesh_prog, "u_view", V_gl);
+  set_mat4(d.mesh_prog, "u_proj", P_gl);
   glUniform1i(glGetUniformLocation(d.mesh_prog, "u_instanced"), 0);
   glUniform1f(glGetUniformLocation(d.mesh_prog, "u_flash"), scene.flash ? 1.0f : 0.0f);
   auto draw_mesh = [&](const DrawMesh& m) {
     const GpuMesh& g = d.meshes.at(m.mesh);
-    set_mat4(d.mesh_prog, "u_model", m.T_world_object);
+    set_mat4(d.mesh_prog, "u_model", to_glm(m.T_world_object));
     const Eigen::Matrix3f nv = (V.topLeftCorner<3, 3>() * m.T_world_object.topLeftCorner<3, 3>()).inverse().transpose();
-    set_mat3(d.mesh_prog, "u_normal_view", nv);
-    set_vec4(d.mesh_prog, "u_color", m.color);
+    set_mat3(d.mesh_prog, "u_normal_view", to_glm(nv));
+    set_vec4(d.mesh_prog, "u_color", to_glm(m.color));
     glBindVertexArray(g.vao);
     glDrawElements(GL_TRIANGLES, g.index_count, GL_UNSIGNED_INT, nullptr);
     stats_.triangles += size_t(g.index_count / 3);
@@ -462,18 +459,17 @@ std::vector<ProjectedLabel> Renderer::render_3d(RenderTarget& target, const Scen
 
   // Spheres (instanced).
   if (!scene.spheres.empty()) {
-    std::vector<float> inst;
-    inst.reserve(scene.spheres.size() * 8);
+    std::vector<SphereInstance> inst;
+    inst.reserve(scene.spheres.size());
     bool any_transparent = false;
     for (const DrawSphere& s : scene.spheres) {
-      inst.insert(inst.end(), {s.center_mm.x(), s.center_mm.y(), s.center_mm.z(), s.radius_mm, s.color.x(), s.color.y(),
-                               s.color.z(), s.color.w()});
+      inst.push_back({glm::vec4(to_glm(s.center_mm), s.radius_mm), to_glm(s.color)});
       any_transparent |= s.color.w() < 1.0f;
     }
     glUniform1i(glGetUniformLocation(d.mesh_prog, "u_instanced"), 1);
     glBindVertexArray(d.sphere.vao);
     glBindBuffer(GL_ARRAY_BUFFER, d.sphere_instances);
-    glBufferData(GL_ARRAY_BUFFER, GLsizeiptr(inst.size() * sizeof(float)), inst.data(), GL_STREAM_DRAW);
+    glBufferData(GL_ARRAY_BUFFER, GLsizeiptr(inst.size() * sizeof(SphereInstance)), inst.data(), GL_STREAM_DRAW);
     if (any_transparent) {
       glEnable(GL_BLEND);
       glBlendFunc(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA);
@@ -497,7 +493,7 @@ std::vector<ProjectedLabel> Renderer::render_3d(RenderTarget& target, const Scen
   }
 
   // Planes: translucent quads with an outline.
-  const Eigen::Matrix4f VP = P * V;
+  const glm::mat4 VP = P_gl * V_gl;
   std::vector<DrawPolyline> outlines;
   if (!scene.planes.empty()) {
     glUseProgram(d.flat_prog);
@@ -513,8 +509,9 @@ std::vector<ProjectedLabel> Renderer::render_3d(RenderTarget& target, const Scen
       const float s = p.half_size_mm;
       const Eigen::Vector3f q[4] = {p.center_mm - s * u - s * v, p.center_mm + s * u - s * v, p.center_mm - s * u + s * v,
                                     p.center_mm + s * u + s * v};
-      glBufferData(GL_ARRAY_BUFFER, sizeof q, q, GL_STREAM_DRAW);
-      set_vec4(d.flat_prog, "u_color", p.color);
+      const LineVertex quad[4] = {to_glm(q[0]), to_glm(q[1]), to_glm(q[2]), to_glm(q[3])};
+      glBufferData(GL_ARRAY_BUFFER, sizeof quad, quad, GL_STREAM_DRAW);
+      set_vec4(d.flat_prog, "u_color", to_glm(p.color));
       glDrawArrays(GL_TRIANGLE_STRIP, 0, 4);
       ++stats_.draw_calls;
       DrawPolyline o;
@@ -538,19 +535,21 @@ std::vector<ProjectedLabel> Renderer::render_3d(RenderTarget& target, const Scen
   glBlendFunc(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA);
   auto draw_lines = [&](const DrawPolyline& l) {
     if (l.points_mm.size() < 2) return;
-    std::vector<Eigen::Vector3f> seg;
+    std::vector<LineVertex> seg;
     if (l.segments) {
-      seg.assign(l.points_mm.begin(), l.points_mm.begin() + long(l.points_mm.size() & ~size_t(1)));
+      const size_t n = l.points_mm.size() & ~size_t(1);
+      seg.reserve(n);
+      for (size_t i = 0; i < n; ++i) seg.push_back(to_glm(l.points_mm[i]));
     } else {
       const size_t n = l.points_mm.size(), segs = l.closed ? n : n - 1;
       seg.reserve(2 * segs);
       for (size_t i = 0; i < segs; ++i) {
-        seg.push_back(l.points_mm[i]);
-        seg.push_back(l.points_mm[(i + 1) % n]);
+        seg.push_back(to_glm(l.points_mm[i]));
+        seg.push_back(to_glm(l.points_mm[(i + 1) % n]));
       }
     }
-    glBufferData(GL_ARRAY_BUFFER, GLsizeiptr(seg.size() * sizeof(Eigen::Vector3f)), seg.data(), GL_STREAM_DRAW);
-    set_vec4(d.line_prog, "u_color", l.color);
+    glBufferData(GL_ARRAY_BUFFER, GLsizeiptr(seg.size() * sizeof(LineVertex)), seg.data(), GL_STREAM_DRAW);
+    set_vec4(d.line_prog, "u_color", to_glm(l.color));
     glUniform1f(glGetUniformLocation(d.line_prog, "u_width_px"), l.width_px);
     glDrawArrays(GL_LINES, 0, GLsizei(seg.size()));
     ++stats_.draw_calls;
@@ -615,11 +614,11 @@ void Renderer::render_slice(RenderTarget& target, const SliceView& view) {
   glActiveTexture(GL_TEXTURE0);
   glBindTexture(GL_TEXTURE_3D, d.volume_tex);
   glUniform1i(glGetUniformLocation(d.slice_prog, "u_volume"), 0);
-  set_mat4(d.slice_prog, "u_ijk_from_ct", d.ijk_from_ct);
-  set_vec3(d.slice_prog, "u_dims", d.volume_dims);
-  set_vec3(d.slice_prog, "u_origin_mm", v.to_world(0, 0));
-  set_vec3(d.slice_prog, "u_dx_mm", v.right() * v.mm_per_px());
-  set_vec3(d.slice_prog, "u_dy_mm", -v.up() * v.mm_per_px());
+  set_mat4(d.slice_prog, "u_ijk_from_ct", to_glm(d.ijk_from_ct));
+  set_vec3(d.slice_prog, "u_dims", to_glm(d.volume_dims));
+  set_vec3(d.slice_prog, "u_origin_mm", to_glm(v.to_world(0, 0)));
+  set_vec3(d.slice_prog, "u_dx_mm", to_glm(Eigen::Vector3f(v.right() * v.mm_per_px())));
+  set_vec3(d.slice_prog, "u_dy_mm", to_glm(Eigen::Vector3f(-v.up() * v.mm_per_px())));
   glUniform1f(glGetUniformLocation(d.slice_prog, "u_height_px"), v.height_px);
   glUniform1f(glGetUniformLocation(d.slice_prog, "u_window"), std::max(1.0f, v.window_hu));
   glUniform1f(glGetUniformLocation(d.slice_prog, "u_level"), v.level_hu);
