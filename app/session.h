@@ -72,6 +72,11 @@ class Session {
   void focus_selected();
   /// Frames built so far (the UI-responsiveness test counts them while a job runs).
   int frames() const { return state_.frame; }
+  /// How often the 3D view and the slices were rendered (not shown again): the render-cache test.
+  struct RenderCounts {
+    int view3d = 0, slices = 0;
+  };
+  RenderCounts render_counts() const { return render_counts_; }
 
  private:
   void post(std::function<void()> fn);   // from the worker: run on the UI thread
@@ -100,11 +105,23 @@ class Session {
   std::map<const Mesh*, int> segment_pick_cache_;
   gfx::RenderTarget view3d_;
   std::array<gfx::RenderTarget, 3> slice_targets_;
-  // What each target last showed: it is redrawn only when this changes (an idle cart should not
-  // spend its CPU redrawing the same pictures).
-  std::string view3d_key_;
+  // What each target last showed, as values: it is redrawn only when the scene, the camera or the
+  // size differ (an idle cart should not spend its CPU redrawing the same pictures).
+  struct View3dDrawn {
+    gfx::Scene3D scene;
+    Camera camera;
+    int width_px = 0, height_px = 0;
+    bool operator==(const View3dDrawn&) const = default;
+  };
+  std::optional<View3dDrawn> view3d_drawn_;
   std::vector<gfx::ProjectedLabel> view3d_labels_;
-  std::array<std::string, 3> slice_keys_;
+  struct SliceDrawn {
+    SliceView view;
+    int width_px = 0, height_px = 0, volume_generation = 0;
+    bool operator==(const SliceDrawn&) const = default;
+  };
+  std::array<std::optional<SliceDrawn>, 3> slices_drawn_;
+  RenderCounts render_counts_;
   int volume_generation_ = 0;  // bumped when a new volume is uploaded
 
   mutable std::mutex queue_mutex_;
@@ -127,7 +144,7 @@ class Session {
   /// ui_nav.cpp: the banner and the guidance table over the 3D view; returns the banner's bottom (y when
   /// none) and sets table_h to the table's height (0 when none).
   float draw_nav_overlay(float x, float y, float w, float h, float& table_h);
-  void add_nav_scene(gfx::Scene3D& scene, std::string& key) const;  // ui_nav.cpp: segments, points, tools in the CT frame
+  void add_nav_scene(gfx::Scene3D& scene) const;  // ui_nav_overlay.cpp: segments, points, tools in the CT frame
   /// Reads the tool models (once, on the background I/O thread), then uploads them: roles' order,
   /// from $OG_TOOL_MODELS_DIR or assets/tools.
   void nav_load_tool_models();

@@ -159,12 +159,10 @@ float Session::draw_nav_overlay(float x, float y, float w, float h, float& table
   return y;
 }
 
-void Session::add_nav_scene(gfx::Scene3D& scene, std::string& key) const {
+void Session::add_nav_scene(gfx::Scene3D& scene) const {
   const NavState& n = nav_.state();
   const nav::GuidanceSession& g = n.guidance;
   const PlanState& plan = plan_.state();
-  auto put = [&key](const void* p, size_t sz) { key.append(static_cast<const char*>(p), sz); };
-  key += "|nav";
   const bool valid = n.reading.valid();
   // Segments: the plan's surfaces (when navigating the current plan): the tracked one planned
   // (red, translucent) and current (white, only while tracking); the others where the CT has them.
@@ -183,8 +181,6 @@ void Session::add_nav_scene(gfx::Scene3D& scene, std::string& key) const {
     }
   }
   if (valid) {
-    const Eigen::Matrix4d& T = n.reading.reading->T_now_init.matrix();
-    put(T.data(), sizeof(double) * 16);
     for (const nav::PointDiscrepancy& p : n.reading.reading->points) {
       const ImVec4 c = tolerance_color(p.distance_mm, n.thresholds_mm);
       scene.spheres.push_back({p.planned_ct_mm.cast<float>(), 1.4f, Eigen::Vector4f(0.95f, 0.15f, 0.12f, 1.0f)});
@@ -192,7 +188,6 @@ void Session::add_nav_scene(gfx::Scene3D& scene, std::string& key) const {
       char b[64];
       std::snprintf(b, sizeof b, "%s %.1f mm", p.name.c_str(), p.distance_mm);
       scene.labels.push_back({p.current_ct_mm.cast<float>(), b});
-      key += b;
     }
   } else if (g.plan()) {
     for (const plan::PointOfInterest& p : g.plan()->points)
@@ -209,12 +204,7 @@ void Session::add_nav_scene(gfx::Scene3D& scene, std::string& key) const {
     // During guidance the probe is see-through: it often lies over the maxilla it points at.
     const float alpha = nav::Role(role) == nav::Role::Probe && g.chain() ? 0.3f : 1.0f;
     scene.meshes.push_back({nav_tool_gpu_[role], T_ct_tool->matrix().cast<float>(), Eigen::Vector4f(0.55f, 0.75f, 0.95f, alpha)});
-    put(T_ct_tool->matrix().data(), sizeof(double) * 16);
-    key += char('0' + role);
   }
-  key += valid ? 'V' : 'v';
-  key += n.plan_from + g.segment();
-  put(n.thresholds_mm.data(), sizeof(float) * 3);
 }
 
 }  // namespace og::app

@@ -41,11 +41,11 @@ void Session::draw_slices(float x, float y, float w, float h) {
       sv.height_px = size.y;
       gfx::RenderTarget& target = slice_targets_[size_t(v)];
       target.resize(int(size.x * io.DisplayFramebufferScale.x), int(size.y * io.DisplayFramebufferScale.y));
-      std::string key(reinterpret_cast<const char*>(&sv), sizeof sv);
-      key += std::to_string(target.width()) + "x" + std::to_string(target.height()) + "/" + std::to_string(volume_generation_);
-      if (key != slice_keys_[size_t(v)]) {
+      const SliceDrawn now{sv, target.width(), target.height(), volume_generation_};
+      if (slices_drawn_[size_t(v)] != now) {
         renderer_.render_slice(target, sv);
-        slice_keys_[size_t(v)] = key;
+        ++render_counts_.slices;
+        slices_drawn_[size_t(v)] = now;
       }
       ImGui::PushID(v);
       ImGui::InvisibleButton("##slice", size);

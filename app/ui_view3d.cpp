@@ -4,7 +4,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdint>
 #include <cstdio>
 
 #include "session.h"
@@ -30,23 +29,6 @@ void draw_triad(ImDrawList* dl, const Camera& cam, ImVec2 origin, float len) {
   }
 }
 
-// Everything the 3D picture depends on, as bytes.
-std::string render_key(const Camera& c, int w, int h, int mesh, float opacity, const std::optional<PickHit>& pick) {
-  std::string k;
-  auto put = [&k](const void* p, size_t n) { k.append(static_cast<const char*>(p), n); };
-  put(c.target_mm.data(), sizeof(float) * 3);
-  put(&c.distance_mm, sizeof c.distance_mm);
-  put(c.rotation.coeffs().data(), sizeof(float) * 4);
-  put(&c.fov_y_deg, sizeof c.fov_y_deg);
-  put(&c.orthographic, sizeof c.orthographic);
-  put(&w, sizeof w);
-  put(&h, sizeof h);
-  put(&mesh, sizeof mesh);
-  put(&opacity, sizeof opacity);
-  if (pick) put(pick->point_mm.data(), sizeof(float) * 3);
-  return k;
-}
-
 // The picks of the plane and curve tools: small spheres, the curve as an on-top polyline.
 void add_tool_points(gfx::Scene3D& scene, const PlanState& plan) {
   for (const auto& q : plan.plane_points) scene.spheres.push_back({q, 1.2f, Eigen::Vector4f(1.0f, 0.55f, 0.15f, 1.0f)});
@@ -59,26 +41,6 @@ void add_tool_points(gfx::Scene3D& scene, const PlanState& plan) {
     line.closed = plan.curve_closed;
     line.on_top = true;
     scene.polylines.push_back(std::move(line));
-  }
-}
-
-// The plan's part of the picture key: replay generation, visibility, opacity, tool picks, the
-// previewed cut.
-void append_plan_key(std::string& key, const PlanState& plan) {
-  auto put = [&key](const void* p, size_t n) { key.append(static_cast<const char*>(p), n); };
-  key += std::to_string(reinterpret_cast<uintptr_t>(plan.result.get()));
-  key += plan.show_collision_lines ? 'L' : 'l';
-  for (size_t i = 0; i < plan.segment_visible.size(); ++i) key += plan.segment_visible[i] ? '1' : '0';
-  if (!plan.segment_opacity.empty()) put(plan.segment_opacity.data(), plan.segment_opacity.size() * sizeof(float));
-  key += '|';
-  for (const auto& q : plan.plane_points) put(q.data(), 3 * sizeof(float));
-  key += '|';
-  for (const auto& q : plan.curve_points) put(q.data(), 3 * sizeof(float));
-  key += plan.curve_closed ? 'c' : 'o';
-  if (plan.preview_cut) {
-    put(plan.cut_point_mm.data(), 3 * sizeof(float));
-    put(plan.cut_normal.data(), 3 * sizeof(float));
-    put(&plan.cut_radius_mm, sizeof(float));
   }
 }
 
@@ -109,12 +71,10 @@ void Session::draw_view3d(float x, float y, float w, float h) {
                                std::any_of(segment_gpu_.begin(), segment_gpu_.end(), [](gfx::MeshId id) { return id >= 0; });
     // Navigate mode: the tracked segment planned and current, the points of interest (ui_nav.cpp).
     const bool navigate = state_.mode == Mode::Navigate;
-    std::string nav_key;
     const bool nav_segments = navigate && show_segments && nav_.state().guidance.plan() && nav_.state().plan_from == "the current plan";
-    if (navigate) {
-      add_nav_scene(scene, nav_key);
-    }
+    if (navigate) add_nav_scene(scene);
     if (nav_segments) {
+      // add_nav_scene drew the plan's segments, tracked and planned: neither they nor the bone here.
     } else if (show_segments) {
       for (size_t i = 0; i < segment_gpu_.size(); ++i) {
         if (segment_gpu_[i] < 0 || !plan.segment_visible[i]) continue;
@@ -166,12 +126,12 @@ void Session::draw_view3d(float x, float y, float w, float h) {
       std::snprintf(buf, sizeof buf, "%.1f, %.1f, %.1f mm", hit.point_mm.x(), hit.point_mm.y(), hit.point_mm.z());
       scene.labels.push_back({hit.point_mm, buf});
     }
-    std::string key = render_key(cam, tw, th, bone_mesh, state_.view.bone_opacity, state_.view.last_pick);
-    append_plan_key(key, plan);
-    key += nav_key;
-    if (key != view3d_key_) {
+    // Drawn again only when what it shows differs from the last picture (the scene's value itself).
+    if (!view3d_drawn_ || view3d_drawn_->width_px != tw || view3d_drawn_->height_px != th || !(view3d_drawn_->camera == cam) ||
+        !(view3d_drawn_->scene == scene)) {
       view3d_labels_ = renderer_.render_3d(view3d_, scene, cam);
-      view3d_key_ = key;
+      ++render_counts_.view3d;
+      view3d_drawn_ = View3dDrawn{std::move(scene), cam, tw, th};
     }
     const auto& labels = view3d_labels_;
 

@@ -312,6 +312,52 @@ TEST(UiPlanTools, MovePlaneCurveNameJoinAndImportArePlanOperations) {
   settle(ui, session);
 }
 
+TEST(UiRenderCache, AViewIsRenderedAgainOnlyWhenWhatItShowsChanges) {
+  const std::string sample = og::sample_case_path();
+  ASSERT_TRUE(fs::exists(sample)) << "run tools/fetch-sample.sh";
+  og::app::HeadlessUi ui;
+  og::app::Session session;
+  session.open_case(sample);
+  settle(ui, session);
+  auto frame = [&] { ui.frame(session, 1280, 800); };
+  frame();
+  frame();
+  const auto c0 = session.render_counts();
+  for (int i = 0; i < 5; ++i) frame();  // an idle window
+  EXPECT_EQ(session.render_counts().view3d, c0.view3d);
+  EXPECT_EQ(session.render_counts().slices, c0.slices);
+  // The camera moves: the 3D view once, the slices not.
+  session.state().view.camera.orbit(12, 0);
+  frame();
+  frame();
+  EXPECT_EQ(session.render_counts().view3d, c0.view3d + 1);
+  EXPECT_EQ(session.render_counts().slices, c0.slices);
+  // A pinhole camera (the hand-written key that came before missed it) is a change too.
+  og::PinholeIntrinsics pin;
+  pin.f_px = 2000;
+  pin.cx_px = 320;
+  pin.cy_px = 240;
+  pin.width_px = 640;
+  pin.height_px = 480;
+  session.state().view.camera.pinhole = pin;
+  frame();
+  EXPECT_EQ(session.render_counts().view3d, c0.view3d + 2);
+  session.state().view.camera.pinhole.reset();
+  frame();
+  EXPECT_EQ(session.render_counts().view3d, c0.view3d + 3);
+  // The scene: the typed cutting plane previewed, then the same scene again.
+  session.plan_apply(pa::TogglePreview{});
+  frame();
+  frame();
+  EXPECT_EQ(session.render_counts().view3d, c0.view3d + 4);
+  // One slice's window: that slice only.
+  session.state().view.slices[0].window_hu += 100;
+  frame();
+  frame();
+  EXPECT_EQ(session.render_counts().slices, c0.slices + 1);
+  EXPECT_EQ(session.render_counts().view3d, c0.view3d + 4);
+}
+
 TEST(UiPlanTools, ATemplateButtonAddsItsCutsAsOrdinaryOperations) {
   const std::string sample = og::sample_case_path();
   ASSERT_TRUE(fs::exists(sample)) << "run tools/fetch-sample.sh";

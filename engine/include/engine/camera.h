@@ -41,6 +41,7 @@ const char* standard_view_name(StandardView v);
 struct PinholeIntrinsics {
   double f_px = 0, cx_px = 0, cy_px = 0;
   int width_px = 0, height_px = 0;
+  bool operator==(const PinholeIntrinsics&) const = default;
 };
 
 class Camera {
@@ -64,6 +65,12 @@ class Camera {
   /// axes). A case in its natural head position sets the NHP axes here, so "frontal" faces the
   /// patient as the photograph did.
   Eigen::Matrix3f view_frame = Eigen::Matrix3f::Identity();
+
+  /// Value equality, member by member (the rotation by its coefficients).
+  bool operator==(const Camera& o) const {
+    return target_mm == o.target_mm && distance_mm == o.distance_mm && rotation.coeffs() == o.rotation.coeffs() &&
+           fov_y_deg == o.fov_y_deg && orthographic == o.orthographic && pinhole == o.pinhole && view_frame == o.view_frame;
+  }
 
   Eigen::Vector3f eye_mm() const;
   Eigen::Vector3f forward() const;  ///< unit, world frame (camera -z)

@@ -64,11 +64,13 @@ struct DrawMesh {
   MeshId mesh = -1;
   Eigen::Matrix4f T_world_object = Eigen::Matrix4f::Identity();
   Eigen::Vector4f color{0.93f, 0.89f, 0.80f, 1.0f};  ///< rgba; a < 1 draws see-through
+  bool operator==(const DrawMesh&) const = default;
 };
 struct DrawSphere {
   Eigen::Vector3f center_mm;
   float radius_mm = 1.0f;
   Eigen::Vector4f color{1, 0, 0, 1};
+  bool operator==(const DrawSphere&) const = default;
 };
 struct DrawPolyline {
   std::vector<Eigen::Vector3f> points_mm;
@@ -77,17 +79,20 @@ struct DrawPolyline {
   bool closed = false;
   bool on_top = false;  ///< drawn over everything (no depth test)
   bool segments = false;  ///< points are taken in pairs, each pair one segment (closed ignored)
+  bool operator==(const DrawPolyline&) const = default;
 };
 struct DrawPlane {
   Eigen::Vector3f center_mm;
   Eigen::Vector3f normal;
   float half_size_mm = 40.0f;
   Eigen::Vector4f color{0.2f, 0.6f, 1.0f, 0.25f};
+  bool operator==(const DrawPlane&) const = default;
 };
 /// A text label anchored to a 3D point; the renderer projects it, the UI draws the text.
 struct Label3D {
   Eigen::Vector3f anchor_mm;
   std::string text;
+  bool operator==(const Label3D&) const = default;
 };
 struct ProjectedLabel {
   std::string text;
@@ -105,6 +110,9 @@ struct Scene3D {
   /// Light as from an on-camera flash (one light at the eye, shading symmetric about the view
   /// direction) instead of the two camera-fixed lights: for simulated photographs.
   bool flash = false;
+  /// Value equality: a view whose scene, camera and size equal the last ones needs no new render
+  /// (mesh ids name uploads, which are never reused for other geometry).
+  bool operator==(const Scene3D&) const = default;
 };
 
 /// Frame statistics of the last render_3d call.

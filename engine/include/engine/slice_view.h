@@ -25,6 +25,8 @@ struct SliceView {
   /// in the CT and level in the NHP.
   Eigen::Matrix3f frame = Eigen::Matrix3f::Identity();
 
+  bool operator==(const SliceView&) const = default;
+
   /// Unit vectors of screen right and screen up, and the plane normal (right x up), in LPS.
   Eigen::Vector3f right() const;
   Eigen::Vector3f up() const;
