@@ -298,6 +298,13 @@ LabelVolume bone_mask(const Volume& ct, float lo_hu, float hi_hu, double iso_spa
 // ---------------------------------------------------------------------------------------------
 // Cuts
 
+double grid_kerf_mm(const LabelVolume& labels, const Eigen::Vector3d& normal, double kerf_mm) {
+  const Eigen::Vector3d n = normal.normalized();
+  double step = 0;
+  for (int a = 0; a < 3; ++a) step = std::max(step, std::abs(n.dot(labels.direction.col(a))) * labels.spacing_mm[a]);
+  return std::max(kerf_mm, step);
+}
+
 void apply_cut(LabelVolume& labels, const PlaneCut& cut, int threads) {
   labels.validate();
   if (!cut.point_mm.allFinite()) throw ArgumentError("cutting plane point " + vec_str(cut.point_mm) + " is not finite");
@@ -314,7 +321,7 @@ void apply_cut(LabelVolume& labels, const PlaneCut& cut, int threads) {
     throw ArgumentError("cutting plane is unbounded: give a radius > 0 or a polygon of >= 3 points");
 
   const Eigen::Vector3d n = cut.normal.normalized();
-  const double h = 0.5 * cut.kerf_mm;
+  const double h = 0.5 * grid_kerf_mm(labels, n, cut.kerf_mm);  // never thinner than a voxel step: no bridges
   Eigen::Vector3d u, v;
   plane_basis(n, u, v);
 
@@ -374,14 +381,17 @@ void apply_cut(LabelVolume& labels, const CurveCut& cut, int threads) {
     throw ArgumentError("cutting curve kerf = " + str(cut.kerf_mm) + " mm (must be positive)");
 
   const Eigen::Vector3d sweep = cut.direction.normalized() * cut.depth_mm;
-  const double h = 0.5 * cut.kerf_mm, h2 = h * h;
   const size_t np = cut.points_mm.size();
   const size_t segments = cut.closed ? np : np - 1;
-  const Eigen::Vector3d pad = Eigen::Vector3d::Constant(h).cwiseQuotient(labels.spacing_mm);
   for (size_t s = 0; s < segments; ++s) {
     const Eigen::Vector3d& a = cut.points_mm[s];
     const Eigen::Vector3d& b = cut.points_mm[(s + 1) % np];
     const Parallelogram quad(a, b - a, sweep);
+    // The slab about this parallelogram is never thinner than a voxel step along its normal.
+    const Eigen::Vector3d normal = (b - a).cross(sweep);
+    const double h = 0.5 * (quad.degenerate || !(normal.norm() > 0) ? cut.kerf_mm : grid_kerf_mm(labels, normal, cut.kerf_mm));
+    const double h2 = h * h;
+    const Eigen::Vector3d pad = Eigen::Vector3d::Constant(h).cwiseQuotient(labels.spacing_mm);
     Eigen::Vector3d mn = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
     Eigen::Vector3d mx = -mn;
     for (const Eigen::Vector3d& corner : {a, b, Eigen::Vector3d(a + sweep), Eigen::Vector3d(b + sweep)}) {

@@ -266,8 +266,20 @@ struct Replayer {
       fail(op, e.what());
     }
     split_done = false;
-    r.report.push_back(std::move(report_line));
+    kerf_note.clear();
+    if constexpr (std::is_same_v<Cut, PlaneCut>) {
+      // Say so when the grid makes the slab thicker than the blade (header of osteotomy.h); as a
+      // comment, so that the line still reads as a script line.
+      const double grid = grid_kerf_mm(lv, c.normal, c.kerf_mm);
+      if (grid > c.kerf_mm + 5e-3) {
+        char buf[128];
+        std::snprintf(buf, sizeof buf, "  # the %.2f mm blade removes %.2f mm of voxels on this CT's grid", c.kerf_mm, grid);
+        kerf_note = buf;
+      }
+    }
+    r.report.push_back(std::move(report_line) + kerf_note);
   }
+  std::string kerf_note;  // of the last cut: "" or the comment above
 
   void apply(const Operation& op, const OpCutPlane& o) {
     PlaneCut c;
@@ -398,7 +410,7 @@ struct Replayer {
         if constexpr (std::is_same_v<T, OpCutPlane> || std::is_same_v<T, OpCutCurve>) this->apply(op, cut);
         else fail(op, "internal: a template expanded into a non-cut operation");
       }, c);
-      r.report.back() = std::string(head).append(to_text(c));
+      r.report.back() = std::string(head).append(to_text(c)).append(kerf_note);
     }
   }
 

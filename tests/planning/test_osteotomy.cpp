@@ -174,8 +174,9 @@ TEST(OsteotomyCut, DiscLargerThanTheBoxSplitsItIntoTwoBoxesMinusTheKerfSlab) {
   cut.kerf_mm = 1.0;
   og::plan::apply_cut(lv, cut);
 
-  // The slab from the grid: the k layers whose centres lie within kerf/2 of the plane.
-  const double zc = cut.point_mm.z(), h = 0.5;
+  // The slab from the grid: the k layers whose centres lie within half the slab of the plane; the
+  // slab is the kerf or, thicker, one voxel step along the normal (1.1 mm slices here).
+  const double zc = cut.point_mm.z(), h = 0.5 * std::max(1.0, 1.1);
   int layers = 0;
   for (int k = b.lo[2]; k <= b.hi[2]; ++k)
     if (std::abs(b.ct.position_mm(0, 0, k).z() - zc) <= h) ++layers;
@@ -230,6 +231,72 @@ TEST(OsteotomyCut, ObliquePlaneRemovesExactlyTheVoxelsWithinHalfTheKerf) {
   const auto& upper = rep.segments[0].centroid_mm.z() < zc ? rep.segments[1] : rep.segments[0];
   EXPECT_NEAR(lower.volume_mm3, below, layer);
   EXPECT_NEAR(upper.volume_mm3, above, layer);
+}
+
+// Bone that a plane of slab half-width h leaves on both of its sides in face-neighbouring voxels
+// (a bridge across the cut that a 6-connected split keeps): counted on the CT grid, by brute force.
+size_t bridges(const og::Volume& ct, const LabelVolume& lv, const Eigen::Vector3d& p, const Eigen::Vector3d& n, double h) {
+  size_t count = 0;
+  auto side = [&](int i, int j, int k) {
+    const double d = n.dot(ct.position_mm(i, j, k) - p);
+    return d > h ? 1 : d < -h ? -1 : 0;
+  };
+  for (int k = 0; k < ct.dims[2]; ++k)
+    for (int j = 0; j < ct.dims[1]; ++j)
+      for (int i = 0; i < ct.dims[0]; ++i) {
+        if (lv.labels[ct.index(i, j, k)] == 0) continue;
+        const int s0 = side(i, j, k);
+        for (const auto& [di, dj, dk] : {std::array{1, 0, 0}, std::array{0, 1, 0}, std::array{0, 0, 1}}) {
+          const int a = i + di, b = j + dj, c = k + dk;
+          if (a >= ct.dims[0] || b >= ct.dims[1] || c >= ct.dims[2] || lv.labels[ct.index(a, b, c)] == 0) continue;
+          if (s0 != 0 && side(a, b, c) == -s0) ++count;
+        }
+      }
+  return count;
+}
+
+TEST(OsteotomyCut, ABladeThinnerThanTheSlicesStillCutsThrough) {
+  // A 1 mm blade on 1.5 mm slices, tilted 5 deg like the sample's occlusal plane: a slab of 1 mm
+  // would let face-neighbouring voxels 1.49 mm apart along the normal lie on both of its sides.
+  const og::Volume ct = make_ct({36, 36, 30}, {0.957, 0.957, 1.5}, mirrored(), {0, 0, 0},
+                                [](int i, int j, int k) { return i >= 2 && i <= 33 && j >= 2 && j <= 33 && k >= 3 && k <= 26; });
+  const Eigen::Vector3d n = Eigen::Vector3d(-0.00138, -0.08515, 0.99637).normalized();
+  const Eigen::Vector3d p = ct.position_mm(17.3, 16.8, 14.6);
+  const LabelVolume whole = mask_of(ct);
+  ASSERT_GT(bridges(ct, whole, p, n, 0.5), 0u) << "a 1 mm slab would leave bridges here (what the test guards against)";
+
+  LabelVolume lv = whole;
+  PlaneCut cut;
+  cut.point_mm = p;
+  cut.normal = n;
+  cut.radius_mm = 80;
+  cut.kerf_mm = 1.0;
+  // The grid kerf: the largest step along the normal between face neighbours, |n_z| * 1.5 mm here.
+  const double expected = std::max({1.0, std::abs(n.x()) * 0.957, std::abs(n.y()) * 0.957, std::abs(n.z()) * 1.5});
+  EXPECT_NEAR(og::plan::grid_kerf_mm(lv, n, 1.0), expected, 1e-12);
+  EXPECT_NEAR(og::plan::grid_kerf_mm(lv, n, 2.0), 2.0, 1e-12) << "a blade thicker than the step is itself";
+  og::plan::apply_cut(lv, cut);
+  EXPECT_EQ(bridges(ct, lv, p, n, 0), 0u);
+  // Removed: exactly the bone voxels within half the grid kerf (counted here from the CT grid).
+  size_t slab = 0;
+  for (int k = 0; k < ct.dims[2]; ++k)
+    for (int j = 0; j < ct.dims[1]; ++j)
+      for (int i = 0; i < ct.dims[0]; ++i)
+        if (whole.labels[ct.index(i, j, k)] != 0 && std::abs(n.dot(ct.position_mm(i, j, k) - p)) <= 0.5 * expected) ++slab;
+  EXPECT_EQ(non_zero(lv), non_zero(whole) - slab);
+  EXPECT_EQ(og::plan::split(lv, 0, FragmentPolicy::Drop).segments.size(), 2u);
+
+  // A cutting curve the same way: a line across the box swept right through it, 1 mm blade.
+  LabelVolume lc = whole;
+  CurveCut curve;
+  const Eigen::Vector3d along = n.cross(Eigen::Vector3d(1, 0, 0)).normalized(), across = n.cross(along).normalized();
+  curve.points_mm = {p - 40 * across - 30 * along, p + 40 * across - 30 * along};
+  curve.direction = along;
+  curve.depth_mm = 60;
+  curve.kerf_mm = 1.0;
+  og::plan::apply_cut(lc, curve);
+  EXPECT_EQ(bridges(ct, lc, p, n, 0), 0u);
+  EXPECT_EQ(og::plan::split(lc, 0, FragmentPolicy::Drop).segments.size(), 2u);
 }
 
 TEST(OsteotomyCut, DiscSmallerThanTheBoxDoesNotSplitIt) {

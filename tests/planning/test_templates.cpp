@@ -354,3 +354,39 @@ join maxilla at-landmark U6-R
       EXPECT_LT(s.volume_mm3, 60000.0);
     }
 }
+
+TEST(TemplatesSample, LeFortITemplateAtItsDefaultKerfFreesTheMaxilla) {
+  // The window's template button: `template lefort1` with no kerf (1 mm) on the sample's 1.5 mm
+  // slices. Its slabs are one slice step thick along their normals (osteotomy.h), so the cut frees
+  // the maxilla as the 1.5 mm script does; a 1 mm slab would leave a bridge (one 593 cm3 segment).
+  const std::string path = og::sample_case_path();
+  if (!std::filesystem::exists(path)) GTEST_FAIL() << "sample case missing at " << path << ": run tools/fetch-sample.sh";
+  const std::string script = R"(
+threshold 226 3071
+landmark N 122.5 -201.0 72.0
+landmark U1 126.3 -206.7 0.0
+landmark U6-R 101.9 -171.2 3.0
+landmark U6-L 151.1 -172.0 3.0
+template lefort1
+split min-fragment 50 merge
+name maxilla at-landmark U1
+name skull at-landmark N
+)";
+  ReplayOptions opt;
+  opt.volume = std::make_shared<const og::Volume>(og::read_inv3(path));
+  opt.surfaces = false;
+  const CaseResult r = replay(parse_script(script), opt);
+  const auto on = segment_of(r);
+  EXPECT_EQ(on.at("U1"), "maxilla");
+  EXPECT_EQ(on.at("U6-L"), "maxilla");
+  EXPECT_EQ(on.at("U6-R"), "maxilla");
+  EXPECT_EQ(on.at("N"), "skull");
+  const auto* maxilla = r.find_segment("maxilla");
+  ASSERT_NE(maxilla, nullptr);
+  EXPECT_GT(maxilla->volume_mm3, 15000.0);
+  EXPECT_LT(maxilla->volume_mm3, 60000.0);
+  // The report says the grid made the horizontal slab thicker than the blade.
+  bool said = false;
+  for (const auto& line : r.report) said = said || (line.find("lefort1-horizontal") != std::string::npos && line.find("on this CT's grid") != std::string::npos);
+  EXPECT_TRUE(said);
+}

@@ -9,10 +9,12 @@
 // LabelVolume places its voxels in that frame exactly as og::Volume does.
 //
 // Cut geometry is tested against voxel *centres*: a voxel is removed when its centre lies in the
-// cut's kerf region. A cut therefore removes whole voxels; its effective thickness is the kerf
-// rounded to the voxel layers whose centres it covers, so a kerf thinner than the voxel spacing may
-// remove no layer at all for some orientations: use a finer label grid (bone_mask's
-// iso_spacing_mm) for thin saw blades.
+// cut's kerf region. A cut therefore removes whole voxels. So that a cut always cuts, its slab is
+// at least one voxel step thick along its normal (grid_kerf_mm): two face-neighbouring voxels
+// differ by at most that step in their distance to the plane, so no pair of them can lie on the two
+// sides of the slab and bridge it (split() joins face neighbours). A saw blade thinner than the
+// CT's slice spacing (1 mm on 1.5 mm slices) therefore removes 1.5 mm of voxels on that grid; use a
+// finer label grid (bone_mask's iso_spacing_mm) where the removed bone's volume matters.
 #include <Eigen/Core>
 #include <array>
 #include <cstddef>
@@ -85,8 +87,13 @@ struct PlaneCut {
   double kerf_mm = 1.0;                             ///< saw-blade width (mm), > 0
 };
 
-/// Clears (sets to 0) every voxel whose centre lies within kerf/2 of the plane (|n . (c - p)| <=
-/// kerf/2) and whose projection onto the plane lies inside the bound. Only the voxels in the cut
+/// The slab thickness a cut of `kerf_mm` with unit `normal` removes on the grid of `labels`:
+/// max(kerf_mm, the largest |normal . axis_a| spacing_a), the most that the distance to the plane
+/// changes between two face-neighbouring voxels (see the header comment).
+double grid_kerf_mm(const LabelVolume& labels, const Eigen::Vector3d& normal, double kerf_mm);
+
+/// Clears (sets to 0) every voxel whose centre lies within grid_kerf_mm / 2 of the plane
+/// (|n . (c - p)| <= grid_kerf_mm / 2) and whose projection onto the plane lies inside the bound. Only the voxels in the cut
 /// region's bounding box are visited, in parallel over slices.
 /// Throws og::ArgumentError on an invalid cut (see PlaneCut: no bound or both bounds, a degenerate
 /// polygon, a zero or non-finite normal, kerf <= 0, non-finite values) or label volume.
@@ -105,7 +112,8 @@ struct CurveCut {
   double kerf_mm = 1.0;                             ///< saw-blade width (mm), > 0
 };
 
-/// Clears every voxel whose centre lies within kerf/2 of the curve's swept surface. Only the
+/// Clears every voxel whose centre lies within kerf/2 of the curve's swept surface (within
+/// grid_kerf_mm / 2 of each parallelogram, with that parallelogram's normal). Only the
 /// voxels in each parallelogram's bounding box are visited, in parallel over slices.
 /// Throws og::ArgumentError on < 2 points, non-finite values, a zero direction, depth_mm <= 0 or
 /// kerf_mm <= 0, or an invalid label volume.
