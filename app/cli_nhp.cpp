@@ -45,7 +45,7 @@ int cmd_nhp_solve(int argc, char** argv) {
   const auto camera_file = a.value("camera");
   if (camera_file && (f_px || focal || sensor)) throw UsageError("--camera (a calibration) replaces --f-px, --focal-mm and --sensor-mm");
   const og::Image photo = og::nhp::read_photo(*photo_path);
-  const og::Volume ct = og::read_volume(*volume_path);
+  const og::Volume ct = og::read_volume(og::volume_path_of(*volume_path));
   og::nhp::NhpSolution s;
   try {
     og::nhp::CameraModel cam;
@@ -151,7 +151,7 @@ int cmd_nhp_simulate(int argc, char** argv) {
   if (auto d = a.number("distance-mm", 300, 5000)) o.distance_mm = *d;
   if (auto nz = a.number("noise", 0, 50)) o.noise_sigma = *nz;
   if (auto p = a.value("pose")) o.pose = parse_pose(*p);
-  const std::string volume_path = a.value("volume").value_or(og::sample_case_path());
+  const std::string volume_path = og::volume_path_of(a.value("volume").value_or("sample"));
   const og::Volume ct = og::read_volume(volume_path);
   const og::nhp::SimulationResult r = og::nhp::simulate_photo(ct, o);
   og::nhp::write_simulation(*out, ct, o, r);
@@ -181,7 +181,7 @@ int cmd_nhp_evaluate(int argc, char** argv) {
   std::sort(photos.begin(), photos.end());
   if (photos.size() < 2) throw og::IoError(*dir, "needs at least two photographs (sub-folders with photo.png and truth.json)");
   std::optional<og::Volume> shared;
-  if (auto v = a.value("volume")) shared = og::read_volume(*v);
+  if (auto v = a.value("volume")) shared = og::read_volume(og::volume_path_of(*v));
   std::map<std::string, og::nhp::ErrorSeries> series;
   std::vector<std::string> order;
   for (const auto& p : photos) {

@@ -103,7 +103,7 @@ nlohmann::json vec_json(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}
 
 og::Volume load_volume(const Args& a) {
   if (a.positional.size() != 1) throw UsageError("needs exactly one <volume> path");
-  return og::read_volume(a.positional[0], a.value("series").value_or(""));
+  return og::read_volume(og::volume_path_of(a.positional[0]), a.value("series").value_or(""));
 }
 
 int cmd_info(int argc, char** argv) {
@@ -169,7 +169,7 @@ int run_surface(const std::string& volume_path, const Args& a, const std::string
   if (ext != ".stl" && ext != ".ply" && ext != ".glb" && ext != ".STL" && ext != ".PLY" && ext != ".GLB")
     throw UsageError("--out must end in .stl, .ply or .glb, got '" + out + "'");
 
-  const og::Volume vol = og::read_volume(volume_path, a.value("series").value_or(""));
+  const og::Volume vol = og::read_volume(og::volume_path_of(volume_path), a.value("series").value_or(""));
   og::Progress progress;
   og::IsoSurfaceOptions opt;
   opt.iso = iso;
@@ -240,7 +240,7 @@ int cmd_snapshot(int argc, char** argv) {
   const Args a = og::cli::parse(argc, argv, 2, {"help-overlay"}, {"volume", "mode", "view", "size", "scale", "out", "plan", "select", "opacity", "nhp-photo"});
   if (!a.positional.empty()) throw UsageError("unexpected argument '" + a.positional[0] + "'");
   og::app::SnapshotOptions o;
-  o.volume = a.value("volume").value_or(og::sample_case_path());
+  o.volume = og::volume_path_of(a.value("volume").value_or("sample"));
   const std::string mode = a.value("mode").value_or("plan");
   if (!og::app::parse_mode(mode, o.mode)) throw UsageError("--mode must be plan, nhp or navigate, got '" + mode + "'");
   const std::string view = a.value("view").value_or("frontal");
@@ -311,7 +311,7 @@ int cmd_plan(int argc, char** argv) {
     throw og::IoError(script_path, e.what());
   }
   og::plan::ReplayOptions opt;
-  opt.volume_path = a.value("volume").value_or("");
+  opt.volume_path = og::volume_path_of(a.value("volume").value_or(""));
   opt.base_dir = std::filesystem::path(script_path).parent_path().string();
   opt.surfaces = !a.flag("no-surfaces");
   if (auto t = a.number("threads", 1, 256)) opt.threads = int(*t);
@@ -404,6 +404,7 @@ int main(int argc, char** argv) {
     if (cmd == "info") return cmd_info(argc, argv);
     if (cmd == "surface") return cmd_surface(argc, argv);
     if (cmd == "plan") return cmd_plan(argc, argv);
+    if (cmd == "sample" && argc == 2) return cmd_open(og::sample_case_path());
     if (cmd.rfind("-", 0) != 0 && argc == 2 && std::filesystem::exists(cmd)) return cmd_open(cmd);
     throw UsageError("unknown command '" + cmd + "' (try: orthoguide help)");
   } catch (const UsageError& e) {

@@ -4,6 +4,7 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <utility>
 #include <cmath>
 #include <cstdint>
 #include <filesystem>
@@ -54,6 +55,7 @@ void PlanController::reset() {
   fresh.import_path = p_.import_path;
   p_ = std::move(fresh);
   autosave_check_pending_ = autosave_dirty_ = false;
+  replay_note_.clear();
   ++case_generation_;
 }
 
@@ -122,7 +124,7 @@ PlanEffect PlanController::apply(const PlanAction& action, const PlanContext& c)
                    ++p_.applied;
                    replay(c);
                  },
-                 [&](const a::Save& s) { save(s.path.empty() ? p_.script_path : s.path); },
+                 [&](const a::Save& s) { save(s.path.empty() ? p_.script_path : s.path, c); },
                  [&](const a::Load& l) { load(l.path.empty() ? p_.script_path : l.path, c); },
                  [&](const a::Recover&) { recover(c); },
                  [&](const a::DiscardAutosave&) { discard_autosave(); },
@@ -188,7 +190,9 @@ void PlanController::replay(const PlanContext& c) {
     } catch (const std::exception& e) {
       const std::string msg = e.what();
       return [this, msg, gen] {
-        if (gen == case_generation_) p_.message = "Plan error: " + msg;
+        if (gen != case_generation_) return;
+        const std::string note = std::exchange(replay_note_, std::string());
+        p_.message = (note.empty() ? std::string() : note + "\n") + "Plan error: " + msg;
       };
     }
   });
@@ -207,6 +211,7 @@ void PlanController::take_result(std::shared_ptr<const plan::CaseResult> r, size
   }
   if (p_.selected_segment >= int(r->segments.size())) p_.selected_segment = -1;
   p_.message = r->report.empty() ? "Plan replayed" : r->report.back();
+  if (!replay_note_.empty()) p_.message = std::exchange(replay_note_, std::string()) + "\n" + p_.message;
 }
 
 // ---- The click tools ----------------------------------------------------------------------------

@@ -263,7 +263,7 @@ class PlanController {
   void move_selected(bool translate, const PlanContext& c);
   void nudge(int axis, float step_mm, const PlanContext& c);
   void load_table(const PlanContext& c);
-  void save(const std::string& path);
+  void save(const std::string& path, const PlanContext& c);
   void load(const std::string& path, const PlanContext& c);
   void check_autosave(const PlanContext& c);
   void autosave();
@@ -275,6 +275,7 @@ class PlanController {
   PlanState p_;
   bool autosave_check_pending_ = false;  // the look for an autosave is on the I/O thread
   bool autosave_dirty_ = false;          // a change waits for that look before it is written
+  std::string replay_note_;  // said before the next replay's own line (a loaded plan's warnings)
   std::uint64_t case_generation_ = 0;    // bumped by reset(): a late result of the last case is dropped
 };
 

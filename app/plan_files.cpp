@@ -1,12 +1,14 @@
 // Plan mode's controller, its file work: landmark files, the imported meshes, the plan file and
 // the autosave. Each runs through the I/O runner (the window's background I/O thread) and comes
 // back as a closure the UI thread runs; a result for a case no longer open is dropped.
+#include <algorithm>
 #include <cstdint>
 #include <ctime>
 #include <filesystem>
 #include <sys/stat.h>
 
 #include "engine/file_io.h"
+#include "engine/paths.h"
 #include "plan_controller.h"
 #include "planning/landmarks.h"
 #include "planning/plan_history.h"
@@ -83,12 +85,22 @@ void PlanController::import_segment(const PlanContext& c) {
 
 // ---- The plan file ------------------------------------------------------------------------------
 
-void PlanController::save(const std::string& path) {
+void PlanController::save(const std::string& path, const PlanContext& c) {
   std::vector<plan::Operation> applied(p_.ops.begin(), p_.ops.begin() + long(p_.applied));
-  io_([this, path, applied]() -> std::function<void()> {
+  // The file names its CT, so that `plan run` replays it as it stands (the window's history starts
+  // from the open case, without a load line): the sample by its script word, a case by its
+  // absolute path.
+  const bool has_load = std::any_of(applied.begin(), applied.end(), [](const plan::Operation& o) { return std::holds_alternative<plan::OpLoad>(o.op); });
+  if (!has_load && !c.case_path.empty()) {
+    std::error_code ec;
+    const std::string where = c.case_path == sample_case_path() ? std::string("sample")
+                                                                 : std::filesystem::absolute(c.case_path, ec).lexically_normal().string();
+    applied.insert(applied.begin(), plan::Operation{plan::OpLoad{ec ? c.case_path : where}, 0});
+  }
+  io_([this, path, applied, n = p_.applied]() -> std::function<void()> {
     try {
       write_file_atomic(path, plan::to_script(applied));
-      const std::string msg = "Saved " + std::to_string(applied.size()) + " operations to " + path;
+      const std::string msg = "Saved " + std::to_string(n) + " operations to " + path;
       return [this, path, msg] {
         p_.script_path = path;  // the saved plan the autosave is compared with
         p_.message = msg;
@@ -107,13 +119,38 @@ void PlanController::load(const std::string& path, const PlanContext& c) {
       auto ops = plan::parse_script(read_whole_file(path));
       // Relative files in the script (plan tables, meshes, landmark files) are the script's neighbours.
       const std::string base_dir = std::filesystem::absolute(path).parent_path().lexically_normal().string();
-      return [this, ops = std::move(ops), base_dir, path, c, gen]() mutable {
+      // The CT the plan was made on, when it names one: a plan of another CT is loaded (files move)
+      // but said to be so, because its coordinates are that CT's.
+      std::string other_ct;
+      for (const auto& o : ops)
+        if (const auto* l = std::get_if<plan::OpLoad>(&o.op)) {
+          std::filesystem::path named = volume_path_of(l->path);
+          if (named.is_relative()) named = std::filesystem::path(base_dir) / named;
+          std::error_code ec;
+          if (!std::filesystem::equivalent(named, c.case_path, ec)) other_ct = l->path;
+          break;
+        }
+      return [this, ops = std::move(ops), base_dir, path, c, gen, other_ct]() mutable {
         if (gen != case_generation_) return;
+        // The NHP frame belongs to the case: a plan saved without one keeps the frame applied here.
+        const auto is_frame = [](const plan::Operation& o) { return std::holds_alternative<plan::OpFrame>(o.op); };
+        const auto applied_end = std::make_reverse_iterator(p_.ops.begin() + long(p_.applied));
+        const auto kept = std::find_if(applied_end, p_.ops.rend(), is_frame);  // the last one in effect
+        const bool keep_frame = kept != p_.ops.rend() && std::none_of(ops.begin(), ops.end(), is_frame);
+        if (keep_frame) {
+          plan::Operation frame = *kept;
+          frame.line = 0;
+          ops.push_back(std::move(frame));
+        }
         p_.ops = std::move(ops);
         p_.applied = p_.ops.size();
         p_.base_dir = base_dir;
         p_.nudge_op = size_t(-1);
         p_.message = "Loaded " + path;
+        if (keep_frame) p_.message += "; the NHP frame applied to this case is kept";
+        if (!other_ct.empty())
+          p_.message += ". It was made on '" + other_ct + "', not the open case: check that both are the same patient's CT";
+        replay_note_ = p_.message;  // shown with the replay's outcome too
         replay(c);
       };
     } catch (const std::exception& e) {

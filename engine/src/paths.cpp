@@ -17,4 +17,6 @@ std::string sample_case_path() {
   return cache + "/orthoguide/samples/Cranium.inv3";
 }
 
+std::string volume_path_of(const std::string& arg) { return arg == "sample" ? sample_case_path() : arg; }
+
 }  // namespace og

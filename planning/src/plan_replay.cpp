@@ -37,7 +37,7 @@ using text::fmt3;
 // "sample" is the bundled sample case; "~/" is the home folder; other relative paths are taken
 // from the script's folder.
 std::string resolve(const std::string& path, const std::string& base) {
-  if (path == "sample") return sample_case_path();
+  if (path == "sample") return volume_path_of(path);
   if (path.rfind("~/", 0) == 0)
     if (const char* home = std::getenv("HOME")) return std::string(home) + path.substr(1);
   if (path.empty() || base.empty() || fs::path(path).is_absolute()) return path;
@@ -216,7 +216,7 @@ struct Replayer {
 
   void apply(const Operation& op, const OpLoad& o) {
     if (opt.volume || !opt.volume_path.empty()) {
-      r.report.push_back("load: skipped, the volume was given on the command line");
+      r.report.push_back("load: skipped, the volume is given (the open case, or --volume)");
       return;
     }
     r.volume_path = resolve(o.path, opt.base_dir);

@@ -205,6 +205,21 @@ TEST(CliPlan, AScriptErrorNamesTheFileAndLine) {
   EXPECT_EQ(line_count(r.out), 1u) << r.out;
 }
 
+TEST(CliPlan, VolumeSampleIsTheSampleCaseAsInScripts) {
+  ASSERT_TRUE(fs::exists(og::sample_case_path())) << "run tools/fetch-sample.sh";
+  // A plan without a load line (as the window used to save them) replays on `--volume sample`.
+  const std::string script = tmp("no_load.ogplan");
+  std::ofstream(script) << "threshold 226 3071\nlandmark N 122.5 -201.0 72.0\n";
+  const Result none = run("plan run " + script + " --no-surfaces --out " + tmp("no_load_case"));
+  EXPECT_EQ(none.code, 1);
+  EXPECT_NE(none.out.find("threshold needs a volume first"), std::string::npos) << none.out;
+  const Result r = run("plan run " + script + " --volume sample --no-surfaces --out " + tmp("no_load_case"));
+  EXPECT_EQ(r.code, 0) << r.out;
+  std::ifstream f(tmp("no_load_case") + "/case.json");
+  const auto j = nlohmann::json::parse(std::string((std::istreambuf_iterator<char>(f)), {}));
+  EXPECT_TRUE(fs::equivalent(j["volume"]["path"].get<std::string>(), og::sample_case_path())) << j["volume"];
+}
+
 TEST(CliNhp, SimulateThenSolveRecoversThePoseAndBadArgumentsAreNamed) {
   ASSERT_TRUE(fs::exists(og::sample_case_path())) << "run tools/fetch-sample.sh";
   const std::string dir = tmp("nhp_sim");

@@ -9,7 +9,10 @@
 #include <thread>
 
 #include "../engine/test_support.h"
+#include "engine/file_io.h"
+#include "engine/volume_io.h"
 #include "planning/plan_history.h"
+#include "planning/plan_replay.h"
 #include "planning/plan_script.h"
 #include "plan_controller.h"
 
@@ -270,6 +273,53 @@ TEST(PlanController, ABrokenPlanFileNamesItsLineAndKeepsThePlanThere) {
   c.apply(act::ImportSegment{}, ctx);
   EXPECT_EQ(c.state().ops.size(), 2u);
   EXPECT_NE(c.state().message.find("missing.stl"), std::string::npos) << c.state().message;
+}
+
+
+TEST(PlanController, ASavedPlanNamesItsCtSoThatItReplaysAloneAndLoadingKeepsTheCasesNhpFrame) {
+  og::test::TempFolder dir;
+  PlanContext ctx = boxes_context();
+  ctx.case_path = dir.file("two-boxes.nii.gz");
+  og::write_nifti(*ctx.volume, ctx.case_path);
+  PlanController c;
+  split_and_select_left(c, ctx);
+  c.apply(act::Save{dir.file("plan.ogplan")}, ctx);
+  EXPECT_NE(c.state().message.find("Saved 4 operations"), std::string::npos) << c.state().message;
+
+  // The file starts with the CT it was made on, so the plan replays on its own (as `plan run`
+  // does, no volume given) to the same segments.
+  const auto ops = og::plan::parse_script(og::read_whole_file(dir.file("plan.ogplan")));
+  ASSERT_FALSE(ops.empty());
+  const auto* load = std::get_if<og::plan::OpLoad>(&ops.front().op);
+  ASSERT_NE(load, nullptr);
+  EXPECT_TRUE(fs::equivalent(load->path, ctx.case_path)) << load->path;
+  og::plan::ReplayOptions opt;
+  opt.surfaces = false;
+  const og::plan::CaseResult alone = og::plan::replay(ops, opt);
+  ASSERT_EQ(alone.segments.size(), c.state().result->segments.size());
+  for (size_t i = 0; i < alone.segments.size(); ++i) EXPECT_EQ(alone.segments[i].voxels, c.state().result->segments[i].voxels);
+  // The window's history itself has no load line (the open case is its CT).
+  EXPECT_FALSE(std::holds_alternative<og::plan::OpLoad>(c.state().ops.front().op));
+
+  // An NHP frame applied to the case after that save survives loading the plan again.
+  og::plan::OpFrame frame;
+  frame.nhp = true;
+  frame.R_anat_ct = Eigen::AngleAxisd(0.1, Eigen::Vector3d::UnitX()).toRotationMatrix() * Eigen::Vector3d(-1, -1, 1).asDiagonal();
+  c.apply(act::AddOps{{frame}}, ctx);
+  c.apply(act::Load{dir.file("plan.ogplan")}, ctx);
+  EXPECT_NE(c.state().message.find("NHP frame applied to this case is kept"), std::string::npos) << c.state().message;
+  ASSERT_TRUE(std::holds_alternative<og::plan::OpFrame>(c.state().ops.back().op));
+  EXPECT_TRUE(c.state().result->frame.T_anat_ct.linear().isApprox(frame.R_anat_ct, 1e-12));
+  EXPECT_EQ(c.state().message.find("not the open case"), std::string::npos) << c.state().message;
+
+  // The same plan on another case loads, and says that it was made on another CT.
+  PlanController other;
+  PlanContext elsewhere = ctx;
+  elsewhere.case_path = dir.file("another.nii.gz");
+  og::write_nifti(*ctx.volume, elsewhere.case_path);
+  other.apply(act::Load{dir.file("plan.ogplan")}, elsewhere);
+  EXPECT_NE(other.state().message.find("not the open case"), std::string::npos) << other.state().message;
+  EXPECT_EQ(other.state().result->segments.size(), 2u);
 }
 
 }  // namespace

@@ -9,4 +9,8 @@ namespace og {
 /// tools/fetch-sample.sh). The file may not exist; callers check.
 std::string sample_case_path();
 
+/// A volume named on a command line or in a plan script: the word "sample" is the sample case
+/// (as in the scripts' `load sample`); any other path is itself.
+std::string volume_path_of(const std::string& arg);
+
 }  // namespace og
