@@ -61,11 +61,68 @@ void PlanController::reset() {
 
 void PlanController::update(const PlanContext& context) { check_autosave(context); }
 
+const char* plan_step_name(PlanStep step) {
+  switch (step) {
+    case PlanStep::Case: return "Case";
+    case PlanStep::Landmarks: return "Landmarks";
+    case PlanStep::Osteotomy: return "Osteotomy";
+    case PlanStep::Segments: return "Segments";
+    case PlanStep::Moves: return "Moves";
+    case PlanStep::Check: return "Check";
+    case PlanStep::Export: return "Export";
+  }
+  return "";
+}
+
+std::array<bool, kPlanStepCount> plan_steps_done(const PlanState& p, bool case_open) {
+  std::array<bool, kPlanStepCount> d{};
+  const auto applied = [&](auto is) {
+    return std::any_of(p.ops.begin(), p.ops.begin() + long(p.applied), [&](const plan::Operation& o) { return is(o.op); });
+  };
+  const plan::CaseResult* r = p.result.get();
+  d[size_t(PlanStep::Case)] = case_open;
+  d[size_t(PlanStep::Landmarks)] = r && r->landmarks.size() >= 3;
+  d[size_t(PlanStep::Osteotomy)] = applied([](const plan::Op& op) {
+    return std::holds_alternative<plan::OpCutPlane>(op) || std::holds_alternative<plan::OpCutCurve>(op) ||
+           std::holds_alternative<plan::OpTemplate>(op);
+  });
+  d[size_t(PlanStep::Segments)] = r && r->segments.size() >= 2;
+  d[size_t(PlanStep::Moves)] = r && std::any_of(r->segments.begin(), r->segments.end(), [](const plan::CaseSegment& s) { return s.moved(); });
+  d[size_t(PlanStep::Check)] = d[size_t(PlanStep::Moves)] && std::none_of(r->collisions.begin(), r->collisions.end(), [](const plan::SegmentCollision& k) {
+                                 return !k.result.pairs.empty();
+                               });
+  d[size_t(PlanStep::Export)] = r && p.saved_result == p.result;
+  return d;
+}
+
+PlanStep suggested_plan_step(const std::array<bool, kPlanStepCount>& done) {
+  for (int i = 0; i < kPlanStepCount; ++i)
+    if (!done[size_t(i)]) return PlanStep(i);
+  return PlanStep::Export;
+}
+
+int next_unplaced_landmark(int from, const plan::LandmarkSet& placed) {
+  const auto& standard = plan::standard_landmarks();
+  const int n = int(standard.size());
+  for (int k = 1; k <= n; ++k) {
+    const int i = (from + k) % n;
+    if (!placed.find(std::string(standard[size_t(i)].name))) return i;
+  }
+  return from;
+}
+
 PlanEffect PlanController::apply(const PlanAction& action, const PlanContext& c) {
   namespace a = plan_action;
   PlanEffect effect;
   std::visit(Overloaded{
-                 [&](const a::SetFields& f) { static_cast<PlanFields&>(p_) = f.fields; },
+                 [&](const a::SetFields& f) {
+                   const bool template_changed = f.fields.template_preview != p_.template_preview ||
+                                                 f.fields.template_kerf_mm != p_.template_kerf_mm ||
+                                                 f.fields.template_height_mm != p_.template_height_mm ||
+                                                 f.fields.template_depth_mm != p_.template_depth_mm;
+                   static_cast<PlanFields&>(p_) = f.fields;
+                   if (template_changed) refresh_template_preview();
+                 },
                  [&](const a::AddOps& o) { push(o.ops, c); },
                  [&](const a::Click& k) { effect.took_click = click(k.p_mm, k.on_bone, c); },
                  [&](const a::ToggleTool& t) { toggle_tool(t.tool); },
@@ -74,7 +131,7 @@ PlanEffect PlanController::apply(const PlanAction& action, const PlanContext& c)
                    plan::OpLandmark l;
                    l.name = std::string(plan::standard_landmarks()[size_t(p_.landmark_choice)].name);
                    l.p_mm = Eigen::Vector3f(p_.typed_landmark_mm.data()).cast<double>();
-                   push({l}, c);
+                   place_landmark(std::move(l), c);
                  },
                  [&](const a::MoveLandmark& m) { move_landmark(m.name); },
                  [&](const a::RenameLandmark& r) { rename_landmark(r.name, c); },
@@ -86,7 +143,12 @@ PlanEffect PlanController::apply(const PlanAction& action, const PlanContext& c)
                  [&](const a::CutPlane&) { cut_plane(c); },
                  [&](const a::ClearCurve&) { p_.curve_points.clear(); },
                  [&](const a::CutCurve& k) { cut_curve(k.direction, c); },
+                 [&](const a::PreviewTemplate& t) {
+                   p_.template_preview = p_.template_preview == t.kind ? std::nullopt : std::optional(t.kind);
+                   refresh_template_preview();
+                 },
                  [&](const a::ApplyTemplate& t) { apply_template(t.kind, c); },
+                 [&](const a::ExportCase&) { export_case(c); },
                  [&](const a::Split&) {
                    plan::OpSplit sp;
                    sp.min_fragment_mm3 = std::max(0.0f, p_.min_fragment_mm3);
@@ -210,6 +272,7 @@ void PlanController::take_result(std::shared_ptr<const plan::CaseResult> r, size
     p_.segment_opacity.assign(r->segments.size(), 1.0f);
   }
   if (p_.selected_segment >= int(r->segments.size())) p_.selected_segment = -1;
+  refresh_template_preview();  // from the landmarks as they are now
   p_.message = r->report.empty() ? "Plan replayed" : r->report.back();
   if (!replay_note_.empty()) p_.message = std::exchange(replay_note_, std::string()) + "\n" + p_.message;
 }
@@ -224,8 +287,10 @@ bool PlanController::click(const Eigen::Vector3f& p_mm, bool on_bone, const Plan
       l.name = p_.tool == Tool::MoveLandmark ? p_.moving_landmark
                                              : std::string(plan::standard_landmarks()[size_t(p_.landmark_choice)].name);
       l.p_mm = p_mm.cast<double>();
+      const bool moving = p_.tool == Tool::MoveLandmark;
       p_.tool = Tool::None;
-      push({l}, c);
+      if (moving) push({l}, c);
+      else place_landmark(std::move(l), c);
       return true;
     }
     case Tool::PlanePoints:
@@ -360,11 +425,50 @@ void PlanController::cut_curve(const Eigen::Vector3f& direction, const PlanConte
   push({cut}, c);
 }
 
+plan::OpTemplate PlanController::typed_template(plan::OpTemplate::Kind kind) const {
+  plan::OpTemplate t;
+  t.kind = kind;
+  t.kerf_mm = double(p_.template_kerf_mm);
+  if (kind == plan::OpTemplate::Kind::LeFort1) t.height_mm = double(p_.template_height_mm);
+  if (kind == plan::OpTemplate::Kind::SagittalSplitL || kind == plan::OpTemplate::Kind::SagittalSplitR)
+    t.depth_mm = double(p_.template_depth_mm);
+  return t;
+}
+
+void PlanController::refresh_template_preview() {
+  p_.template_cuts.clear();
+  p_.template_problem.clear();
+  if (!p_.template_preview) return;
+  plan::LandmarkSet none;
+  try {
+    p_.template_cuts = plan::expand_template(typed_template(*p_.template_preview), p_.result ? p_.result->landmarks : none);
+  } catch (const std::exception& e) {
+    p_.template_problem = e.what();
+  }
+}
+
+void PlanController::place_landmark(plan::OpLandmark l, const PlanContext& c) {
+  if (!c.volume) {
+    p_.message = "Open a case first.";
+    return;
+  }
+  // The list goes on to the next landmark not placed yet (this one counts as placed).
+  plan::LandmarkSet placed = p_.result ? p_.result->landmarks : plan::LandmarkSet{};
+  if (!placed.find(l.name)) {
+    try {
+      placed.add(l.name, l.p_mm);
+    } catch (const std::exception&) {
+      // (a position another landmark holds: the replay says so)
+    }
+  }
+  push({l}, c);
+  p_.landmark_choice = next_unplaced_landmark(p_.landmark_choice, placed);
+}
+
 void PlanController::apply_template(plan::OpTemplate::Kind kind, const PlanContext& c) {
   // Expanded now, from the landmarks placed so far, into ordinary cuts: each one is then in the
   // history like any other, to undo, or to retype in the plane fields and cut again.
-  plan::OpTemplate t;
-  t.kind = kind;
+  const plan::OpTemplate t = typed_template(kind);
   plan::LandmarkSet none;
   const plan::LandmarkSet& lm = p_.result ? p_.result->landmarks : none;
   std::vector<plan::Op> cuts;
@@ -380,7 +484,10 @@ void PlanController::apply_template(plan::OpTemplate::Kind kind, const PlanConte
     if (const auto* cu = std::get_if<plan::OpCutCurve>(&cut)) names += (names.empty() ? "" : ", ") + cu->name;
   }
   push(std::move(cuts), c);
-  if (c.volume) p_.message = std::string(plan::template_word(t.kind)).append(": added ").append(names);
+  if (!c.volume) return;
+  p_.message = std::string(plan::template_word(t.kind)).append(": added ").append(names);
+  p_.template_preview.reset();  // its cuts are the plan's now (the cut planes show them)
+  refresh_template_preview();
 }
 
 }  // namespace og::app

@@ -23,10 +23,17 @@
 
 namespace og::app {
 
+/// The Plan panel's steps, in the order of the work (one is open at a time).
+enum class PlanStep : int { Case, Landmarks, Osteotomy, Segments, Moves, Check, Export };
+inline constexpr int kPlanStepCount = 7;
+/// "Case", "Landmarks", "Osteotomy", "Segments", "Moves", "Check", "Export".
+const char* plan_step_name(PlanStep step);
+
 /// The values typed, chosen or ticked in the Plan panel. The panel edits a copy and hands it back
 /// as one SetFields action; the actions read them when they run (typed values are what counts; the
 /// cursor only fills them in).
 struct PlanFields {
+  PlanStep step = PlanStep::Case;     ///< the step open in the panel
   int landmark_choice = 0;            ///< index into standard_landmarks()
   std::array<float, 3> typed_landmark_mm{0, 0, 0};  ///< a landmark position typed instead of picked
   float resample_mm = 0.0f;           ///< label grid for cuts: 0 = the CT's, else isotropic (mm)
@@ -64,6 +71,12 @@ struct PlanFields {
   bool show_collision_lines = true;
   std::vector<bool> segment_visible;       ///< per result segment
   std::vector<float> segment_opacity;
+  // Templates: the one previewed (its cuts drawn, not yet in the plan) and its editable values.
+  std::optional<plan::OpTemplate::Kind> template_preview;
+  float template_kerf_mm = 1.0f;
+  float template_height_mm = 27.0f;        ///< Le Fort I: the horizontal cut above the occlusal plane
+  float template_depth_mm = 8.0f;          ///< sagittal splits: the sweep into the bone
+  std::string export_dir = "orthoguide-plan";  ///< where Export writes the case (relative: to the working folder)
   bool operator==(const PlanFields&) const = default;
 };
 
@@ -90,7 +103,23 @@ struct PlanState : PlanFields {
   std::optional<size_t> recover_ops;  ///< set while "Recover unsaved plan" is offered: its operation count
   std::string recover_time;           ///< the offered autosave's time, local "YYYY-MM-DD HH:MM:SS"
   std::string autosave_error;         ///< the last autosave failure ("" = the last one worked)
+  /// The previewed template's cuts from the landmarks placed so far, or why there are none.
+  std::vector<plan::Op> template_cuts;
+  std::string template_problem;
+  /// The result last saved as a plan or exported as a case (the Export step is done while it is
+  /// the current one).
+  std::shared_ptr<const plan::CaseResult> saved_result;
 };
+
+/// Which steps the plan has done, from the state alone: Case (a CT and its bone surface), Landmarks
+/// (three or more), Osteotomy (a cut in effect), Segments (two or more), Moves (a segment moved),
+/// Check (moved, and no segments collide in their planned positions), Export (the current result
+/// saved or exported).
+std::array<bool, kPlanStepCount> plan_steps_done(const PlanState& p, bool case_open);
+/// The first step not done (Export when every one is).
+PlanStep suggested_plan_step(const std::array<bool, kPlanStepCount>& done);
+/// The first standard landmark after `from` (wrapping) that `placed` does not hold; `from` when all are.
+int next_unplaced_landmark(int from, const plan::LandmarkSet& placed);
 
 /// What the Plan panel, the views and the keys ask for.
 namespace plan_action {
@@ -138,9 +167,17 @@ struct CutCurve {
   Eigen::Vector3f direction{0, 0, 1};
 };
 /// A template expanded from the current landmarks into its cuts.
+/// Shows a template's cuts (with the typed kerf and extent) without adding them; again hides them.
+struct PreviewTemplate {
+  plan::OpTemplate::Kind kind = plan::OpTemplate::Kind::LeFort1;
+};
+/// Adds a template's cuts, with the typed kerf and extent, to the plan.
 struct ApplyTemplate {
   plan::OpTemplate::Kind kind = plan::OpTemplate::Kind::LeFort1;
 };
+/// Writes the case (segments as STL, the glTF scene, ITK transforms, landmarks as markups and CSV,
+/// the movement table, the navigation plan, the plan script) into export_dir.
+struct ExportCase {};
 struct Split {};
 struct SelectSegment {  ///< a row (-1 = none)
   int index = -1;
@@ -188,7 +225,8 @@ using PlanAction =
                  plan_action::CancelTool, plan_action::PlaceTypedLandmark, plan_action::MoveLandmark,
                  plan_action::RenameLandmark, plan_action::RemoveLandmark, plan_action::ImportLandmarks,
                  plan_action::ExportLandmarks, plan_action::NudgePlane, plan_action::TogglePreview,
-                 plan_action::CutPlane, plan_action::ClearCurve, plan_action::CutCurve, plan_action::ApplyTemplate,
+                 plan_action::CutPlane, plan_action::ClearCurve, plan_action::CutCurve, plan_action::PreviewTemplate,
+                 plan_action::ApplyTemplate, plan_action::ExportCase,
                  plan_action::Split, plan_action::SelectSegment, plan_action::SelectStep,
                  plan_action::SetSegmentOpacity, plan_action::ColorSelected, plan_action::NameSelected,
                  plan_action::JoinSelected, plan_action::ImportSegment, plan_action::MoveSelected, plan_action::Nudge,
@@ -255,6 +293,10 @@ class PlanController {
   void cut_plane(const PlanContext& c);
   void cut_curve(const Eigen::Vector3f& direction, const PlanContext& c);
   void apply_template(plan::OpTemplate::Kind kind, const PlanContext& c);
+  plan::OpTemplate typed_template(plan::OpTemplate::Kind kind) const;
+  void refresh_template_preview();
+  void export_case(const PlanContext& c);
+  void place_landmark(plan::OpLandmark l, const PlanContext& c);
   void select_step(int step);
   void color_selected(const Eigen::Vector3f& rgb, const PlanContext& c);
   void name_selected(const PlanContext& c);

@@ -85,28 +85,70 @@ void PlanController::import_segment(const PlanContext& c) {
 
 // ---- The plan file ------------------------------------------------------------------------------
 
+namespace {
+
+// The operations as a file holds them: it names its CT, so that `plan run` replays it as it stands
+// (the window's history starts from the open case, without a load line): the sample by its script
+// word, a case by its absolute path.
+std::vector<plan::Operation> with_load_line(std::vector<plan::Operation> ops, const std::string& case_path) {
+  const bool has_load = std::any_of(ops.begin(), ops.end(), [](const plan::Operation& o) { return std::holds_alternative<plan::OpLoad>(o.op); });
+  if (has_load || case_path.empty()) return ops;
+  std::error_code ec;
+  std::string where = case_path == sample_case_path() ? std::string("sample") : std::filesystem::absolute(case_path, ec).lexically_normal().string();
+  if (ec) where = case_path;
+  ops.insert(ops.begin(), plan::Operation{plan::OpLoad{where}, 0});
+  return ops;
+}
+
+}  // namespace
+
 void PlanController::save(const std::string& path, const PlanContext& c) {
-  std::vector<plan::Operation> applied(p_.ops.begin(), p_.ops.begin() + long(p_.applied));
-  // The file names its CT, so that `plan run` replays it as it stands (the window's history starts
-  // from the open case, without a load line): the sample by its script word, a case by its
-  // absolute path.
-  const bool has_load = std::any_of(applied.begin(), applied.end(), [](const plan::Operation& o) { return std::holds_alternative<plan::OpLoad>(o.op); });
-  if (!has_load && !c.case_path.empty()) {
-    std::error_code ec;
-    const std::string where = c.case_path == sample_case_path() ? std::string("sample")
-                                                                 : std::filesystem::absolute(c.case_path, ec).lexically_normal().string();
-    applied.insert(applied.begin(), plan::Operation{plan::OpLoad{ec ? c.case_path : where}, 0});
-  }
-  io_([this, path, applied, n = p_.applied]() -> std::function<void()> {
+  const std::vector<plan::Operation> applied = with_load_line({p_.ops.begin(), p_.ops.begin() + long(p_.applied)}, c.case_path);
+  io_([this, path, applied, n = p_.applied, result = p_.result]() -> std::function<void()> {
     try {
       write_file_atomic(path, plan::to_script(applied));
       const std::string msg = "Saved " + std::to_string(n) + " operations to " + path;
-      return [this, path, msg] {
+      return [this, path, msg, result] {
         p_.script_path = path;  // the saved plan the autosave is compared with
         p_.message = msg;
+        p_.saved_result = result;
       };
     } catch (const std::exception& e) {
       const std::string msg = std::string("Not saved: ") + e.what();
+      return [this, msg] { p_.message = msg; };
+    }
+  });
+}
+
+void PlanController::export_case(const PlanContext& c) {
+  if (!p_.result) {
+    p_.message = "Nothing to export yet: open a case and plan first.";
+    return;
+  }
+  if (p_.export_dir.empty()) {
+    p_.message = "Type the folder to export into.";
+    return;
+  }
+  // What `plan run` writes: the same files from the same result, its script with the load line.
+  auto result = p_.result;
+  auto copy = std::make_shared<plan::CaseResult>(*result);
+  copy->operations = with_load_line(copy->operations, c.case_path);
+  if (copy->volume_path.empty()) copy->volume_path = c.case_path;
+  const std::string dir = p_.export_dir;
+  io_([this, dir, copy, result]() -> std::function<void()> {
+    try {
+      plan::write_case(*copy, dir);
+      std::error_code ec;
+      const std::string where = std::filesystem::absolute(dir, ec).lexically_normal().string();
+      const std::string msg = std::string("Exported to ").append(ec ? dir : where)
+                                  .append(": segments and planned/*.stl, case.glb, navigation-plan.json, transforms/*.tfm, "
+                                          "landmarks.mrk.json and .csv, landmark-movements.csv, plan.ogplan, report.txt");
+      return [this, msg, result] {
+        p_.message = msg;
+        p_.saved_result = result;
+      };
+    } catch (const std::exception& e) {
+      const std::string msg = std::string("Not exported: ") + e.what();
       return [this, msg] { p_.message = msg; };
     }
   });

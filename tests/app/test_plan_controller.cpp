@@ -322,4 +322,123 @@ TEST(PlanController, ASavedPlanNamesItsCtSoThatItReplaysAloneAndLoadingKeepsTheC
   EXPECT_EQ(other.state().result->segments.size(), 2u);
 }
 
+
+TEST(PlanController, TheStepsFollowTheWorkAndTheLandmarkListGoesOnToTheNextUnplacedOne) {
+  og::test::TempFolder dir;
+  PlanController c;
+  PlanContext ctx = boxes_context();
+  ctx.case_path = dir.file("two-boxes.nii.gz");
+  og::write_nifti(*ctx.volume, ctx.case_path);
+  const PlanState& p = c.state();
+  using og::app::PlanStep;
+  auto done = [&] { return og::app::plan_steps_done(p, true); };
+  auto is_done = [&](PlanStep s) { return done()[size_t(s)]; };
+  EXPECT_FALSE(og::app::plan_steps_done(p, false)[size_t(PlanStep::Case)]);
+  EXPECT_EQ(og::app::suggested_plan_step(og::app::plan_steps_done(p, false)), PlanStep::Case);
+  EXPECT_EQ(og::app::suggested_plan_step(done()), PlanStep::Landmarks);
+
+  // Placing the chosen standard landmark moves the choice on to the next one not placed; one
+  // already placed is skipped.
+  const auto& standard = og::plan::standard_landmarks();
+  auto index_of = [&](const char* name) {
+    for (size_t i = 0; i < standard.size(); ++i)
+      if (standard[i].name == name) return int(i);
+    return -1;
+  };
+  c.apply(act::AddOps{{landmark(std::string(standard[1].name), 12, 8, 12)}}, ctx);  // the second one, by hand
+  og::app::PlanFields f = p;
+  f.landmark_choice = 0;
+  f.typed_landmark_mm = {25, 6, 10};
+  c.apply(act::SetFields{f}, ctx);
+  c.apply(act::PlaceTypedLandmark{}, ctx);
+  ASSERT_NE(p.result->landmarks.find(standard[0].name), nullptr) << p.message;
+  EXPECT_EQ(p.landmark_choice, 2) << "the next unplaced after the first (the second is placed)";
+  // Clicked the same way: U6-R, then U6-L, then U1 (the Le Fort I template's).
+  for (const char* name : {"U6-R", "U6-L", "U1"}) {
+    f = p;
+    f.landmark_choice = index_of(name);
+    c.apply(act::SetFields{f}, ctx);
+    c.apply(act::ToggleTool{PlanState::Tool::PlaceLandmark}, ctx);
+    const Eigen::Vector3f at = std::string(name) == "U1" ? Eigen::Vector3f(25, 6, 10) + Eigen::Vector3f(0, 0, 1)
+                               : std::string(name) == "U6-R" ? Eigen::Vector3f(12, 15, 10) : Eigen::Vector3f(38, 15, 10);
+    c.apply(act::Click{at, true}, ctx);
+    EXPECT_NE(p.result->landmarks.find(name), nullptr) << p.message;
+    EXPECT_NE(p.landmark_choice, index_of(name));
+    EXPECT_EQ(p.result->landmarks.find(standard[size_t(p.landmark_choice)].name), nullptr) << "the choice is one not placed";
+  }
+  EXPECT_TRUE(is_done(PlanStep::Landmarks));
+  EXPECT_EQ(og::app::suggested_plan_step(done()), PlanStep::Osteotomy);
+
+  // A template previewed: its cuts with the typed kerf and height, nothing added to the plan.
+  const size_t n_ops = p.ops.size();
+  f = p;
+  f.template_kerf_mm = 1.5f;
+  f.template_height_mm = 12.0f;
+  c.apply(act::SetFields{f}, ctx);
+  c.apply(act::PreviewTemplate{og::plan::OpTemplate::Kind::LeFort1}, ctx);
+  ASSERT_EQ(p.template_cuts.size(), 2u) << p.template_problem;
+  EXPECT_EQ(p.ops.size(), n_ops);
+  const auto& h = std::get<og::plan::OpCutPlane>(p.template_cuts[0]);
+  EXPECT_DOUBLE_EQ(h.kerf_mm, 1.5);
+  // 12 mm above the plane of U1, U6-L and U6-R (closed form: that plane's normal and offset).
+  const Eigen::Vector3d u1(25, 6, 11), u6r(12, 15, 10), u6l(38, 15, 10);
+  Eigen::Vector3d n = (u6l - u1).cross(u6r - u1).normalized();
+  if (n.z() < 0) n = -n;
+  EXPECT_NEAR(n.dot(h.point_mm - u1), 12.0, 0.02);
+  // Editing the height moves the preview at once.
+  f = p;
+  f.template_height_mm = 14.0f;
+  c.apply(act::SetFields{f}, ctx);
+  EXPECT_NEAR(n.dot(std::get<og::plan::OpCutPlane>(p.template_cuts[0]).point_mm - u1), 14.0, 0.02);
+  // Another template that lacks its landmarks says which.
+  c.apply(act::PreviewTemplate{og::plan::OpTemplate::Kind::MandibleSeparation}, ctx);
+  EXPECT_TRUE(p.template_cuts.empty());
+  EXPECT_NE(p.template_problem.find("L1"), std::string::npos) << p.template_problem;
+  // Applied: the cuts with those values go into the plan, and the preview goes.
+  c.apply(act::ApplyTemplate{og::plan::OpTemplate::Kind::LeFort1}, ctx);
+  EXPECT_FALSE(p.template_preview.has_value());
+  size_t cuts = 0;
+  for (const auto& o : p.ops)
+    if (const auto* cp = std::get_if<og::plan::OpCutPlane>(&o.op)) {
+      ++cuts;
+      EXPECT_DOUBLE_EQ(cp->kerf_mm, 1.5);
+    }
+  EXPECT_EQ(cuts, 2u);
+  EXPECT_TRUE(is_done(PlanStep::Osteotomy));
+
+  // Segments, then a move, then its check (no collision), then the export.
+  f = p;
+  f.min_fragment_mm3 = 1.0f;
+  c.apply(act::SetFields{f}, ctx);
+  c.apply(act::Split{}, ctx);
+  ASSERT_GE(p.result->segments.size(), 2u) << p.message;
+  EXPECT_TRUE(is_done(PlanStep::Segments));
+  EXPECT_EQ(og::app::suggested_plan_step(done()), PlanStep::Moves);
+  c.apply(act::SelectSegment{0}, ctx);
+  c.apply(act::Nudge{2, 1.0f}, ctx);
+  EXPECT_TRUE(is_done(PlanStep::Moves));
+  EXPECT_TRUE(is_done(PlanStep::Check)) << "no collision in the planned positions";
+  EXPECT_EQ(og::app::suggested_plan_step(done()), PlanStep::Export);
+
+  f = p;
+  f.export_dir = dir.file("export");
+  c.apply(act::SetFields{f}, ctx);
+  c.apply(act::ExportCase{}, ctx);
+  EXPECT_NE(p.message.find("Exported to"), std::string::npos) << p.message;
+  for (const char* file : {"case.json", "navigation-plan.json", "case.glb", "landmarks.mrk.json", "landmark-movements.csv", "plan.ogplan"})
+    EXPECT_TRUE(fs::exists(dir.file(std::string("export/") + file))) << file;
+  EXPECT_FALSE(fs::is_empty(dir.file("export/segments")));
+  EXPECT_FALSE(fs::is_empty(dir.file("export/transforms")));
+  // The exported plan names its CT and replays alone to the same segments.
+  const auto ops = og::plan::parse_script(og::read_whole_file(dir.file("export/plan.ogplan")));
+  ASSERT_TRUE(std::holds_alternative<og::plan::OpLoad>(ops.front().op));
+  og::plan::ReplayOptions opt;
+  opt.surfaces = false;
+  EXPECT_EQ(og::plan::replay(ops, opt).segments.size(), p.result->segments.size());
+  EXPECT_TRUE(is_done(PlanStep::Export));
+  c.apply(act::Nudge{2, 1.0f}, ctx);
+  EXPECT_FALSE(is_done(PlanStep::Export)) << "a change after the export is not exported";
+  for (int i = 0; i < og::app::kPlanStepCount; ++i) EXPECT_STRNE(og::app::plan_step_name(PlanStep(i)), "");
+}
+
 }  // namespace
