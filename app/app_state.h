@@ -61,6 +61,7 @@ struct UiSettings {
   bool show_help = false;
   bool show_slices = true;
   float iso_field_hu = 226.0f;  ///< the threshold typed in the Plan panel
+  std::string open_path;        ///< the case path typed in the Case step
 };
 
 struct AppState {

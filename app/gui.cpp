@@ -189,6 +189,8 @@ void snapshots(const std::vector<SnapshotOptions>& list) {
       if (ps.selected_segment < 0) throw std::runtime_error("the plan has no segment named '" + o.select_segment + "'");
     }
     if (o.stage) o.stage(session);
+    if (o.plan_step) ps.step = *o.plan_step;
+    else if (!o.select_segment.empty()) ps.step = PlanStep::Moves;
     session.state().ui.scale = o.scale;
     session.state().mode = o.mode;
     session.state().ui.show_help = o.show_help;

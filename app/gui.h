@@ -3,10 +3,12 @@
 #include <array>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "app_state.h"
+#include "plan_controller.h"
 #include "engine/image.h"
 
 namespace og::app {
@@ -54,6 +56,8 @@ struct SnapshotOptions {
   /// scenes: tests/app/nav_scenes.h).
   std::function<void(Session&)> stage;
   std::string frame_segment;        ///< frames this plan segment in the 3D view, above a bottom table ("" = the standard view)
+  /// The Plan step open in the panel (none: as the window opens it; Moves with select_segment).
+  std::optional<PlanStep> plan_step;
   std::string out;                  ///< PNG path
 };
 

@@ -266,6 +266,9 @@ void PlanController::take_result(std::shared_ptr<const plan::CaseResult> r, size
   const bool same_segments = p_.result && p_.result->segments.size() == r->segments.size() &&
                              std::equal(r->segments.begin(), r->segments.end(), p_.result->segments.begin(),
                                         [](const plan::CaseSegment& a, const plan::CaseSegment& b) { return a.mesh == b.mesh && a.name == b.name; });
+  // A first result (a case opened, a plan loaded): the landmark choice moves off a placed one.
+  if (!p_.result && r->landmarks.find(plan::standard_landmarks()[size_t(p_.landmark_choice)].name))
+    p_.landmark_choice = next_unplaced_landmark(p_.landmark_choice, r->landmarks);
   p_.result = r;
   if (!same_segments) {
     p_.segment_visible.assign(r->segments.size(), true);

@@ -188,7 +188,7 @@ void PlanController::load(const std::string& path, const PlanContext& c) {
         p_.applied = p_.ops.size();
         p_.base_dir = base_dir;
         p_.nudge_op = size_t(-1);
-        p_.message = "Loaded " + path;
+        p_.message = "Loaded " + std::filesystem::path(path).filename().string();
         if (keep_frame) p_.message += "; the NHP frame applied to this case is kept";
         if (!other_ct.empty())
           p_.message += ". It was made on '" + other_ct + "', not the open case: check that both are the same patient's CT";

@@ -13,7 +13,9 @@
 #include "engine/frames.h"
 #include "engine/isosurface.h"
 #include "engine/mesh_io.h"
+#include "engine/file_io.h"
 #include "engine/mesh_ops.h"
+#include "engine/recent_files.h"
 #include "engine/volume_io.h"
 
 namespace og::app {
@@ -223,17 +225,61 @@ void Session::extract_on_worker(const std::shared_ptr<const Volume>& volume, flo
 }
 
 void Session::open_case(const std::string& path) {
-  state_.case_data = {};
-  plan_.reset();  // its surfaces go at the next sync_plan_result
-  state_.case_data.path = path;
-  state_.view.cursor_mm.reset();
-  state_.view.last_pick.reset();
-  state_.view.camera_initialised = false;
+  // The open case stays until the new one has been read: a path that does not load loses nothing
+  // (the error is said where Open was pressed and in the status bar).
+  state_.case_data.error.clear();
   const float iso = kIsoBoneHU;
   start_job("Loading " + path, [this, path, iso](Progress& progress) {
     auto volume = std::make_shared<const Volume>(read_volume(path));
-    post([this, volume] { apply_volume(volume); });
+    post([this, volume, path] {
+      state_.case_data = {};
+      plan_.reset();  // its surfaces go at the next sync_plan_result
+      state_.case_data.path = path;
+      state_.view.cursor_mm.reset();
+      state_.view.last_pick.reset();
+      state_.view.camera_initialised = false;
+      step_chosen_for_case_ = false;
+      if (bone_gpu_ >= 0) renderer_.release(bone_gpu_);
+      if (bone_lod_gpu_ >= 0) renderer_.release(bone_lod_gpu_);
+      bone_gpu_ = bone_lod_gpu_ = -1;
+      if (bone_pick_ >= 0) picker_.remove(bone_pick_);
+      bone_pick_ = -1;
+      apply_volume(volume);
+      remember_case(path);
+    });
     extract_on_worker(volume, iso, progress);
+  });
+}
+
+void Session::use_recent_cases(const std::string& file) {
+  recent_file_ = file;
+  if (file.empty()) return;
+  io_.run([this, file]() -> std::function<void()> {
+    std::vector<std::string> list;
+    try {
+      if (std::filesystem::exists(file)) list = parse_recent_files(read_whole_file(file));
+    } catch (const std::exception&) {
+      // an unreadable list is an empty one; the next open writes it anew
+    }
+    return [this, list] {
+      for (auto it = list.rbegin(); it != list.rend(); ++it) recent_cases_ = with_recent_file(recent_cases_, *it);
+    };
+  });
+}
+
+void Session::remember_case(const std::string& path) {
+  std::error_code ec;
+  const std::string abs = std::filesystem::absolute(path, ec).lexically_normal().string();
+  recent_cases_ = with_recent_file(recent_cases_, ec ? path : abs);
+  if (recent_file_.empty()) return;
+  io_.run([file = recent_file_, text = format_recent_files(recent_cases_)]() -> std::function<void()> {
+    try {
+      std::filesystem::create_directories(std::filesystem::path(file).parent_path());
+      write_file_atomic(file, text);
+    } catch (const std::exception&) {
+      // the list is a convenience: a full disk must not interrupt the case
+    }
+    return nullptr;
   });
 }
 
@@ -275,6 +321,11 @@ void Session::apply_bone(std::shared_ptr<const Mesh> m, float iso, SurfaceStats 
   if (bone_pick_ >= 0) picker_.update_mesh(bone_pick_, *m);
   else bone_pick_ = picker_.add_mesh(*m);
   if (!state_.view.camera_initialised) init_camera();
+  // A case just opened: its panel opens on the step to do next (Landmarks on a new case).
+  if (!step_chosen_for_case_) {
+    step_chosen_for_case_ = true;
+    plan_.state().step = suggested_plan_step(plan_steps_done(plan_.state(), true));
+  }
 }
 
 void Session::apply_bone_lod(const std::shared_ptr<const Mesh>& full, const std::shared_ptr<const Mesh>& lod) {

@@ -30,8 +30,13 @@ class Session {
   Session(const Session&) = delete;
   Session& operator=(const Session&) = delete;
 
-  /// Starts loading `path` and extracting its bone surface on the worker thread.
+  /// Starts loading `path` and extracting its bone surface on the worker thread. The open case
+  /// stays until the new one is read (an error leaves it as it was).
   void open_case(const std::string& path);
+  /// The file of recent cases (engine/recent_files.h; "" = none): read now through the I/O thread,
+  /// written after each case opened.
+  void use_recent_cases(const std::string& file);
+  const std::vector<std::string>& recent_cases() const { return recent_cases_; }
   /// Re-extracts the bone surface at a new threshold (worker thread).
   void extract_surface(float iso_hu);
   /// Whether a background job is still running or has results not yet applied.
@@ -85,6 +90,9 @@ class Session {
   void run_job(const std::string& label, Job job);  // a controller's job: its result through the run queue
   void extract_on_worker(const std::shared_ptr<const Volume>& volume, float iso, Progress& progress);
   void apply_volume(std::shared_ptr<const Volume> v);
+  void remember_case(const std::string& path);
+  void draw_plan_step_bar(const std::array<bool, kPlanStepCount>& done);  // ui_panels.cpp
+  void draw_case_step();                                                  // ui_panels.cpp
   void apply_bone(std::shared_ptr<const Mesh> m, float iso, SurfaceStats stats);
   /// A new plan result (or none): its surfaces uploaded and made pickable (kept while they stay the
   /// same), the views in its anatomical axes. Once a frame, after the run queue.
@@ -133,6 +141,9 @@ class Session {
   NhpController nhp_{[this](const std::string& label, Job job) { run_job(label, std::move(job)); }, io_.runner()};
   PlanController plan_{[this](const std::string& label, Job job) { run_job(label, std::move(job)); }, io_.runner()};
   std::shared_ptr<const plan::CaseResult> synced_result_;  // the result whose surfaces are uploaded
+  std::vector<std::string> recent_cases_;  // newest first
+  bool step_chosen_for_case_ = false;      // the Plan step was set to the suggested one once the case loaded
+  std::string recent_file_;
 
   // One file each (ui_*.cpp): the parts of the frame.
   void draw_top_bar(float x, float y, float w, float h);

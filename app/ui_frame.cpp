@@ -42,7 +42,10 @@ constexpr Shortcut kShortcuts[] = {
     {"K", "show / hide the red collision lines"},
     {"D / Enter / Delete", "NHP mode: detect the markers / solve / delete the selected photo marker"},
     {"Enter in a field", "name the selected segment, join it into the typed one, import the mesh or the landmark "
-                         "file, rename the landmark, cut with the typed plane"},
+                         "file, rename the landmark, open the typed case (never a cut)"},
+    {"X", "cut with the typed cutting plane"},
+    {"Ctrl Page Up / Down", "Plan mode: the previous / next step (1 Case ... 7 Export)"},
+    {"Ctrl S / Ctrl E", "save the plan / export the case (Plan mode)"},
     {"I", "import the mesh file typed in the Plan panel as a segment"},
     {"Ctrl Z / Ctrl Y", "undo / redo the last plan operation"},
     {"[ / ]", "bone less / more opaque"},
@@ -69,6 +72,17 @@ void Session::handle_shortcuts() {
   if (ctrl && !state_.job.running() && pressed('Y')) plan_apply(plan_action::Redo{});
   if (ctrl && (pressed(keys::kEqual) || pressed(keys::kKpAdd))) state_.ui.scale = std::min(2.5f, state_.ui.scale + 0.25f);
   if (ctrl && (pressed(keys::kMinus) || pressed(keys::kKpSubtract))) state_.ui.scale = std::max(0.75f, state_.ui.scale - 0.25f);
+  if (ctrl && state_.mode == Mode::Plan) {
+    const int step = int(plan_.state().step);
+    const int to = pressed(keys::kPageDown) ? step + 1 : pressed(keys::kPageUp) ? step - 1 : step;
+    if (to != step && to >= 0 && to < kPlanStepCount) {
+      PlanFields f = plan_.state();
+      f.step = PlanStep(to);
+      plan_apply(plan_action::SetFields{f});
+    }
+    if (pressed('S')) plan_apply(plan_action::Save{});
+    if (pressed('E') && !state_.job.running()) plan_apply(plan_action::ExportCase{});
+  }
   if (ctrl) return;
   if (pressed('1')) state_.mode = Mode::Plan;
   if (pressed('2')) state_.mode = Mode::Nhp;
@@ -155,6 +169,7 @@ void Session::plan_shortcuts(bool shift) {
   if ((pressed(keys::kEnter) || pressed(keys::kKpEnter)) && idle && !p.curve_points.empty())
     plan_apply(act::CutCurve{state_.view.camera.forward()});
   if (pressed(keys::kBackspace)) plan_apply(act::ClearCurve{});
+  if (pressed('X') && idle) plan_apply(act::CutPlane{});
   if (pressed(keys::kDelete) && idle) {
     if (p.result && p.result->landmarks.find(chosen)) plan_apply(act::RemoveLandmark{chosen});
     else plan_.state().message = chosen + " is not placed.";
@@ -249,12 +264,15 @@ void Session::draw_help() {
   const ImGuiIO& io = ImGui::GetIO();
   const float s = state_.ui.scale, w = std::min(760 * s, io.DisplaySize.x * 0.9f);
   ImGui::SetNextWindowPos(ImVec2(io.DisplaySize.x * 0.5f, io.DisplaySize.y * 0.5f), ImGuiCond_Always, ImVec2(0.5f, 0.5f));
-  ImGui::SetNextWindowSizeConstraints(ImVec2(w, 0), ImVec2(w, io.DisplaySize.y * 0.9f));
+  // A fixed size (not auto-resized: wrapped text in an auto-sized window wraps at one character).
+  ImGui::SetNextWindowSize(ImVec2(w, io.DisplaySize.y * 0.88f), ImGuiCond_Always);
   ImGui::SetNextWindowBgAlpha(1.0f);
-  if (ImGui::Begin("Keyboard and touch", nullptr, ImGuiWindowFlags_AlwaysAutoResize | ImGuiWindowFlags_NoMove |
+  if (ImGui::Begin("Keyboard and touch", nullptr, ImGuiWindowFlags_NoResize | ImGuiWindowFlags_NoMove |
                                                       ImGuiWindowFlags_NoCollapse | ImGuiWindowFlags_NoSavedSettings)) {
-    if (ImGui::BeginTable("##keys", 2, ImGuiTableFlags_RowBg)) {
+    if (ImGui::Button("Close  [Esc]", ImVec2(200 * s, 52 * s))) state_.ui.show_help = false;
+    if (ImGui::BeginTable("##keys", 2, ImGuiTableFlags_RowBg | ImGuiTableFlags_SizingStretchProp)) {
       ImGui::TableSetupColumn("keys", ImGuiTableColumnFlags_WidthFixed, 240 * s);
+      ImGui::TableSetupColumn("what", ImGuiTableColumnFlags_WidthStretch);
       for (const Shortcut& k : kShortcuts) {
         ImGui::TableNextRow();
         ImGui::TableNextColumn();
@@ -264,7 +282,6 @@ void Session::draw_help() {
       }
       ImGui::EndTable();
     }
-    if (ImGui::Button("Close  [Esc]", ImVec2(200 * s, 52 * s))) state_.ui.show_help = false;
   }
   ImGui::End();
 }

@@ -24,7 +24,8 @@ void landmark_combo(const char* id, const char* none, std::string& name, const p
     for (const auto& l : r.landmarks.list()) {
       std::string label = l.name;
       if (!l.segment.empty()) label.append("  (").append(l.segment).append(")");
-      if (ImGui::Selectable(label.c_str(), l.name == name)) name = l.name;
+      // 52 px rows at the UI scale (the font is 19 px at scale 1).
+      if (big_selectable(label.c_str(), l.name == name, 52 * ImGui::GetFontSize() / 19.0f)) name = l.name;
     }
     ImGui::EndCombo();
   }
@@ -42,7 +43,7 @@ void draw_move_section(const PlanState& p, PlanFields& f, const PlanPanelView& v
   if (p.scroll_to_move) ImGui::SetScrollHereY(0.0f);  // once: the Session clears the flag
   section(has ? ("Move " + p.result->segments[size_t(p.selected_segment)].name).c_str() : "Move segment");
   if (!has) {
-    ImGui::TextDisabled("Select a segment (a row above, or G) to move it.");
+    ImGui::TextDisabled("Choose the segment above (or G) to move it.");
     return;
   }
   disabled_wrapped("Anatomical axes: x toward the patient's right, y anterior, z superior (mm, degrees).");
@@ -152,7 +153,7 @@ void draw_movement_table(const PlanState& p, PlanFields& f, const PlanPanelView&
     ImGui::TableSetupColumn("dy");
     ImGui::TableSetupColumn("dz");
     ImGui::TableSetupColumn("3D");
-    if (with_plan) ImGui::TableSetupColumn("off plan");
+    if (with_plan) ImGui::TableSetupColumn("off");  // distance from the plan table's movement
     ImGui::TableHeadersRow();
     for (const auto& m : moves) {
       const plan::MovementDeviation* dev = nullptr;
@@ -171,7 +172,7 @@ void draw_movement_table(const PlanState& p, PlanFields& f, const PlanPanelView&
       ImGui::Text("%.2f", m.distance_mm);
       if (with_plan) {
         ImGui::TableNextColumn();
-        if (!dev || !dev->planned) ImGui::TextDisabled("not planned");
+        if (!dev || !dev->planned) ImGui::TextDisabled("-");
         else if (over) ImGui::TextColored(kOver, "%.2f !", dev->deviation_3d_mm);
         else ImGui::Text("%.2f", dev->deviation_3d_mm);
       }
@@ -181,11 +182,13 @@ void draw_movement_table(const PlanState& p, PlanFields& f, const PlanPanelView&
   if (with_plan) {
     size_t over = 0;
     for (const auto& d : r.deviations) over += d.over_tolerance ? 1 : 0;
+    ImGui::PushTextWrapPos(0.0f);
     if (over) ImGui::TextColored(kOver, "%zu landmark%s off the plan table by more than %.2f mm", over, over == 1 ? "" : "s",
                                  r.plan_tolerance_mm);
-    else ImGui::Text("All planned landmarks within %.2f mm of the plan table", r.plan_tolerance_mm);
+    else ImGui::Text("All planned landmarks within %.2f mm of the plan table (\"off\"; - = not in the table)", r.plan_tolerance_mm);
     for (const auto& d : r.deviations)
       if (!d.present) ImGui::TextColored(kOver, "%s is in the plan table but not placed", d.name.c_str());
+    ImGui::PopTextWrapPos();
   }
   const bool can_edit = v.can_edit;
   if (!can_edit) ImGui::BeginDisabled();
@@ -198,8 +201,7 @@ void draw_movement_table(const PlanState& p, PlanFields& f, const PlanPanelView&
   bool go = left_with_enter();
   ImGui::SetNextItemWidth(w2);
   ImGui::InputFloat("tolerance mm", &f.plan_tolerance_mm, 0, 0, "%.2f");
-  ImGui::SameLine();
-  go |= ImGui::Button("Compare with table", ImVec2(ImGui::GetContentRegionAvail().x, bh * 0.8f));
+  go |= ImGui::Button("Compare with the plan table", ImVec2(button_width(1), bh));
   if (go) out.push_back(a::LoadTable{});
   if (!can_edit) ImGui::EndDisabled();
 }

@@ -154,9 +154,9 @@ std::vector<NavAction> draw_navigate_panel(const NavState& n, const NavPanelView
       ImGui::PushID(int(role));
       ImGui::SetNextItemWidth(button_width(2));
       if (ImGui::BeginCombo(kRoleNames[role], v.empty() ? "(none)" : v.c_str())) {
-        if (ImGui::Selectable("(none)", v.empty())) out.push_back(a::SetRole{r, ""});
+        if (big_selectable("(none)", v.empty(), bh)) out.push_back(a::SetRole{r, ""});
         for (const nav::ToolRow& t : n.tools)
-          if (ImGui::Selectable(t.name.c_str(), v == t.name)) out.push_back(a::SetRole{r, t.name});
+          if (big_selectable(t.name.c_str(), v == t.name, bh)) out.push_back(a::SetRole{r, t.name});
         ImGui::EndCombo();
       }
       ImGui::PopID();
@@ -175,7 +175,7 @@ std::vector<NavAction> draw_navigate_panel(const NavState& n, const NavPanelView
     ImGui::SetNextItemWidth(button_width(2));
     if (ImGui::BeginCombo("tracked segment", g.segment().empty() ? "(choose)" : g.segment().c_str())) {
       for (const auto& sg : g.plan()->segments)
-        if (ImGui::Selectable(sg.name.c_str(), sg.name == g.segment())) out.push_back(a::SelectSegment{sg.name});
+        if (big_selectable(sg.name.c_str(), sg.name == g.segment(), bh)) out.push_back(a::SelectSegment{sg.name});
       ImGui::EndCombo();
     }
   } else {
@@ -269,7 +269,7 @@ std::vector<NavAction> draw_navigate_panel(const NavState& n, const NavPanelView
     ImGui::SetNextItemWidth(button_width(2));
     if (ImGui::BeginCombo("hold still for", kWindowNames[current])) {
       for (int i = 0; i < 4; ++i)
-        if (ImGui::Selectable(kWindowNames[i], i == current, 0, ImVec2(0, bh))) out.push_back(a::SetHoldWindow{double(kWindows_s[i])});
+        if (big_selectable(kWindowNames[i], i == current, bh)) out.push_back(a::SetHoldWindow{double(kWindows_s[i])});
       ImGui::EndCombo();
     }
   }

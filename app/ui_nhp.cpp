@@ -106,7 +106,7 @@ std::vector<NhpAction> draw_nhp_panel(const NhpState& n, const NhpPanelView& vie
       for (size_t i = 0; i < n.ct_markers.size(); ++i) {
         char b[24];
         std::snprintf(b, sizeof b, "CT %zu", i + 1);
-        if (ImGui::Selectable(b, int(i) == partner)) out.push_back(a::PairSelected{int(i)});
+        if (big_selectable(b, int(i) == partner, bh)) out.push_back(a::PairSelected{int(i)});
       }
       ImGui::EndCombo();
     }

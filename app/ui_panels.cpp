@@ -2,11 +2,14 @@
 #include <imgui.h>
 
 #include <algorithm>
+#include <cfloat>
 #include <cstdio>
 #include <filesystem>
+#include <optional>
 #include <string>
 
 #include "engine/isosurface.h"
+#include "engine/paths.h"
 #include "keys.h"
 #include "session.h"
 #include "ui_nav.h"
@@ -44,11 +47,114 @@ void Session::draw_side_panel(float x, float y, float w, float h) {
 }
 
 void Session::draw_plan_panel() {
+  const float s = state_.ui.scale;
+  const CaseData& c = state_.case_data;
+  const PlanPanelView view{s,
+                           state_.job.running(),
+                           c.volume && !state_.job.running(),
+                           c.bone != nullptr,
+                           state_.view.cursor_mm,
+                           state_.view.camera.forward()};
+  // At the top, above the steps: the offer must be seen before any new work starts.
+  std::vector<PlanAction> actions = draw_plan_recovery(plan_.state(), view);
+  const auto done = plan_steps_done(plan_.state(), c.volume && c.bone);
+  draw_plan_step_bar(done);
+  const PlanState& p = plan_.state();
+  // The outcome of the last action, under the step bar: seen whatever the step's scroll.
+  if (!p.message.empty() || !c.error.empty()) {
+    ImGui::PushStyleColor(ImGuiCol_Text, c.error.empty() ? ImVec4(0.85f, 0.90f, 0.95f, 1.0f) : ImVec4(1.0f, 0.55f, 0.45f, 1.0f));
+    ImGui::TextWrapped("%s", (c.error.empty() ? p.message : c.error).c_str());
+    ImGui::PopStyleColor();
+  }
+  ImGui::Separator();
+  ImGui::BeginChild("##planstep", ImVec2(0, 0), false);
+  if (p.step == PlanStep::Case) draw_case_step();
+  else for (PlanAction& a : draw_plan_step(p, view)) actions.push_back(std::move(a));
+  // The next step, suggested where this one ends.
+  const PlanStep next = suggested_plan_step(done);
+  if (next != p.step && done[size_t(p.step)]) {
+    ImGui::Spacing();
+    const std::string label = std::string("Next: ").append(plan_step_name(next)).append("  \xe2\x96\xb6");
+    if (ImGui::Button(label.c_str(), ImVec2(button_width(1), 52 * s))) {
+      PlanFields f = p;
+      f.step = next;
+      actions.push_back(plan_action::SetFields{f});
+    }
+  }
+  ImGui::EndChild();
+  for (const PlanAction& a : actions) plan_apply(a);
+  plan_.state().scroll_to_move = false;  // once
+}
+
+// One button per step, a row across the panel (its number, a caption under it): the open one
+// filled, the done ones with a green bar, the suggested next one outlined in amber. Below: the
+// open step's name (green when done, amber when it is the one to do next) and the previous / next
+// buttons (Ctrl PgUp / Ctrl PgDn).
+void Session::draw_plan_step_bar(const std::array<bool, kPlanStepCount>& done) {
+  static const char* const kCaptions[kPlanStepCount] = {"Case", "Landm.", "Cuts", "Segm.", "Moves", "Check", "Export"};
+  const float s = state_.ui.scale, bh = 52 * s;
+  const PlanState& p = plan_.state();
+  const PlanStep next = suggested_plan_step(done);
+  ImGui::PushStyleVar(ImGuiStyleVar_ItemSpacing, ImVec2(4 * s, 6 * s));
+  const float w = button_width(kPlanStepCount);
+  ImDrawList* dl = ImGui::GetWindowDrawList();
+  ImFont* small = static_cast<ImFont*>(small_font());
+  std::optional<PlanStep> go;
+  for (int i = 0; i < kPlanStepCount; ++i) {
+    if (i) ImGui::SameLine();
+    const PlanStep step = PlanStep(i);
+    const bool open = p.step == step;
+    char id[16];
+    std::snprintf(id, sizeof id, "##step%d", i);
+    if (tool_button(id, open, ImVec2(w, bh))) go = step;
+    const ImVec2 a = ImGui::GetItemRectMin(), b = ImGui::GetItemRectMax();
+    char num[4];
+    std::snprintf(num, sizeof num, "%d", i + 1);
+    const ImU32 text = open ? IM_COL32(255, 255, 255, 255) : IM_COL32(225, 230, 238, 255);
+    const float nw = ImGui::CalcTextSize(num).x;
+    dl->AddText(ImVec2(0.5f * (a.x + b.x - nw), a.y + 4 * s), text, num);
+    if (small) {
+      const float cw = small->CalcTextSizeA(small->FontSize, FLT_MAX, 0, kCaptions[i]).x;
+      dl->AddText(small, small->FontSize, ImVec2(0.5f * (a.x + b.x - cw), b.y - small->FontSize - 8 * s), text, kCaptions[i]);
+    }
+    if (done[size_t(i)]) dl->AddRectFilled(ImVec2(a.x + 4 * s, b.y - 5 * s), ImVec2(b.x - 4 * s, b.y - 2 * s), IM_COL32(90, 200, 120, 255), 1.5f * s);
+    if (step == next && !open) dl->AddRect(a, b, IM_COL32(240, 180, 60, 255), 6 * s, 0, 2.5f * s);
+  }
+  ImGui::PopStyleVar();
+  // The open step's name, coloured by its state; previous / next.
+  const int cur = int(p.step);
+  char title[64];
+  std::snprintf(title, sizeof title, "%d  %s", cur + 1, plan_step_name(p.step));
+  const ImVec4 colour = done[size_t(cur)] ? ImVec4(0.45f, 0.85f, 0.55f, 1.0f) : p.step == next ? ImVec4(0.95f, 0.72f, 0.30f, 1.0f)
+                                                                                                : ImVec4(0.92f, 0.94f, 0.97f, 1.0f);
+  const float nav_w = 56 * s, sp = ImGui::GetStyle().ItemSpacing.x, row_y = ImGui::GetCursorPosY();
+  if (big_font()) ImGui::PushFont(static_cast<ImFont*>(big_font()));
+  ImGui::SetCursorPosY(row_y + 0.5f * (48 * s - ImGui::GetTextLineHeight()));
+  ImGui::TextColored(colour, "%s", title);
+  if (big_font()) ImGui::PopFont();
+  ImGui::SameLine(ImGui::GetWindowContentRegionMax().x - 2 * nav_w - sp);
+  ImGui::SetCursorPosY(row_y);
+  if (cur == 0) ImGui::BeginDisabled();
+  if (ImGui::Button("\xe2\x97\x80##prevstep", ImVec2(nav_w, 48 * s))) go = PlanStep(cur - 1);
+  if (cur == 0) ImGui::EndDisabled();
+  ImGui::SameLine();
+  if (cur == kPlanStepCount - 1) ImGui::BeginDisabled();
+  if (ImGui::Button("\xe2\x96\xb6##nextstep", ImVec2(nav_w, 48 * s))) go = PlanStep(cur + 1);
+  if (cur == kPlanStepCount - 1) ImGui::EndDisabled();
+  if (go && *go != p.step) {
+    PlanFields f = p;
+    f.step = *go;
+    plan_apply(plan_action::SetFields{f});
+  }
+}
+
+// Step 1: the case (open one, its CT, the bone surface), the views and the slices.
+void Session::draw_case_step() {
   const float s = state_.ui.scale, bh = 52 * s;
   const CaseData& c = state_.case_data;
   section("Case");
   if (c.path.empty()) {
-    ImGui::TextWrapped("No case open. Start orthoguide with a CT: a DICOM folder, .inv3 or .nii.");
+    ImGui::TextWrapped("No case open.");
   } else {
     // Patient identifiers only when the user turned them on (AppState::show_identifiers).
     ImGui::TextWrapped("%s", case_summary_text(c, state_.show_identifiers).c_str());
@@ -60,19 +166,37 @@ void Session::draw_plan_panel() {
     }
     ImGui::Checkbox("show patient identifiers", &state_.show_identifiers);
   }
-  // At the top, not under the history: the offer must be seen before any new work starts.
-  const PlanPanelView view{s,
-                           state_.job.running(),
-                           c.volume && !state_.job.running(),
-                           c.bone != nullptr,
-                           state_.view.cursor_mm,
-                           state_.view.camera.forward()};
-  std::vector<PlanAction> actions = draw_plan_recovery(plan_.state(), view);
+  // Another case: a DICOM folder, an .inv3 or a NIfTI file, typed or from the recent ones. The
+  // plan and NHP frame stay with each case (its autosave).
+  const bool busy = state_.job.running();
+  bool open = text_field("##openpath", "DICOM folder, .inv3 or .nii(.gz)", state_.ui.open_path, button_width(1), bh);
+  if (busy) ImGui::BeginDisabled();
+  open |= ImGui::Button("Open case", ImVec2(button_width(1), bh));
+  if (busy) ImGui::EndDisabled();
+  if (open && !busy && !state_.ui.open_path.empty()) open_case(volume_path_of(state_.ui.open_path));
+  const bool other_recent = std::any_of(recent_cases_.begin(), recent_cases_.end(), [&](const std::string& r) { return r != c.path; });
+  if (other_recent) {
+    ImGui::TextDisabled("Recent cases");
+    int shown = 0;
+    for (const std::string& r : recent_cases_) {
+      if (shown == 5) break;
+      if (r == c.path) continue;
+      ++shown;
+      const std::string name = std::filesystem::path(r).filename().string();
+      ImGui::PushID(r.c_str());
+      ImGui::PushStyleVar(ImGuiStyleVar_ButtonTextAlign, ImVec2(0.0f, 0.5f));
+      if (busy) ImGui::BeginDisabled();
+      if (ImGui::Button((name.empty() ? r : name).c_str(), ImVec2(button_width(1), bh))) open_case(r);
+      if (busy) ImGui::EndDisabled();
+      ImGui::PopStyleVar();
+      ImGui::PopID();
+    }
+  }
 
   section("Bone surface");
   ImGui::SetNextItemWidth(button_width(2));
   ImGui::InputFloat("threshold HU", &state_.ui.iso_field_hu, 0, 0, "%.0f");
-  const bool can_extract = c.volume && !state_.job.running();
+  const bool can_extract = c.volume && !busy;
   if (!can_extract) ImGui::BeginDisabled();
   const float bw = button_width(3);
   if (ImGui::Button("Bone 226", ImVec2(bw, bh))) state_.ui.iso_field_hu = kIsoBoneHU;
@@ -89,8 +213,6 @@ void Session::draw_plan_panel() {
     ImGui::SetNextItemWidth(button_width(1));
     ImGui::SliderFloat("##opacity", &state_.view.bone_opacity, 0.1f, 1.0f, "opacity %.1f  [ ]");
   }
-
-  for (PlanAction& a : draw_plan_editing(plan_.state(), view)) actions.push_back(std::move(a));
 
   section("View");
   const bool has_bone = c.bone != nullptr;
@@ -136,8 +258,6 @@ void Session::draw_plan_panel() {
     }
     if (active) ImGui::PopStyleColor();
   }
-  for (const PlanAction& a : actions) plan_apply(a);
-  plan_.state().scroll_to_move = false;  // once
 }
 
 // The Plan, NHP and Navigate panels' own sections: ui_plan.cpp and ui_move.cpp, ui_nhp.cpp, ui_nav.cpp

@@ -22,17 +22,32 @@ void landmark_section(const PlanState& p, PlanFields& f, const PlanPanelView& v,
   const bool can_edit = v.can_edit;
   const auto& standard = plan::standard_landmarks();
   section("Landmarks");
-  std::vector<const char*> names;
-  for (const auto& l : standard) names.push_back(l.name.data());
-  ImGui::SetNextItemWidth(button_width(2));
-  ImGui::Combo("##lmname", &f.landmark_choice, names.data(), int(names.size()));
+  // The standard set, the placed ones ticked; placing one moves the choice on to the next unplaced.
+  auto placed = [&](size_t i) { return p.result && p.result->landmarks.find(standard[i].name) != nullptr; };
+  size_t n_placed = 0;
+  for (size_t i = 0; i < standard.size(); ++i) n_placed += placed(i) ? 1 : 0;
+  ImGui::Text("%zu of %zu standard landmarks placed", n_placed, standard.size());
+  const std::string chosen(standard[size_t(f.landmark_choice)].name);
+  {
+    TallFrames tall(bh);
+    ImGui::SetNextItemWidth(button_width(2));
+    const std::string shown = (placed(size_t(f.landmark_choice)) ? "\xe2\x9c\x93 " : "   ") + chosen;
+    if (ImGui::BeginCombo("##lmname", shown.c_str())) {
+      for (size_t i = 0; i < standard.size(); ++i) {
+        const std::string row = (placed(i) ? "\xe2\x9c\x93 " : "   ") + std::string(standard[i].name);
+        if (big_selectable(row.c_str(), int(i) == f.landmark_choice, bh)) f.landmark_choice = int(i);
+      }
+      ImGui::EndCombo();
+    }
+  }
   ImGui::SameLine();
   const bool can_click = can_edit && v.have_bone;
   if (!can_click) ImGui::BeginDisabled();
   const bool placing = p.tool == PlanState::Tool::PlaceLandmark;
-  if (tool_button(placing ? "Click bone or slice" : "Place [N]", placing, ImVec2(button_width(1), bh)))
-    out.push_back(a::ToggleTool{PlanState::Tool::PlaceLandmark});
+  const std::string place = placing ? "Click: " + chosen : (placed(size_t(f.landmark_choice)) ? "Place again [N]" : "Place " + chosen + " [N]");
+  if (tool_button(place.c_str(), placing, ImVec2(button_width(1), bh))) out.push_back(a::ToggleTool{PlanState::Tool::PlaceLandmark});
   disabled_wrapped(standard[size_t(f.landmark_choice)].description.data());
+  if (placing) disabled_wrapped("Click the bone in the 3D view or a slice.");
   // Or typed: the position in the CT frame (LPS, mm); Enter or the button places it.
   {
     TallFrames tall(bh);
@@ -53,8 +68,8 @@ void landmark_section(const PlanState& p, PlanFields& f, const PlanPanelView& v,
       ImGui::Text("%-5s %6.1f %6.1f %6.1f", l.name.c_str(), l.p_ct_mm.x(), l.p_ct_mm.y(), l.p_ct_mm.z());
       ImGui::SameLine(ImGui::GetWindowContentRegionMax().x - mw);
       const bool moving = p.tool == PlanState::Tool::MoveLandmark && p.moving_landmark == l.name;
-      const bool chosen = l.name == standard[size_t(f.landmark_choice)].name;
-      if (tool_button(moving ? "Click..." : chosen ? "Move [M]" : "Move", moving, ImVec2(mw, bh))) out.push_back(a::MoveLandmark{l.name});
+      const bool is_chosen = l.name == chosen;
+      if (tool_button(moving ? "Click..." : is_chosen ? "Move [M]" : "Move", moving, ImVec2(mw, bh))) out.push_back(a::MoveLandmark{l.name});
       // Second line: the new name, Rename (Enter in the field renames too) and Delete.
       const float fw = ImGui::GetContentRegionAvail().x - 2 * mw - 2 * sp;
       std::string typed;
@@ -89,20 +104,15 @@ void plane_section(const PlanState& p, PlanFields& f, const PlanPanelView& v, Ou
   const float s = v.scale, bh = 52 * s;
   const bool can_edit = v.can_edit;
   section("Cutting plane");
-  // Enter in any of these fields cuts, as the Cut button does.
-  bool enter = false;
+  // Typing (and Enter) only sets the values: the cut is the button's, with the values shown.
   ImGui::SetNextItemWidth(button_width(1) - 90 * s);
   ImGui::InputFloat3("point mm", f.cut_point_mm.data(), "%.1f");
-  enter |= left_with_enter();
   ImGui::SetNextItemWidth(button_width(1) - 90 * s);
   ImGui::InputFloat3("normal", f.cut_normal.data(), "%.2f");
-  enter |= left_with_enter();
   ImGui::SetNextItemWidth(button_width(2));
   ImGui::InputFloat("radius mm", &f.cut_radius_mm, 0, 0, "%.1f");
-  enter |= left_with_enter();
   ImGui::SetNextItemWidth(button_width(2));
   ImGui::InputFloat("kerf mm", &f.cut_kerf_mm, 0, 0, "%.2f");
-  enter |= left_with_enter();
   ImGui::SetNextItemWidth(button_width(2));
   const bool first_cut = std::none_of(p.ops.begin(), p.ops.begin() + long(p.applied), [](const plan::Operation& o) {
     return std::holds_alternative<plan::OpThreshold>(o.op);
@@ -132,7 +142,7 @@ void plane_section(const PlanState& p, PlanFields& f, const PlanPanelView& v, Ou
   if (ImGui::Button(f.preview_cut ? "Hide [C]" : "Preview [C]", ImVec2(w2, bh))) f.preview_cut = !f.preview_cut;
   ImGui::SameLine();
   if (!can_edit) ImGui::BeginDisabled();
-  if (ImGui::Button("Cut [Enter]", ImVec2(w2, bh)) || (enter && can_edit)) out.push_back(a::CutPlane{});
+  if (ImGui::Button("Cut plane [X]", ImVec2(w2, bh))) out.push_back(a::CutPlane{});
   if (!can_edit) ImGui::EndDisabled();
 }
 
@@ -163,23 +173,53 @@ void curve_section(const PlanState& p, PlanFields& f, const PlanPanelView& v, Ou
   if (!ready) ImGui::EndDisabled();
 }
 
-// Templates expand, from the landmarks placed so far, into ordinary cuts added to the history.
-void template_section(const PlanPanelView& v, Out& out) {
+// Templates: previewed from the landmarks placed so far (their cuts drawn in the 3D view), with
+// kerf and extent to edit, then applied as ordinary cuts added to the history.
+void template_section(const PlanState& p, PlanFields& f, const PlanPanelView& v, Out& out) {
   const float s = v.scale, bh = 52 * s;
   section("Templates");
-  disabled_wrapped("Placed from landmarks: Le Fort I needs U1, U6-L/R; mandible separation U1, L1; sagittal split Go and L6.");
+  disabled_wrapped("From landmarks: Le Fort I needs U1, U6-L/R; mandible separation U1, L1; sagittal split Go and L6.");
+  using K = plan::OpTemplate::Kind;
   const struct {
     const char* label;
-    plan::OpTemplate::Kind kind;
-  } kinds[] = {{"Le Fort I", plan::OpTemplate::Kind::LeFort1},
-               {"Mandible sep.", plan::OpTemplate::Kind::MandibleSeparation},
-               {"Sagittal split L", plan::OpTemplate::Kind::SagittalSplitL},
-               {"Sagittal split R", plan::OpTemplate::Kind::SagittalSplitR}};
+    K kind;
+  } kinds[] = {{"Le Fort I", K::LeFort1}, {"Mandible sep.", K::MandibleSeparation}, {"Sagittal split L", K::SagittalSplitL}, {"Sagittal split R", K::SagittalSplitR}};
   if (!v.can_edit) ImGui::BeginDisabled();
   const float w2 = button_width(2);
   for (int i = 0; i < 4; ++i) {
     if (i % 2) ImGui::SameLine();
-    if (ImGui::Button(kinds[i].label, ImVec2(w2, bh))) out.push_back(a::ApplyTemplate{kinds[i].kind});
+    if (tool_button(kinds[i].label, p.template_preview == kinds[i].kind, ImVec2(w2, bh))) out.push_back(a::PreviewTemplate{kinds[i].kind});
+  }
+  if (p.template_preview) {
+    const K k = *p.template_preview;
+    const char* name = "";
+    for (const auto& kd : kinds)
+      if (kd.kind == k) name = kd.label;
+    ImGui::SetNextItemWidth(w2);
+    ImGui::InputFloat("kerf mm##tpl", &f.template_kerf_mm, 0, 0, "%.2f");
+    if (k == K::LeFort1) {
+      ImGui::SetNextItemWidth(w2);
+      ImGui::InputFloat("height mm##tpl", &f.template_height_mm, 0, 0, "%.1f");
+      disabled_wrapped("Height of the horizontal cut above the occlusal plane.");
+    } else if (k == K::SagittalSplitL || k == K::SagittalSplitR) {
+      ImGui::SetNextItemWidth(w2);
+      ImGui::InputFloat("depth mm##tpl", &f.template_depth_mm, 0, 0, "%.1f");
+      disabled_wrapped("How deep the split cut goes into the bone.");
+    }
+    if (!p.template_problem.empty()) {
+      ImGui::PushStyleColor(ImGuiCol_Text, ImVec4(1.0f, 0.55f, 0.45f, 1.0f));
+      ImGui::TextWrapped("%s", p.template_problem.c_str());
+      ImGui::PopStyleColor();
+    } else {
+      ImGui::TextWrapped("%zu cuts shown in orange in the 3D view.", p.template_cuts.size());
+    }
+    const bool ready = !p.template_cuts.empty();
+    if (!ready) ImGui::BeginDisabled();
+    const std::string apply = std::string("Apply ").append(name);
+    if (ImGui::Button(apply.c_str(), ImVec2(button_width(1), bh))) out.push_back(a::ApplyTemplate{k});
+    if (!ready) ImGui::EndDisabled();
+  } else {
+    disabled_wrapped("Touch a template to see its cuts before adding them.");
   }
   if (!v.can_edit) ImGui::EndDisabled();
 }
@@ -264,6 +304,27 @@ void segment_section(const PlanState& p, PlanFields& f, const PlanPanelView& v, 
   selected_segment(p, f, v, out);
 }
 
+// The segment the Moves step acts on, chosen from a list of glove-sized rows (or G / Shift G).
+void segment_chooser(const PlanState& p, const PlanPanelView& v, Out& out) {
+  if (!p.result || p.result->segments.empty()) {
+    disabled_wrapped("Split the bone into segments first (step 4).");
+    return;
+  }
+  const float bh = 52 * v.scale;
+  const auto& segs = p.result->segments;
+  const bool has = p.selected_segment >= 0 && size_t(p.selected_segment) < segs.size();
+  TallFrames tall(bh);
+  ImGui::SetNextItemWidth(button_width(1));
+  if (ImGui::BeginCombo("##movesegment", has ? segs[size_t(p.selected_segment)].name.c_str() : "choose the segment to move [G]")) {
+    for (size_t i = 0; i < segs.size(); ++i) {
+      char row[128];
+      std::snprintf(row, sizeof row, "%s  %.1f cm\xc2\xb3", segs[i].name.c_str(), segs[i].volume_mm3 / 1000.0);
+      if (big_selectable(row, int(i) == p.selected_segment, bh)) out.push_back(a::SelectSegment{int(i)});
+    }
+    ImGui::EndCombo();
+  }
+}
+
 void import_section(PlanFields& f, const PlanPanelView& v, Out& out) {
   const float s = v.scale, bh = 52 * s;
   section("Import segment");
@@ -277,7 +338,29 @@ void import_section(PlanFields& f, const PlanPanelView& v, Out& out) {
   if (!v.can_edit) ImGui::EndDisabled();
 }
 
-void history_section(const PlanState& p, PlanFields& f, const PlanPanelView& v, Out& out) {
+void export_section(const PlanState& p, PlanFields& f, const PlanPanelView& v, Out& out) {
+  const float s = v.scale, bh = 52 * s;
+  section("Export the case");
+  disabled_wrapped("Segments and planned positions as STL, the glTF scene, ITK transforms, landmarks (3D Slicer markups, CSV), "
+                   "the movement table, the navigation plan and the plan script: what orthoguide plan run writes.");
+  text_field("##exportdir", "folder", f.export_dir, button_width(1), bh);
+  const bool can_export = p.result != nullptr && !v.busy;
+  if (!can_export) ImGui::BeginDisabled();
+  if (ImGui::Button("Export [Ctrl E]", ImVec2(button_width(1), bh))) out.push_back(a::ExportCase{});
+  if (!can_export) ImGui::EndDisabled();
+
+  section("Plan file");
+  const float w2 = button_width(2);
+  text_field("##script", "plan file", f.script_path, button_width(1), bh);
+  if (ImGui::Button("Save plan [Ctrl S]", ImVec2(w2, bh))) out.push_back(a::Save{});
+  ImGui::SameLine();
+  if (!v.can_edit) ImGui::BeginDisabled();
+  if (ImGui::Button("Load plan", ImVec2(w2, bh))) out.push_back(a::Load{});
+  if (!v.can_edit) ImGui::EndDisabled();
+  if (!p.autosave_error.empty()) ImGui::TextWrapped("%s", p.autosave_error.c_str());
+}
+
+void history_section(const PlanState& p, const PlanPanelView& v, Out& out) {
   const float s = v.scale, bh = 52 * s;
   section("History");
   const float w2 = button_width(2);
@@ -290,18 +373,10 @@ void history_section(const PlanState& p, PlanFields& f, const PlanPanelView& v, 
   if (ImGui::Button("Redo [Ctrl Y]", ImVec2(w2, bh))) out.push_back(a::Redo{});
   if (!can_redo) ImGui::EndDisabled();
   for (size_t i = 0; i < p.ops.size(); ++i) {
-    const std::string t = plan::to_text(p.ops[i].op);
+    const std::string t = short_script_line(plan::to_text(p.ops[i].op));
     if (i < p.applied) ImGui::TextWrapped("%zu  %s", i + 1, t.c_str());
     else ImGui::TextDisabled("%zu  %s (undone)", i + 1, t.c_str());
   }
-  text_field("##script", "plan file", f.script_path, button_width(1), bh);
-  if (ImGui::Button("Save plan", ImVec2(w2, bh))) out.push_back(a::Save{});
-  ImGui::SameLine();
-  if (!v.can_edit) ImGui::BeginDisabled();
-  if (ImGui::Button("Load plan", ImVec2(w2, bh))) out.push_back(a::Load{});
-  if (!v.can_edit) ImGui::EndDisabled();
-  if (!p.autosave_error.empty()) ImGui::TextWrapped("%s", p.autosave_error.c_str());
-  if (!p.message.empty()) ImGui::TextWrapped("%s", p.message.c_str());
 }
 
 }  // namespace
@@ -318,19 +393,36 @@ std::vector<PlanAction> draw_plan_recovery(const PlanState& p, const PlanPanelVi
   return out;
 }
 
-std::vector<PlanAction> draw_plan_editing(const PlanState& p, const PlanPanelView& view) {
+std::vector<PlanAction> draw_plan_step(const PlanState& p, const PlanPanelView& view) {
   Out out;
   PlanFields f = p;  // the typed values, edited here, handed back as one SetFields
-  landmark_section(p, f, view, out);
-  plane_section(p, f, view, out);
-  curve_section(p, f, view, out);
-  template_section(view, out);
-  segment_section(p, f, view, out);
-  draw_move_section(p, f, view, out);
-  draw_movement_table(p, f, view, out);
-  draw_collision_section(p, f);
-  import_section(f, view, out);
-  history_section(p, f, view, out);
+  switch (p.step) {
+    case PlanStep::Case: break;  // the Session's (the CT and its surface)
+    case PlanStep::Landmarks: landmark_section(p, f, view, out); break;
+    case PlanStep::Osteotomy:
+      template_section(p, f, view, out);
+      plane_section(p, f, view, out);
+      curve_section(p, f, view, out);
+      break;
+    case PlanStep::Segments:
+      segment_section(p, f, view, out);
+      import_section(f, view, out);
+      break;
+    case PlanStep::Moves:
+      segment_chooser(p, view, out);
+      draw_move_section(p, f, view, out);
+      break;
+    case PlanStep::Check:
+      draw_movement_table(p, f, view, out);
+      draw_collision_section(p, f);
+      if (p.result && std::none_of(p.result->segments.begin(), p.result->segments.end(), [](const plan::CaseSegment& c) { return c.moved(); }))
+        disabled_wrapped("Nothing to check yet: move a segment first (Moves).");
+      break;
+    case PlanStep::Export:
+      export_section(p, f, view, out);
+      history_section(p, view, out);
+      break;
+  }
   if (!(f == static_cast<const PlanFields&>(p))) out.insert(out.begin(), a::SetFields{std::move(f)});
   return out;
 }

@@ -1,6 +1,6 @@
 #pragma once
-// Plan mode's panel sections (ui_plan.cpp: landmarks, cutting plane and curve, templates,
-// segments, import, history; ui_move.cpp: the Move panel, the movement table, collisions), drawn
+// Plan mode's panel steps (ui_plan.cpp: landmarks, templates, cutting plane and curve,
+// segments, import, export, plan file and history; ui_move.cpp: the Move panel, the movement table, collisions), drawn
 // from the PlanController's state; they return what the operator asked for. The Session draws the
 // case, surface and view sections around them and hands the actions to the controller.
 #include <Eigen/Core>
@@ -23,9 +23,10 @@ struct PlanPanelView {
 
 /// The offer to recover an autosave newer than the saved plan (the panel's top).
 std::vector<PlanAction> draw_plan_recovery(const PlanState& p, const PlanPanelView& view);
-/// The plan editing sections. A changed field comes first, as one SetFields action, so that the
-/// actions after it read the new values.
-std::vector<PlanAction> draw_plan_editing(const PlanState& p, const PlanPanelView& view);
+/// The open step's sections (p.step; the Case step's are the Session's: it owns the CT and the
+/// bone surface). A changed field comes first, as one SetFields action, so that the actions after it
+/// read the new values.
+std::vector<PlanAction> draw_plan_step(const PlanState& p, const PlanPanelView& view);
 
 // ui_move.cpp, drawn inside draw_plan_editing: the Move panel, the landmark movement table and the
 // collision list.

@@ -7,6 +7,7 @@
 namespace og::app {
 namespace {
 ImFont* g_big = nullptr;
+ImFont* g_small = nullptr;
 const char* kFontPaths[] = {"/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
                             "/usr/share/fonts/truetype/noto/NotoSans-Regular.ttf"};
 const char* kBoldPaths[] = {"/usr/share/fonts/truetype/dejavu/DejaVuSans-Bold.ttf",
@@ -14,11 +15,12 @@ const char* kBoldPaths[] = {"/usr/share/fonts/truetype/dejavu/DejaVuSans-Bold.tt
 }  // namespace
 
 void* big_font() { return g_big; }
+void* small_font() { return g_small; }
 
 void apply_theme(float scale) {
   ImGuiIO& io = ImGui::GetIO();
   io.Fonts->Clear();
-  static const ImWchar ranges[] = {0x0020, 0x00FF, 0x0394, 0x0394, 0x00B2, 0x00B3, 0x2013, 0x2014, 0x2190, 0x2193, 0x2212, 0x2212, 0};
+  static const ImWchar ranges[] = {0x0020, 0x00FF, 0x0394, 0x0394, 0x00B2, 0x00B3, 0x2013, 0x2014, 0x2190, 0x2193, 0x2212, 0x2212, 0x2713, 0x2713, 0x25B6, 0x25B6, 0x25C0, 0x25C0, 0};
   ImFont* regular = nullptr;
   for (const char* p : kFontPaths)
     if (std::filesystem::exists(p) && (regular = io.Fonts->AddFontFromFileTTF(p, 19.0f * scale, nullptr, ranges))) break;
@@ -30,6 +32,9 @@ void apply_theme(float scale) {
   g_big = nullptr;
   for (const char* p : kBoldPaths)
     if (std::filesystem::exists(p) && (g_big = io.Fonts->AddFontFromFileTTF(p, 30.0f * scale, nullptr, ranges))) break;
+  g_small = nullptr;
+  for (const char* p : kFontPaths)
+    if (std::filesystem::exists(p) && (g_small = io.Fonts->AddFontFromFileTTF(p, 13.0f * scale, nullptr, ranges))) break;
   io.Fonts->Build();
 
   ImGuiStyle style;

@@ -17,5 +17,7 @@ inline constexpr ImGuiWindowFlags kFixedView = kFixedPanel | ImGuiWindowFlags_No
 void apply_theme(float scale);
 /// The large font for numbers read from a distance (falls back to the default font).
 void* big_font();
+/// The small font for captions under buttons (null when the TTF is missing).
+void* small_font();
 
 }  // namespace og::app

@@ -44,6 +44,40 @@ void add_tool_points(gfx::Scene3D& scene, const PlanState& plan) {
   }
 }
 
+// A previewed template's cuts (not yet in the plan): each plane's bound and each curve's swept
+// outline, orange, over the bone, with its name.
+void add_template_preview(gfx::Scene3D& scene, const PlanState& plan, float ui_scale) {
+  const Eigen::Vector4f orange(1.0f, 0.62f, 0.15f, 1.0f);
+  for (const plan::Op& op : plan.template_cuts) {
+    gfx::DrawPolyline line;
+    line.color = orange;
+    line.width_px = 3.0f * ui_scale;
+    line.on_top = true;
+    if (const auto* c = std::get_if<plan::OpCutPlane>(&op)) {
+      line.closed = true;
+      if (!c->polygon_mm.empty()) {
+        for (const auto& q : c->polygon_mm) line.points_mm.push_back(q.cast<float>());
+      } else {
+        // A disc bound: its rim.
+        Eigen::Vector3d u = c->normal.unitOrthogonal(), v = c->normal.normalized().cross(u);
+        for (int k = 0; k < 48; ++k) {
+          const double t = 2 * 3.14159265358979 * k / 48;
+          line.points_mm.push_back((c->point_mm + c->radius_mm * (std::cos(t) * u + std::sin(t) * v)).cast<float>());
+        }
+      }
+      scene.labels.push_back({c->point_mm.cast<float>(), c->name});
+    } else if (const auto* k = std::get_if<plan::OpCutCurve>(&op)) {
+      // The curve and its end after the sweep, joined at both ends: the swept surface's outline.
+      const Eigen::Vector3d sweep = k->direction.normalized() * k->depth_mm;
+      for (const auto& q : k->points_mm) line.points_mm.push_back(q.cast<float>());
+      for (auto it = k->points_mm.rbegin(); it != k->points_mm.rend(); ++it) line.points_mm.push_back((*it + sweep).cast<float>());
+      line.closed = true;
+      if (!k->points_mm.empty()) scene.labels.push_back({k->points_mm.front().cast<float>(), k->name});
+    }
+    if (!line.points_mm.empty()) scene.polylines.push_back(std::move(line));
+  }
+}
+
 }  // namespace
 
 void Session::draw_view3d(float x, float y, float w, float h) {
@@ -119,6 +153,7 @@ void Session::draw_view3d(float x, float y, float w, float h) {
                                 Eigen::Vector4f(1.0f, 0.35f, 0.25f, 0.30f)});
     }
     add_tool_points(scene, plan);
+    add_template_preview(scene, plan, state_.ui.scale);
     if (state_.view.last_pick) {
       const PickHit& hit = *state_.view.last_pick;
       scene.spheres.push_back({hit.point_mm, 1.6f, Eigen::Vector4f(1.0f, 0.25f, 0.2f, 1.0f)});

@@ -4,7 +4,9 @@
 #include <imgui.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cstdio>
+#include <cstdlib>
 #include <string>
 
 #include "keys.h"
@@ -66,6 +68,51 @@ inline bool text_field(const char* id, const char* hint, std::string& value, flo
   const bool enter = ImGui::InputTextWithHint(id, hint, buf, sizeof buf, ImGuiInputTextFlags_EnterReturnsTrue);
   value = buf;
   return enter;
+}
+
+// A row of a combo's popup, `height` tall (gloved fingers), its text centred vertically.
+inline bool big_selectable(const char* label, bool selected, float height) {
+  ImGui::PushStyleVar(ImGuiStyleVar_SelectableTextAlign, ImVec2(0.0f, 0.5f));
+  const bool clicked = ImGui::Selectable(label, selected, 0, ImVec2(0, height));
+  ImGui::PopStyleVar();
+  return clicked;
+}
+
+// A number as a person reads it: at most `decimals` places, no trailing zeros ("12.5", "-3", "0.01").
+inline std::string short_number(double v, int decimals = 2) {
+  char b[48];
+  std::snprintf(b, sizeof b, "%.*f", decimals, v);
+  std::string t = b;
+  if (t.find('.') != std::string::npos) {
+    while (!t.empty() && t.back() == '0') t.pop_back();
+    if (!t.empty() && t.back() == '.') t.pop_back();
+  }
+  if (t == "-0") t = "0";
+  return t;
+}
+
+// A plan script line with every number shortened to two decimals (the History list; the file keeps
+// them whole).
+inline std::string short_script_line(const std::string& line) {
+  std::string out, token;
+  auto flush = [&] {
+    if (token.empty()) return;
+    char* end = nullptr;
+    const double v = std::strtod(token.c_str(), &end);
+    const bool number = end && *end == '\0' && (std::isdigit(static_cast<unsigned char>(token.back())) != 0);
+    out += number && token.find('.') != std::string::npos ? short_number(v) : token;
+    token.clear();
+  };
+  for (char ch : line) {
+    if (ch == ' ') {
+      flush();
+      out += ch;
+    } else {
+      token += ch;
+    }
+  }
+  flush();
+  return out;
 }
 
 }  // namespace og::app::ui

@@ -162,5 +162,7 @@ TEST(PlanSaveFaults, AReadOnlyFolderOrAFileSizeLimitKeepsThePlanInMemoryAndSaysW
   EXPECT_FALSE(fs::exists(target));
   EXPECT_EQ(dir.entries(), std::vector<std::string>{});  // no temporary file either
   c.apply(act::Save{target}, ctx);  // and once space is back, the same plan saves
-  EXPECT_EQ(og::plan::parse_script(og::test::read_bytes(target)).size(), 1u) << p.message;
+  const auto saved = og::plan::parse_script(og::test::read_bytes(target));
+  ASSERT_EQ(saved.size(), 2u) << p.message;  // the case's load line, then the applied operation
+  EXPECT_TRUE(std::holds_alternative<og::plan::OpLoad>(saved.front().op));
 }

@@ -43,12 +43,16 @@ struct Golden {
   const char* select = nullptr;  ///< a segment selected (its Move panel shown) and faded
   float opacity = 1.0f;
   std::optional<og::test::NavScene> nav = std::nullopt;  ///< Navigate mode staged in this state (with the Le Fort I plan)
+  std::optional<og::app::PlanStep> step = std::nullopt;  ///< the Plan step open (none: as the window opens)
+  bool help = false;                                     ///< the help overlay shown
+  bool template_preview = false;                         ///< the Le Fort I template previewed from landmarks only
 };
+using Step = og::app::PlanStep;
 const Golden kGoldens[] = {
     {og::app::Mode::Plan, og::StandardView::Frontal, "plan_frontal"},
     {og::app::Mode::Nhp, og::StandardView::LateralLeft, "nhp_lateral-left"},
     {og::app::Mode::Navigate, og::StandardView::Top, "navigate_top"},
-    {og::app::Mode::Plan, og::StandardView::LateralRight, "plan_lefort1_lateral-right", true, true},
+    {og::app::Mode::Plan, og::StandardView::LateralRight, "plan_lefort1_lateral-right", true, true, nullptr, 1.0f, std::nullopt, Step::Osteotomy},
     {og::app::Mode::Plan, og::StandardView::Frontal, "plan_lefort1_moved_frontal", true, false, "maxilla", 0.4f},
     {og::app::Mode::Navigate, og::StandardView::Frontal, "navigate_disconnected", true, false, nullptr, 1.0f, og::test::NavScene::Disconnected},
     {og::app::Mode::Navigate, og::StandardView::Frontal, "navigate_registration", true, false, nullptr, 1.0f, og::test::NavScene::Registration},
@@ -58,6 +62,14 @@ const Golden kGoldens[] = {
     {og::app::Mode::Navigate, og::StandardView::Frontal, "navigate_tool_missing", true, false, nullptr, 1.0f, og::test::NavScene::ToolMissing},
     {og::app::Mode::Navigate, og::StandardView::Frontal, "navigate_stale", true, false, nullptr, 1.0f, og::test::NavScene::Stale},
     {og::app::Mode::Navigate, og::StandardView::Frontal, "navigate_collecting", true, false, nullptr, 1.0f, og::test::NavScene::Collecting},
+    // Every Plan step on the Le Fort I plan, the template previewed before it is applied, the help.
+    {og::app::Mode::Plan, og::StandardView::Frontal, "plan_step1_case", true, false, nullptr, 1.0f, std::nullopt, Step::Case},
+    {og::app::Mode::Plan, og::StandardView::Frontal, "plan_step2_landmarks", true, false, nullptr, 1.0f, std::nullopt, Step::Landmarks},
+    {og::app::Mode::Plan, og::StandardView::Frontal, "plan_step4_segments", true, false, nullptr, 1.0f, std::nullopt, Step::Segments},
+    {og::app::Mode::Plan, og::StandardView::Frontal, "plan_step6_check", true, false, nullptr, 1.0f, std::nullopt, Step::Check},
+    {og::app::Mode::Plan, og::StandardView::Frontal, "plan_step7_export", true, false, nullptr, 1.0f, std::nullopt, Step::Export},
+    {og::app::Mode::Plan, og::StandardView::Frontal, "help", false, false, nullptr, 1.0f, std::nullopt, std::nullopt, true},
+    {og::app::Mode::Plan, og::StandardView::LateralRight, "plan_step3_template", false, false, nullptr, 1.0f, std::nullopt, Step::Osteotomy, false, true},
 };
 
 // Compares a snapshot with tests/golden/<name>.png (or, with OG_REFRESH_GOLDENS=1, replaces it).
@@ -111,6 +123,15 @@ TEST(UiSnapshots, EveryModeMatchesItsGoldenImage) {
     if (g.select) {
       o.select_segment = g.select;
       o.selected_opacity = g.opacity;
+    }
+    o.plan_step = g.step;
+    o.show_help = g.help;
+    if (g.template_preview) {
+      o.stage = [](og::app::Session& s) {
+        // The Le Fort I example's landmarks, then the template previewed (nothing cut yet).
+        s.plan_apply(og::app::plan_action::Load{std::string(OG_SOURCE_DIR) + "/tests/app/data/lefort1_landmarks.ogplan"});
+        s.plan_apply(og::app::plan_action::PreviewTemplate{og::plan::OpTemplate::Kind::LeFort1});
+      };
     }
     list.push_back(o);
   }
