@@ -57,7 +57,9 @@ int run_window(const std::string& case_path) {
     Session session;
     session.state().ui.scale = scale;
     session.state().autosave_dir = plan::default_autosave_dir(std::getenv("XDG_STATE_HOME"), std::getenv("HOME"));
-    session.nav().use_settings(default_nav_settings_path(std::getenv("XDG_CONFIG_HOME"), std::getenv("HOME")));
+    const std::string nav_settings = default_nav_settings_path(std::getenv("XDG_CONFIG_HOME"), std::getenv("HOME"));
+    session.nav().use_settings(nav_settings);
+    if (!nav_settings.empty()) session.use_recent_cases((std::filesystem::path(nav_settings).parent_path() / "recent-cases").string());
     if (!session.state().autosave_dir.empty())
       session.nav().state().record_root = (std::filesystem::path(session.state().autosave_dir).parent_path() / "sessions").string();
     session.open_case(case_path);

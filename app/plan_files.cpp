@@ -140,9 +140,7 @@ void PlanController::export_case(const PlanContext& c) {
       plan::write_case(*copy, dir);
       std::error_code ec;
       const std::string where = std::filesystem::absolute(dir, ec).lexically_normal().string();
-      const std::string msg = std::string("Exported to ").append(ec ? dir : where)
-                                  .append(": segments and planned/*.stl, case.glb, navigation-plan.json, transforms/*.tfm, "
-                                          "landmarks.mrk.json and .csv, landmark-movements.csv, plan.ogplan, report.txt");
+      const std::string msg = std::string("Exported the case to ").append(ec ? dir : where);
       return [this, msg, result] {
         p_.message = msg;
         p_.saved_result = result;

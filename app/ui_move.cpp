@@ -43,7 +43,7 @@ void draw_move_section(const PlanState& p, PlanFields& f, const PlanPanelView& v
   if (p.scroll_to_move) ImGui::SetScrollHereY(0.0f);  // once: the Session clears the flag
   section(has ? ("Move " + p.result->segments[size_t(p.selected_segment)].name).c_str() : "Move segment");
   if (!has) {
-    ImGui::TextDisabled("Choose the segment above (or G) to move it.");
+    disabled_wrapped("Choose the segment above (or G) to move it.");
     return;
   }
   disabled_wrapped("Anatomical axes: x toward the patient's right, y anterior, z superior (mm, degrees).");
@@ -226,7 +226,7 @@ void draw_collision_section(const PlanState& p, PlanFields& f) {
     ImGui::Text("  depth %.2f mm, overlap %.1f mm\xc2\xb3", res.max_penetration_mm, res.overlap_volume_mm3);
   }
   ImGui::Checkbox("red intersection lines [K]", &f.show_collision_lines);
-  ImGui::TextDisabled("Fade a segment (Shift [ ]) to look into the interference.");
+  disabled_wrapped("Fade a segment (Shift [ ]) to look into the interference.");
 }
 
 }  // namespace og::app

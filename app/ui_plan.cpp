@@ -32,7 +32,7 @@ void landmark_section(const PlanState& p, PlanFields& f, const PlanPanelView& v,
     TallFrames tall(bh);
     ImGui::SetNextItemWidth(button_width(2));
     const std::string shown = (placed(size_t(f.landmark_choice)) ? "\xe2\x9c\x93 " : "   ") + chosen;
-    if (ImGui::BeginCombo("##lmname", shown.c_str())) {
+    if (ImGui::BeginCombo("##lmname", shown.c_str(), ImGuiComboFlags_HeightLargest)) {
       for (size_t i = 0; i < standard.size(); ++i) {
         const std::string row = (placed(i) ? "\xe2\x9c\x93 " : "   ") + std::string(standard[i].name);
         if (big_selectable(row.c_str(), int(i) == f.landmark_choice, bh)) f.landmark_choice = int(i);
@@ -315,7 +315,8 @@ void segment_chooser(const PlanState& p, const PlanPanelView& v, Out& out) {
   const bool has = p.selected_segment >= 0 && size_t(p.selected_segment) < segs.size();
   TallFrames tall(bh);
   ImGui::SetNextItemWidth(button_width(1));
-  if (ImGui::BeginCombo("##movesegment", has ? segs[size_t(p.selected_segment)].name.c_str() : "choose the segment to move [G]")) {
+  if (ImGui::BeginCombo("##movesegment", has ? segs[size_t(p.selected_segment)].name.c_str() : "choose the segment to move [G]",
+                        ImGuiComboFlags_HeightLargest)) {
     for (size_t i = 0; i < segs.size(); ++i) {
       char row[128];
       std::snprintf(row, sizeof row, "%s  %.1f cm\xc2\xb3", segs[i].name.c_str(), segs[i].volume_mm3 / 1000.0);

@@ -65,7 +65,8 @@ void add_template_preview(gfx::Scene3D& scene, const PlanState& plan, float ui_s
           line.points_mm.push_back((c->point_mm + c->radius_mm * (std::cos(t) * u + std::sin(t) * v)).cast<float>());
         }
       }
-      scene.labels.push_back({c->point_mm.cast<float>(), c->name});
+      // Named at its first corner (the planes of a template share a centre line).
+      scene.labels.push_back({(c->polygon_mm.empty() ? c->point_mm : c->polygon_mm.front()).cast<float>(), c->name});
     } else if (const auto* k = std::get_if<plan::OpCutCurve>(&op)) {
       // The curve and its end after the sweep, joined at both ends: the swept surface's outline.
       const Eigen::Vector3d sweep = k->direction.normalized() * k->depth_mm;

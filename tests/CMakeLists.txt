@@ -36,6 +36,10 @@ gtest_discover_tests(og_render_tests DISCOVERY_TIMEOUT 60)
 add_test(NAME window_smoke COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/app/window_smoke.sh $<TARGET_FILE:orthoguide>
   ${CMAKE_BINARY_DIR}/window-smoke)
 set_tests_properties(window_smoke PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)
+# The Plan workflow in that window, by keys and clicks: landmarks to export, the maxilla freed.
+add_test(NAME window_plan_workflow COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/app/window_plan_workflow.sh $<TARGET_FILE:orthoguide>
+  ${CMAKE_BINARY_DIR}/window-plan-workflow)
+set_tests_properties(window_plan_workflow PROPERTIES TIMEOUT 240 RUN_SERIAL TRUE)
 
 # The planning library: landmarks, osteotomy, segments.
 file(GLOB OG_PLANNING_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/planning/*.cpp)

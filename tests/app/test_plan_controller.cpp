@@ -424,7 +424,7 @@ TEST(PlanController, TheStepsFollowTheWorkAndTheLandmarkListGoesOnToTheNextUnpla
   f.export_dir = dir.file("export");
   c.apply(act::SetFields{f}, ctx);
   c.apply(act::ExportCase{}, ctx);
-  EXPECT_NE(p.message.find("Exported to"), std::string::npos) << p.message;
+  EXPECT_NE(p.message.find("Exported the case to"), std::string::npos) << p.message;
   for (const char* file : {"case.json", "navigation-plan.json", "case.glb", "landmarks.mrk.json", "landmark-movements.csv", "plan.ogplan"})
     EXPECT_TRUE(fs::exists(dir.file(std::string("export/") + file))) << file;
   EXPECT_FALSE(fs::is_empty(dir.file("export/segments")));

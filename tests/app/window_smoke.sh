@@ -9,26 +9,7 @@ out=$2
 mkdir -p "$out"
 for tool in Xvfb xdotool import; do command -v $tool >/dev/null || { echo "window_smoke: $tool is missing (tools/install-deps.sh installs it)"; exit 1; }; done
 
-# A free display number (another run or another user may hold one), and a server that answers:
-# on a loaded machine Xvfb can take seconds to start.
-xvfb=
-trap '[[ -n ${xvfb:-} ]] && kill $xvfb 2>/dev/null || true; [[ -n ${app:-} ]] && kill $app 2>/dev/null || true' EXIT
-display=
-for _ in $(seq 8); do
-  n=$((90 + RANDOM % 400))
-  [[ -e /tmp/.X$n-lock || -e /tmp/.X11-unix/X$n ]] && continue
-  Xvfb ":$n" -screen 0 1600x1000x24 -nolisten tcp >/dev/null 2>&1 &
-  xvfb=$!
-  for _ in $(seq 150); do
-    if DISPLAY=":$n" xdpyinfo >/dev/null 2>&1; then display=":$n"; break 2; fi
-    kill -0 $xvfb 2>/dev/null || break
-    sleep 0.2
-  done
-  kill $xvfb 2>/dev/null || true
-  xvfb=
-done
-[[ -n $display ]] || { echo "window_smoke: no virtual X display (Xvfb) could be started"; exit 1; }
-export DISPLAY=$display
+source "$(dirname "$0")/xvfb_display.sh"
 
 # Under AddressSanitizer (the asan preset sets ASAN_OPTIONS) the windowed app runs without leak
 # detection: at its exit Mesa's GLX path dlcloses its DRI driver, leaving two 56-byte driver blocks
