@@ -184,7 +184,8 @@ void Session::draw_view3d(float x, float y, float w, float h) {
     if (active && ImGui::IsMouseDragging(ImGuiMouseButton_Left, 2.0f)) cam.orbit(io.MouseDelta.x, io.MouseDelta.y);
     if (active && (ImGui::IsMouseDragging(ImGuiMouseButton_Right, 2.0f) || ImGui::IsMouseDragging(ImGuiMouseButton_Middle, 2.0f)))
       cam.pan(io.MouseDelta.x, io.MouseDelta.y, size.y);
-    if (hovered && io.MouseWheel != 0.0f) cam.zoom(std::pow(0.88f, io.MouseWheel));
+    if (hovered && io.MouseWheel != 0.0f)  // towards the point under the cursor
+      cam.zoom_at(std::pow(0.88f, io.MouseWheel), io.MousePos.x - p0.x, io.MousePos.y - p0.y, size.x, size.y);
     if (hovered && ImGui::IsMouseReleased(ImGuiMouseButton_Left) && io.MouseDragMaxDistanceSqr[0] < 16.0f && bone_pick_ >= 0) {
       const Ray ray = cam.screen_ray(io.MousePos.x - p0.x, io.MousePos.y - p0.y, size.x, size.y);
       // Picks land on the segments (where they are planned to be) when there are any; hidden ones

@@ -190,6 +190,18 @@ void Camera::zoom(float factor) {
   distance_mm = std::clamp(distance_mm * factor, kMinDistanceMm, kMaxDistanceMm);
 }
 
+void Camera::zoom_at(float factor, float x_px, float y_px, float width_px, float height_px) {
+  const float before = distance_mm;
+  zoom(factor);
+  if (!(width_px > 0.0f) || !(height_px > 0.0f)) return;
+  // The cursor's point in the target plane lies (dx, dy) px from the centre, mm_per_px apart; the
+  // plane's scale follows the distance, so the target moves by (1 - ratio) of that offset.
+  const float mm_per_px = 2.0f * before * tan_half_fov(fov_y_deg) / height_px;
+  const float ratio = distance_mm / before;
+  const Eigen::Vector3f offset = ((x_px - 0.5f * width_px) * right() + (0.5f * height_px - y_px) * up()) * mm_per_px;
+  if (offset.allFinite()) target_mm += (1.0f - ratio) * offset;
+}
+
 void Camera::set_view(StandardView v) {
   const Eigen::Vector3f x = view_frame.col(0), y = view_frame.col(1), z = view_frame.col(2);
   // (screen right, screen up) in the world frame; forward = up x right.

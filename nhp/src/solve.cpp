@@ -75,12 +75,16 @@ NhpSolution solve_nhp(std::vector<PhotoMarker> photo_markers, std::vector<CtMark
   if (s.photo_markers.size() < 4)
     throw ArgumentError("NHP: " + std::to_string(s.photo_markers.size()) + " markers in the photograph; at least 4 are needed");
   if (s.ct_markers.size() < 4)
-    throw ArgumentError("NHP: " + std::to_string(s.ct_markers.size()) + " markers in the CT; at least 4 are needed");
+    throw ArgumentError("NHP: " + std::to_string(s.ct_markers.size()) +
+                        " markers in the CT; at least 4 are needed. Is this the CT taken with the markers on?");
   s.correspondence = options.manual_pairs ? match_markers_manual(s.ct_markers, s.photo_markers, camera, *options.manual_pairs)
                                           : match_markers(s.ct_markers, s.photo_markers, camera, options.match);
   if (!s.correspondence.found)
-    throw ArgumentError("NHP: no consistent pairing of the photograph's markers with the CT's (fewer than " +
-                        std::to_string(options.match.min_inliers) + " agree); pair them by hand");
+    throw ArgumentError("NHP: no consistent pairing of the photograph's " + std::to_string(s.photo_markers.size()) +
+                        " markers with the CT's " + std::to_string(s.ct_markers.size()) + " (fewer than " +
+                        std::to_string(options.match.min_inliers) +
+                        " agree). Is this the CT taken with the markers on? A CT without them shows only bone and "
+                        "metal taken for markers. Otherwise pair them by hand");
   std::vector<Eigen::Vector3d> obj;
   std::vector<Eigen::Vector2d> img;
   for (const MarkerPair& p : s.correspondence.pairs) {

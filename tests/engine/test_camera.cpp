@@ -328,3 +328,34 @@ TEST(Camera, ZoomScalesDistanceWithinLimits) {
   EXPECT_THROW(c.zoom(0.0f), og::ArgumentError);
   EXPECT_THROW(c.zoom(std::nanf("")), og::ArgumentError);
 }
+
+TEST(Camera, TheWheelZoomsWhereTheCursorIs) {
+  // A point in the target plane under the cursor stays under it (projected by project(), not by
+  // the zoom's own arithmetic), in perspective and orthographic; the centre of the view zooms like
+  // zoom() and the distance is scaled the same way.
+  for (bool ortho : {false, true}) {
+    og::Camera cam;
+    cam.set_view(og::StandardView::Frontal);
+    cam.target_mm = {10, -20, 30};
+    cam.distance_mm = 400;
+    cam.orthographic = ortho;
+    const float w = 900, h = 600, x = 700, y = 150;
+    const og::Ray ray = cam.screen_ray(x, y, w, h);
+    // Where that ray meets the plane through the target facing the camera.
+    const Eigen::Vector3f n = cam.forward();
+    const float t = n.dot(cam.target_mm - ray.origin_mm) / n.dot(ray.direction);
+    const Eigen::Vector3f p = ray.origin_mm + t * ray.direction;
+    for (float f : {0.5f, 0.88f, 1.3f}) {
+      og::Camera z = cam;
+      z.zoom_at(f, x, y, w, h);
+      EXPECT_NEAR(z.distance_mm, cam.distance_mm * f, 1e-3f);
+      Eigen::Vector2f px;
+      ASSERT_TRUE(z.project(p, w, h, px));
+      EXPECT_NEAR(px.x(), x, 0.02f) << "ortho " << ortho << " factor " << f;
+      EXPECT_NEAR(px.y(), y, 0.02f) << "ortho " << ortho << " factor " << f;
+      og::Camera c = cam;
+      c.zoom_at(f, w / 2, h / 2, w, h);
+      EXPECT_LT((c.target_mm - cam.target_mm).norm(), 1e-4f) << "at the centre it is zoom()";
+    }
+  }
+}

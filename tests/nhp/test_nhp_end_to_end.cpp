@@ -50,3 +50,23 @@ TEST(NhpEndToEnd, SimulatedPhotographsOfTheSampleGiveTheHeadPose) {
     EXPECT_NEAR(back.pitch_deg, s.angles.pitch_deg, 1e-9);
   }
 }
+
+TEST(NhpSolve, ThePhotographWithTheCtWithoutMarkersSaysTheCtMayBeTheWrongOne) {
+  // The case: a photograph of the head with its markers, solved against the sample CT as
+  // scanned (no markers): whatever the CT detection finds, the message says what to check.
+  OG_REQUIRE_SAMPLE(path);
+  const og::Volume ct = og::read_volume(path);
+  SimulationOptions o;
+  o.markers.count = 10;
+  o.markers.diameter_mm = 4.0;
+  o.markers.seed = 7;
+  const SimulationResult sim = simulate_photo(ct, o);
+  const auto ct_markers = detect_ct_markers(ct);  // the CT without the markers burnt in
+  try {
+    const NhpSolution s = solve_nhp(detect_photo_markers(sim.photo), ct_markers, o.camera);
+    FAIL() << "solved against a CT without markers: " << s.correspondence.pairs.size() << " pairs, " << s.refined.rms_px << " px";
+  } catch (const og::ArgumentError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("Is this the CT taken with the markers on?"), std::string::npos) << m;
+  }
+}

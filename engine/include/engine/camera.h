@@ -92,6 +92,10 @@ class Camera {
   void pan(float dx_px, float dy_px, float viewport_height_px);
   /// Multiplies the distance by `factor` (< 1 zooms in), clamped to a sane range.
   void zoom(float factor);
+  /// Zooms as zoom() does, keeping the point under pixel (x_px, y_px) of a width x height viewport
+  /// where it is on the screen (the point in the plane through the target, facing the camera): the
+  /// wheel zooms where the cursor is.
+  void zoom_at(float factor, float x_px, float y_px, float width_px, float height_px);
 
   /// Sets the rotation for a standard view, keeping target and distance.
   void set_view(StandardView v);
