@@ -5,6 +5,7 @@
 // forms (maxilla at its plan -> 0 mm; 2 mm off along CT +x -> 2 mm, dx = -2 in the anatomical frame).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <fstream>
@@ -15,6 +16,7 @@
 #include "../navigation/nav_test_support.h"
 #include "navigation/ndi_simulator.h"
 #include "navigation/registration_body.h"
+#include "navigation/scenario.h"
 #include "navigation/transform_chain.h"
 #include "planning/relocation.h"
 #include "engine/mesh_io.h"
@@ -456,6 +458,39 @@ TEST(NavigateMode, RegistersTheBodyToTheCtWithoutProbing) {
   nav.register_body(dir.file("none.json"), ct);
   EXPECT_EQ(n.message.rfind("Registration not made", 0), 0u) << n.message;
   EXPECT_NE(n.message.find("none.json"), std::string::npos) << n.message;
+}
+
+TEST(NavigateMode, ThePracticeScenarioRegistersWithItsBodyFileAndGuides) {
+  // The practice kit in assets/scenarios (docs/navigation.md, "Practice"): tracker-sim's scenario
+  // with a registration body moving with the maxilla, the body's file and the CT fiducials. The
+  // window's path: connect, "Register body to CT", the two captures, guidance numbers.
+  const std::string dir = std::string(OG_SOURCE_DIR) + "/assets/scenarios/";
+  og::nav::ScenarioRunner sim(og::nav::read_scenario(dir + "practice-body.json"), og::nav::ScenarioTransport::NdiTcp, 0);
+  sim.start();
+  og::app::NavController nav;
+  og::app::NavState& n = nav.state();
+  n.source_text = sim.source_spec();
+  n.tool_names_text = "head, maxilla, regbody";
+  nav.connect();
+  ASSERT_TRUE(wait_for(nav, [&] {
+    return n.tools.size() == 3 && std::all_of(n.tools.begin(), n.tools.end(), [](const og::nav::ToolRow& t) { return t.status == og::nav::ToolStatus::Ok; });
+  })) << n.message << " / " << n.guidance.source_state();
+  EXPECT_EQ(n.guidance.role(og::nav::Role::RegistrationBody), "regbody") << "found by its name";
+  nav.set_plan(small_plan(), "test plan");
+  nav.register_body(dir + "practice-registration-body.json", dir + "practice-ct-fiducials.csv");
+  ASSERT_EQ(n.message.rfind("Registration made", 0), 0u) << n.message;
+  const auto& reg = n.guidance.registration()->result;
+  ASSERT_TRUE(reg.fre_rms_mm.has_value());
+  EXPECT_LT(*reg.fre_rms_mm, 0.1) << "the CT fiducials are given to 0.1 mm";
+  ASSERT_TRUE(nav.capture_registration()) << n.message;
+  ASSERT_TRUE(wait_for(nav, [&] { return n.guidance.registration_pose_captured(); })) << n.message;
+  ASSERT_TRUE(nav.capture_maxilla()) << n.message;
+  ASSERT_TRUE(wait_for(nav, [&] { return n.reading.valid(); })) << n.not_tracking << " / " << n.message;
+  // Just captured, the maxilla is where it was: each point is about |T_plan_init p - p| from its
+  // plan (0.1 mm marker jitter, averaged).
+  const og::plan::NavigationPlan plan = small_plan();
+  for (size_t i = 0; i < 3; ++i)
+    EXPECT_NEAR(n.reading.reading->points[i].distance_mm, (plan.points[i].planned_ct_mm - plan.points[i].initial_ct_mm).norm(), 0.5);
 }
 
 TEST(NavigateMode, LoadsWhatOrthoguideRegisterWrites) {
