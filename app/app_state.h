@@ -62,6 +62,7 @@ struct UiSettings {
   bool show_slices = true;
   float iso_field_hu = 226.0f;  ///< the threshold typed in the Plan panel
   std::string open_path;        ///< the case path typed in the Case step
+  bool show_tool_models = false;  ///< Navigate: the tracked tools drawn at their poses (off: they hide the face)
 };
 
 struct AppState {

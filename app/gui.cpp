@@ -218,12 +218,11 @@ void snapshots(const std::vector<SnapshotOptions>& list) {
     }
     session.set_standard_view(o.view);
     if (!o.frame_segment.empty()) {
-      // That segment fills the view, above a table along the view's bottom.
+      // That segment fills the view (the guidance numbers are beside it).
       for (size_t i = 0; ps.result && i < ps.result->segments.size(); ++i)
         if (ps.result->segments[i].name == o.frame_segment) ps.selected_segment = int(i);
       session.focus_selected();
       ps.selected_segment = -1;
-      session.state().view.camera.pan(0, -0.18f * float(o.height), float(o.height));
     }
     if (!o.select_segment.empty()) {
       session.focus_selected();

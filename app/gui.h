@@ -55,7 +55,7 @@ struct SnapshotOptions {
   /// Stages the session after the plan and NHP options, before the frames (the tests' Navigate
   /// scenes: tests/app/nav_scenes.h).
   std::function<void(Session&)> stage;
-  std::string frame_segment;        ///< frames this plan segment in the 3D view, above a bottom table ("" = the standard view)
+  std::string frame_segment;        ///< frames this plan segment in the 3D view ("" = the standard view)
   /// The Plan step open in the panel (none: as the window opens it; Moves with select_segment).
   std::optional<PlanStep> plan_step;
   std::string out;                  ///< PNG path

@@ -347,13 +347,13 @@ void Session::fit_view() {
   state_.view.camera.fit(renderer_.bounds(bone_gpu_), aspect);
 }
 
-void Session::focus_selected() {
+void Session::focus_selected() { focus_segment(plan_.state().selected_segment); }
+
+void Session::focus_segment(int index) {
   const PlanState& p = plan_.state();
-  if (!p.result || p.selected_segment < 0 || size_t(p.selected_segment) >= segment_gpu_.size() ||
-      segment_gpu_[size_t(p.selected_segment)] < 0)
-    return;
-  const auto& seg = p.result->segments[size_t(p.selected_segment)];
-  Box3 b = renderer_.bounds(segment_gpu_[size_t(p.selected_segment)], seg.T_plan_init.matrix().cast<float>());
+  if (!p.result || index < 0 || size_t(index) >= segment_gpu_.size() || segment_gpu_[size_t(index)] < 0) return;
+  const auto& seg = p.result->segments[size_t(index)];
+  Box3 b = renderer_.bounds(segment_gpu_[size_t(index)], seg.T_plan_init.matrix().cast<float>());
   // Some room around it: what it meets is in view too.
   const Eigen::Vector3f c = b.center(), h = 0.5f * (b.max_mm - b.min_mm) * 1.15f;
   b.min_mm = c - h;
@@ -386,15 +386,28 @@ void Session::frame() {
   const ImGuiIO& io = ImGui::GetIO();
   const float W = io.DisplaySize.x, H = io.DisplaySize.y, s = state_.ui.scale;
   const float top_h = 72 * s, status_h = 40 * s, side_w = std::min(380 * s, 0.32f * W);
-  const float slice_w = state_.ui.show_slices ? std::min(320 * s, 0.25f * W) : 0.0f;
+  // Navigate mode: the guidance numbers take the slices' column (wider), beside the 3D view.
+  const bool guidance = state_.mode == Mode::Navigate;
+  const float slice_w = guidance ? std::min(400 * s, 0.3f * W) : state_.ui.show_slices ? std::min(320 * s, 0.25f * W) : 0.0f;
   handle_shortcuts();
+  // Entering Navigate mode with the current plan: the view frames the tracked segment (planned
+  // and current both near it), once per entry.
+  if (guidance && last_mode_ != Mode::Navigate) {
+    const nav::GuidanceSession& g = nav_.state().guidance;
+    const PlanState& p = plan_.state();
+    if (g.plan() && p.result && nav_.state().plan_from == "the current plan")
+      for (size_t i = 0; i < p.result->segments.size(); ++i)
+        if (p.result->segments[i].name == g.segment()) focus_segment(int(i));
+  }
+  last_mode_ = state_.mode;
   draw_top_bar(0, 0, W, top_h);
   draw_side_panel(0, top_h, side_w, H - top_h - status_h);
   if (state_.mode == Mode::Nhp && nhp_.state().photo && nhp_.state().view_photo)
     draw_photo_view(side_w, top_h, W - side_w - slice_w, H - top_h - status_h);
   else
     draw_view3d(side_w, top_h, W - side_w - slice_w, H - top_h - status_h);
-  if (slice_w > 0) draw_slices(W - slice_w, top_h, slice_w, H - top_h - status_h);
+  if (guidance) draw_guidance_panel(W - slice_w, top_h, slice_w, H - top_h - status_h);
+  else if (slice_w > 0) draw_slices(W - slice_w, top_h, slice_w, H - top_h - status_h);
   draw_status_bar(0, H - status_h, W, status_h);
   if (state_.job.running()) draw_job_overlay(side_w, top_h, W - side_w - slice_w, H - top_h - status_h);
   if (state_.ui.show_help) draw_help();

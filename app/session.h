@@ -75,6 +75,8 @@ class Session {
   void fit_view();
   /// Fits the view to the selected plan segment (in its planned position) and its surroundings.
   void focus_selected();
+  /// Fits the view to plan segment `index` (in its planned position) and its surroundings.
+  void focus_segment(int index);
   /// Frames built so far (the UI-responsiveness test counts them while a job runs).
   int frames() const { return state_.frame; }
   /// How often the 3D view and the slices were rendered (not shown again): the render-cache test.
@@ -142,7 +144,8 @@ class Session {
   PlanController plan_{[this](const std::string& label, Job job) { run_job(label, std::move(job)); }, io_.runner()};
   std::shared_ptr<const plan::CaseResult> synced_result_;  // the result whose surfaces are uploaded
   std::vector<std::string> recent_cases_;  // newest first
-  bool step_chosen_for_case_ = false;      // the Plan step was set to the suggested one once the case loaded
+  bool step_chosen_for_case_ = false;
+  Mode last_mode_ = Mode::Plan;            // the mode of the last frame (Navigate frames its segment on entry)      // the Plan step was set to the suggested one once the case loaded
   std::string recent_file_;
 
   // One file each (ui_*.cpp): the parts of the frame.
@@ -152,9 +155,10 @@ class Session {
   void draw_photo_view(float x, float y, float w, float h);  // ui_nhp.cpp
   gfx::Texture2D photo_texture_;
   const Image* photo_uploaded_ = nullptr;
-  /// ui_nav.cpp: the banner and the guidance table over the 3D view; returns the banner's bottom (y when
-  /// none) and sets table_h to the table's height (0 when none).
-  float draw_nav_overlay(float x, float y, float w, float h, float& table_h);
+  /// ui_nav_overlay.cpp: the state banner across the 3D view (returns its bottom, y when none) and
+  /// the guidance panel in the right-hand column.
+  float draw_nav_banner(float x, float y, float w);
+  void draw_guidance_panel(float x, float y, float w, float h);
   void add_nav_scene(gfx::Scene3D& scene) const;  // ui_nav_overlay.cpp: segments, points, tools in the CT frame
   /// Reads the tool models (once, on the background I/O thread), then uploads them: roles' order,
   /// from $OG_TOOL_MODELS_DIR or assets/tools.

@@ -215,9 +215,8 @@ void Session::draw_view3d(float x, float y, float w, float h) {
     }
     const float s = state_.ui.scale;
     // Navigate mode: the banner and the guidance numbers; the view's buttons go below the banner.
-    float table_h = 0;
-    const float below_banner = navigate ? draw_nav_overlay(p0.x, p0.y, size.x, size.y, table_h) - p0.y : 0.0f;
-    draw_triad(dl, cam, ImVec2(p0.x + 50 * s, p0.y + size.y - table_h - 50 * s), 34 * s);
+    const float below_banner = navigate ? draw_nav_banner(p0.x, p0.y, size.x) - p0.y : 0.0f;
+    draw_triad(dl, cam, ImVec2(p0.x + 50 * s, p0.y + size.y - 50 * s), 34 * s);
     const float b = 56 * s, pad = 10 * s;
     struct Btn {
       const char* label;

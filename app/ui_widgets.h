@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cfloat>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
@@ -113,6 +114,54 @@ inline std::string short_script_line(const std::string& line) {
   }
   flush();
   return out;
+}
+
+// Text in which a number and its unit never part at a line break ("250 ms", "0.5 s", "1.2 mm",
+// "3 deg"): the space before a unit after a digit becomes a no-break space (ImGui wraps at spaces only).
+inline std::string numbers_whole(const std::string& text) {
+  static const char* const kUnits[] = {"mm", "ms", "s", "deg", "Hz", "px", "of"};
+  std::string out;
+  for (size_t i = 0; i < text.size(); ++i) {
+    if (text[i] == ' ' && i > 0 && std::isdigit(static_cast<unsigned char>(text[i - 1]))) {
+      bool unit = false;
+      for (const char* u : kUnits) {
+        const size_t n = std::char_traits<char>::length(u);
+        if (text.compare(i + 1, n, u) == 0 && (i + 1 + n == text.size() || !std::isalpha(static_cast<unsigned char>(text[i + 1 + n])))) unit = true;
+      }
+      if (unit) {
+        out += "\xc2\xa0";  // U+00A0
+        continue;
+      }
+    }
+    out += text[i];
+  }
+  return out;
+}
+
+// `text` broken into lines at its ASCII spaces only, each at most `width` wide in `font` at `size`
+// (ImGui's own wrapping also breaks after a '.', which splits "100.0 ms" after "100.").
+inline std::string wrap_at_spaces(ImFont* font, float size, const std::string& text, float width) {
+  std::string out, line;
+  size_t start = 0;
+  while (start <= text.size()) {
+    size_t end = text.find(' ', start);
+    if (end == std::string::npos) end = text.size();
+    const std::string word = text.substr(start, end - start);
+    const std::string candidate = line.empty() ? word : line + " " + word;
+    if (!line.empty() && font->CalcTextSizeA(size, FLT_MAX, 0.0f, candidate.c_str()).x > width) {
+      out += line + "\n";
+      line = word;
+    } else {
+      line = candidate;
+    }
+    start = end + 1;
+  }
+  return out + line;
+}
+
+// Wrapped text in the current window, broken at spaces only.
+inline void text_wrapped_whole(const std::string& text) {
+  ImGui::TextUnformatted(wrap_at_spaces(ImGui::GetFont(), ImGui::GetFontSize(), text, ImGui::GetContentRegionAvail().x).c_str());
 }
 
 }  // namespace og::app::ui

@@ -1,5 +1,11 @@
 // The window's UI, headless: golden snapshots of each mode, and a responsive UI while jobs run.
 #include <gtest/gtest.h>
+#include <imgui.h>
+
+#include <algorithm>
+#include <cfloat>
+
+#include "ui_widgets.h"
 
 #include <optional>
 
@@ -574,4 +580,38 @@ TEST(UiNhp, LoadDetectSolveAndApplyPutTheCaseInItsNaturalHeadPosition) {
   settle(ui, session);
   EXPECT_EQ(plan.result->frame.source, "ct");
   EXPECT_TRUE(session.state().view.slices[0].frame.isIdentity(1e-6f));
+}
+
+TEST(UiText, NumbersAndTheirUnitsStayOnOneLineAndLinesBreakAtSpacesOnly) {
+  // A bare ImGui context with its default font (no window, no GL): the banner's wrapping.
+  ImGui::CreateContext();
+  ImGui::GetIO().Fonts->AddFontDefault();
+  unsigned char* px = nullptr;
+  int w = 0, h = 0;
+  ImGui::GetIO().Fonts->GetTexDataAsAlpha8(&px, &w, &h);
+  ImFont* font = ImGui::GetIO().Fonts->Fonts[0];
+  const std::string nbsp = "\xc2\xa0";
+  EXPECT_EQ(og::app::ui::numbers_whole("sample 250.0 ms old (limit 100 ms); 3 deg, 2 of 6, 1.5 s, 3 days"),
+            "sample 250.0" + nbsp + "ms old (limit 100" + nbsp + "ms); 3" + nbsp + "deg, 2" + nbsp + "of 6, 1.5" + nbsp + "s, 3 days");
+  const std::string text = og::app::ui::numbers_whole("head marker: sample 250.0 ms old (limit 100.0 ms); maxilla marker: sample 250.0 ms old");
+  for (float width : {60.0f, 90.0f, 140.0f, 400.0f}) {
+    const std::string wrapped = og::app::ui::wrap_at_spaces(font, 13.0f, text, width);
+    // Only the ASCII spaces became line breaks: the text is the same with them put back.
+    std::string back = wrapped;
+    std::replace(back.begin(), back.end(), '\n', ' ');
+    EXPECT_EQ(back, text) << width;
+    // No line splits "250.0" or "100.0 ms" (at their no-break space) and no line but a single word is too wide.
+    size_t start = 0;
+    while (start <= wrapped.size()) {
+      size_t end = wrapped.find('\n', start);
+      if (end == std::string::npos) end = wrapped.size();
+      const std::string line = wrapped.substr(start, end - start);
+      EXPECT_FALSE(line.size() >= 4 && line.compare(line.size() - 4, 4, "250.") == 0) << line;
+      if (line.find(' ') != std::string::npos) {
+        EXPECT_LE(font->CalcTextSizeA(13.0f, FLT_MAX, 0, line.c_str()).x, width) << line;
+      }
+      start = end + 1;
+    }
+  }
+  ImGui::DestroyContext();
 }
