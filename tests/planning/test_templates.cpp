@@ -300,17 +300,20 @@ TEST(TemplatesJaw, BilateralSagittalSplitGivesDistalAndTwoProximalSegments) {
 
 // ---- on the sample CT ------------------------------------------------------------------------------
 
-TEST(TemplatesSample, LeFortITemplateSeparatesTheMaxillaWithU1) {
-  const std::string path = og::sample_case_path();
-  if (!std::filesystem::exists(path)) GTEST_FAIL() << "sample case missing at " << path << ": run tools/fetch-sample.sh";
-  // The landmarks of assets/plans/lefort1_sample.ogplan, its cuts replaced by the template.
-  const std::string script = R"(
+// The landmarks of assets/plans/lefort1_sample.ogplan (picked on the sample CT), with its threshold.
+constexpr const char* kSampleLandmarks = R"(
 threshold 226 3071
 landmark N 122.5 -201.0 72.0
 landmark U1 126.3 -206.7 0.0
 landmark U6-R 101.9 -171.2 3.0
 landmark U6-L 151.1 -172.0 3.0
-template lefort1 kerf 1.5
+)";
+
+TEST(TemplatesSample, LeFortITemplateSeparatesTheMaxillaWithU1) {
+  const std::string path = og::sample_case_path();
+  if (!std::filesystem::exists(path)) GTEST_FAIL() << "sample case missing at " << path << ": run tools/fetch-sample.sh";
+  // The landmarks of assets/plans/lefort1_sample.ogplan, its cuts replaced by the template.
+  const std::string script = std::string(kSampleLandmarks) + R"(template lefort1 kerf 1.5
 split min-fragment 50 merge
 name maxilla at-landmark U1
 name skull at-landmark N
@@ -361,13 +364,7 @@ TEST(TemplatesSample, LeFortITemplateAtItsDefaultKerfFreesTheMaxilla) {
   // the maxilla as the 1.5 mm script does; a 1 mm slab would leave a bridge (one 593 cm3 segment).
   const std::string path = og::sample_case_path();
   if (!std::filesystem::exists(path)) GTEST_FAIL() << "sample case missing at " << path << ": run tools/fetch-sample.sh";
-  const std::string script = R"(
-threshold 226 3071
-landmark N 122.5 -201.0 72.0
-landmark U1 126.3 -206.7 0.0
-landmark U6-R 101.9 -171.2 3.0
-landmark U6-L 151.1 -172.0 3.0
-template lefort1
+  const std::string script = std::string(kSampleLandmarks) + R"(template lefort1
 split min-fragment 50 merge
 name maxilla at-landmark U1
 name skull at-landmark N
