@@ -209,7 +209,7 @@ void snapshots(const std::vector<SnapshotOptions>& list) {
     if (!o.nhp_photo.empty()) {
       NhpState& n = session.nhp().state();
       n.view_photo = !o.nhp_after;
-      n.scroll_to_result = true;
+      n.step = o.nhp_step ? *o.nhp_step : o.nhp_after ? NhpStep::Apply : NhpStep::Solve;
       n.show_after = o.nhp_after;
       session.state().view.camera.view_frame.setIdentity();
       if (o.nhp_after && n.solution)

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "app_state.h"
+#include "nhp_controller.h"
 #include "plan_controller.h"
 #include "engine/image.h"
 
@@ -52,6 +53,7 @@ struct SnapshotOptions {
   float selected_opacity = 1.0f;    ///< that segment's opacity (to look into an interference)
   std::string nhp_photo;            ///< NHP mode: a photograph loaded, its markers detected and solved ("" = none)
   bool nhp_after = false;           ///< with nhp_photo: show the skull in NHP axes instead of the photo
+  std::optional<NhpStep> nhp_step;  ///< with nhp_photo: the NHP step open (none: Solve, Apply with nhp_after)
   /// Stages the session after the plan and NHP options, before the frames (the tests' Navigate
   /// scenes: tests/app/nav_scenes.h).
   std::function<void(Session&)> stage;

@@ -11,6 +11,8 @@
 #include "planning/plan_export.h"
 #include "nav_controller.h"
 
+#include <algorithm>
+
 namespace og::app {
 namespace {
 
@@ -339,9 +341,41 @@ void NavController::apply(const NavAction& action, const plan::CaseResult* curre
           measure();
         } else if constexpr (std::is_same_v<T, a::SetThreshold>) {
           if (x.index >= 0 && x.index < 3) n_.thresholds_mm[std::size_t(x.index)] = x.mm;
+        } else if constexpr (std::is_same_v<T, a::SetStep>) {
+          n_.step = x.step;
         }
       },
       action);
+}
+
+const char* nav_step_name(NavStep step) {
+  switch (step) {
+    case NavStep::Tracker: return "Tracker";
+    case NavStep::Registration: return "Registration";
+    case NavStep::Capture: return "Capture";
+    case NavStep::Guide: return "Guide";
+  }
+  return "";
+}
+
+std::array<bool, kNavStepCount> nav_steps_done(const NavState& n) {
+  const nav::GuidanceSession& g = n.guidance;
+  std::array<bool, kNavStepCount> d{};
+  const bool tools_ok = !n.tools.empty() && std::all_of(n.tools.begin(), n.tools.end(), [&](const nav::ToolRow& t) {
+    const bool needed = t.name == g.role(nav::Role::Head) || t.name == g.role(nav::Role::Maxilla);
+    return !needed || t.status == nav::ToolStatus::Ok;
+  });
+  d[size_t(NavStep::Tracker)] = g.any_sample() && !g.role(nav::Role::Head).empty() && !g.role(nav::Role::Maxilla).empty() && tools_ok;
+  d[size_t(NavStep::Registration)] = g.plan().has_value() && g.registration().has_value();
+  d[size_t(NavStep::Capture)] = g.chain().has_value();
+  d[size_t(NavStep::Guide)] = n.reading.valid();
+  return d;
+}
+
+NavStep suggested_nav_step(const std::array<bool, kNavStepCount>& done) {
+  for (int i = 0; i < kNavStepCount; ++i)
+    if (!done[size_t(i)]) return NavStep(i);
+  return NavStep::Guide;
 }
 
 }  // namespace og::app

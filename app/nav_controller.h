@@ -21,8 +21,15 @@
 
 namespace og::app {
 
+/// Navigate mode's panel steps, in the order of the work in theatre (one is open at a time).
+enum class NavStep : int { Tracker, Registration, Capture, Guide };
+inline constexpr int kNavStepCount = 4;
+/// "Tracker", "Registration", "Capture", "Guide".
+const char* nav_step_name(NavStep step);
+
 /// Navigate mode: the typed setup, the guidance session, this frame's view of it, the recording.
 struct NavState {
+  NavStep step = NavStep::Tracker;                          ///< the step open in the panel
   std::string source_text = "ndi-tcp:192.168.1.10";        ///< a parse_source_spec text
   std::string tool_names_text = "head,maxilla,probe,registration-body";  ///< NDI port handles in PHSR order
   std::string settings_path;                                ///< navigate.json remembering the typed source ("" = none: tests)
@@ -51,8 +58,6 @@ struct NavState {
   } hold_note;
   std::array<float, 3> thresholds_mm{0.5f, 1.0f, 2.0f};     ///< green < t0 <= yellow < t1 <= orange < t2 <= red
   std::optional<std::int64_t> clock_override_ns;            ///< fixed "now" (tests, snapshots)
-  bool scroll_to_top = false;                               ///< scroll the panel to its top once (snapshots)
-  bool scroll_to_capture = false;                           ///< scroll the panel to its Capture section once (snapshots)
   // Session recording (samples + events, next to each other in one folder per session).
   std::string record_root;                                  ///< where session folders go ("" = none set: no recording)
   std::string recording_folder;                             ///< the folder being written ("" = not recording)
@@ -109,6 +114,9 @@ struct SetThreshold {
   int index = 0;
   float mm = 0;
 };
+struct SetStep {  ///< opens a step of the panel
+  NavStep step = NavStep::Tracker;
+};
 }  // namespace nav_action
 
 using NavAction = std::variant<nav_action::SetText, nav_action::RefreshUsb, nav_action::Connect, nav_action::Disconnect,
@@ -118,7 +126,14 @@ using NavAction = std::variant<nav_action::SetText, nav_action::RefreshUsb, nav_
                                nav_action::CollectRecord, nav_action::ToggleExclude, nav_action::CollectAccept,
                                nav_action::CollectRedo, nav_action::SetHoldWindow, nav_action::CaptureRegistration,
                                nav_action::AskIntermediate, nav_action::CaptureMaxilla, nav_action::Measure,
-                               nav_action::SetThreshold>;
+                               nav_action::SetThreshold, nav_action::SetStep>;
+
+/// Which steps are done, from the state alone: Tracker (tracking, with the head and maxilla roles
+/// set), Registration (a plan and a registration), Capture (the chain calibrated: both captures),
+/// Guide (a current reading).
+std::array<bool, kNavStepCount> nav_steps_done(const NavState& n);
+/// The first step not done (Guide when every one is).
+NavStep suggested_nav_step(const std::array<bool, kNavStepCount>& done);
 
 /// Where Navigate mode remembers the typed source: $XDG_CONFIG_HOME/orthoguide/navigate.json, else
 /// $HOME/.config/orthoguide/navigate.json; "" when neither variable is set (or empty).

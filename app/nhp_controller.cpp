@@ -90,6 +90,7 @@ NhpEffect NhpController::apply(const NhpAction& action, const NhpContext& contex
                  },
                  [&](const a::Solve&) { solve(); },
                  [&](const a::ShowPhoto&) { n_.view_photo = true; },
+                 [&](const a::SetStep& st) { n_.step = st.step; },
                  [&](const a::ShowSkull& s) {
                    if (!n_.solution) return;
                    n_.view_photo = false;
@@ -322,6 +323,31 @@ void NhpController::pair_selected(int ct_index) {
   n_.manual_pairs = kept;
   n_.use_manual_pairs = true;
   n_.solution.reset();
+}
+
+const char* nhp_step_name(NhpStep step) {
+  switch (step) {
+    case NhpStep::Photo: return "Photo";
+    case NhpStep::Markers: return "Markers";
+    case NhpStep::Solve: return "Solve";
+    case NhpStep::Apply: return "Apply";
+  }
+  return "";
+}
+
+std::array<bool, kNhpStepCount> nhp_steps_done(const NhpState& n, bool case_in_nhp) {
+  std::array<bool, kNhpStepCount> d{};
+  d[size_t(NhpStep::Photo)] = n.photo && n.camera;
+  d[size_t(NhpStep::Markers)] = n.photo_markers.size() >= 4 && n.ct_markers.size() >= 4;
+  d[size_t(NhpStep::Solve)] = n.solution.has_value();
+  d[size_t(NhpStep::Apply)] = case_in_nhp;
+  return d;
+}
+
+NhpStep suggested_nhp_step(const std::array<bool, kNhpStepCount>& done) {
+  for (int i = 0; i < kNhpStepCount; ++i)
+    if (!done[size_t(i)]) return NhpStep(i);
+  return NhpStep::Apply;
 }
 
 }  // namespace og::app

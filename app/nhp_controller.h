@@ -21,8 +21,15 @@
 
 namespace og::app {
 
+/// NHP mode's panel steps, in the order of the work (one is open at a time).
+enum class NhpStep : int { Photo, Markers, Solve, Apply };
+inline constexpr int kNhpStepCount = 4;
+/// "Photo", "Markers", "Solve", "Apply".
+const char* nhp_step_name(NhpStep step);
+
 /// NHP mode: the photograph, its markers and the CT's, the solution, and the editing fields.
 struct NhpState {
+  NhpStep step = NhpStep::Photo;                ///< the step open in the panel
   std::string photo_path;                       ///< typed in the panel
   std::shared_ptr<const Image> photo;           ///< the loaded photograph (null until loaded)
   std::string photo_loaded;                     ///< its path
@@ -42,7 +49,6 @@ struct NhpState {
   std::vector<nhp::MarkerPair> manual_pairs;    ///< the user's pairing (photo marker = CT marker)
   bool use_manual_pairs = false;                ///< solve with manual_pairs instead of the search
   enum class Tool { None, Add, Move } tool = Tool::None;  ///< what the next click on the photo does
-  bool scroll_to_result = false;                ///< scroll the panel to the Result section once
   bool view_photo = true;                       ///< the centre shows the photograph (else the skull)
   bool show_after = true;                       ///< skull view: in NHP axes (after) or the CT's (before)
   std::string message;
@@ -93,6 +99,9 @@ struct ShowSkull {
   bool after = true;
 };
 struct ApplyToCase {};  ///< a `frame nhp` plan operation
+struct SetStep {        ///< opens a step of the panel
+  NhpStep step = NhpStep::Photo;
+};
 }  // namespace nhp_action
 
 using NhpAction =
@@ -100,7 +109,14 @@ using NhpAction =
                  nhp_action::Detect, nhp_action::ToggleTool, nhp_action::ClickPhoto, nhp_action::DeleteSelected,
                  nhp_action::DeleteCtMarker, nhp_action::AddCtMarkerAtCursor, nhp_action::PairSelected,
                  nhp_action::UseManualPairs, nhp_action::ClearPairs, nhp_action::Solve, nhp_action::ShowPhoto,
-                 nhp_action::ShowSkull, nhp_action::ApplyToCase>;
+                 nhp_action::ShowSkull, nhp_action::ApplyToCase, nhp_action::SetStep>;
+
+/// Which steps are done, from the state alone: Photo (a photograph and a camera for it), Markers (4
+/// or more in the photograph and in the CT), Solve (a solution), Apply (`case_in_nhp`: the plan's
+/// frame is the NHP's).
+std::array<bool, kNhpStepCount> nhp_steps_done(const NhpState& n, bool case_in_nhp);
+/// The first step not done (Apply when every one is).
+NhpStep suggested_nhp_step(const std::array<bool, kNhpStepCount>& done);
 
 /// What an action needs from the rest of the window.
 struct NhpContext {

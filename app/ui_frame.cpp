@@ -44,7 +44,7 @@ constexpr Shortcut kShortcuts[] = {
     {"Enter in a field", "name the selected segment, join it into the typed one, import the mesh or the landmark "
                          "file, rename the landmark, open the typed case (never a cut)"},
     {"X", "cut with the typed cutting plane"},
-    {"Ctrl Page Up / Down", "Plan mode: the previous / next step (1 Case ... 7 Export)"},
+    {"Ctrl Page Up / Down", "the previous / next step (Plan: 1 Case ... 7 Export; NHP: 1 Photo ... 4 Apply; Navigate: 1 Tracker ... 4 Guide)"},
     {"Ctrl S / Ctrl E", "save the plan / export the case (Plan mode)"},
     {"I", "import the mesh file typed in the Plan panel as a segment"},
     {"Ctrl Z / Ctrl Y", "undo / redo the last plan operation"},
@@ -82,6 +82,16 @@ void Session::handle_shortcuts() {
     }
     if (pressed('S')) plan_apply(plan_action::Save{});
     if (pressed('E') && !state_.job.running()) plan_apply(plan_action::ExportCase{});
+  }
+  if (ctrl && state_.mode == Mode::Navigate) {
+    const int step = int(nav_.state().step);
+    const int to = pressed(keys::kPageDown) ? step + 1 : pressed(keys::kPageUp) ? step - 1 : step;
+    if (to != step && to >= 0 && to < kNavStepCount) nav_.apply(nav_action::SetStep{NavStep(to)}, plan_.state().result.get());
+  }
+  if (ctrl && state_.mode == Mode::Nhp) {
+    const int step = int(nhp_.state().step);
+    const int to = pressed(keys::kPageDown) ? step + 1 : pressed(keys::kPageUp) ? step - 1 : step;
+    if (to != step && to >= 0 && to < kNhpStepCount) nhp_apply(nhp_action::SetStep{NhpStep(to)});
   }
   if (ctrl) return;
   if (pressed('1')) state_.mode = Mode::Plan;

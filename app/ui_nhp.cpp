@@ -15,14 +15,55 @@
 namespace og::app {
 using namespace ui;
 
+namespace {
+void photo_step(const NhpState& n, const NhpPanelView& view, std::vector<NhpAction>& out);
+void markers_step(const NhpState& n, const NhpPanelView& view, std::vector<NhpAction>& out);
+void solve_step(const NhpState& n, const NhpPanelView& view, std::vector<NhpAction>& out);
+void apply_step(const NhpState& n, const NhpPanelView& view, std::vector<NhpAction>& out);
+}  // namespace
+
 std::vector<NhpAction> draw_nhp_panel(const NhpState& n, const NhpPanelView& view) {
   namespace a = nhp_action;
-  using F = a::SetText::Field;
   std::vector<NhpAction> out;
   const float s = view.scale, bh = 52 * s;
+  // The steps: Photo, Markers, Solve, Apply; the outcome of the last action under the bar.
+  static const char* const kCaptions[kNhpStepCount] = {"Photo", "Markers", "Solve", "Apply"};
+  const char* names[kNhpStepCount];
+  for (int i = 0; i < kNhpStepCount; ++i) names[i] = nhp_step_name(NhpStep(i));
+  const auto done = nhp_steps_done(n, view.case_in_nhp);
+  const NhpStep next = suggested_nhp_step(done);
+  if (const auto go = step_bar(kCaptions, names, kNhpStepCount, done.data(), int(n.step), int(next), s,
+                               static_cast<ImFont*>(small_font()), static_cast<ImFont*>(big_font())))
+    out.push_back(a::SetStep{NhpStep(*go)});
+  if (!n.message.empty()) text_wrapped_whole(n.message);
+  ImGui::Separator();
+  ImGui::BeginChild("##nhpstep", ImVec2(0, 0), false);
+  switch (n.step) {
+    case NhpStep::Photo: photo_step(n, view, out); break;
+    case NhpStep::Markers: markers_step(n, view, out); break;
+    case NhpStep::Solve: solve_step(n, view, out); break;
+    case NhpStep::Apply: apply_step(n, view, out); break;
+  }
+  if (next != n.step && done[size_t(n.step)]) {
+    ImGui::Spacing();
+    const std::string label = std::string("Next: ").append(nhp_step_name(next)).append("  \xe2\x96\xb6");
+    if (ImGui::Button(label.c_str(), ImVec2(button_width(1), bh))) out.push_back(a::SetStep{next});
+  }
+  ImGui::EndChild();
+  return out;
+}
+
+namespace {
+
+namespace a = nhp_action;
+using F = a::SetText::Field;
+using Out = std::vector<NhpAction>;
+
+void photo_step(const NhpState& n, const NhpPanelView& view, Out& out) {
+  const float s = view.scale, bh = 52 * s;
   const bool idle = !view.busy;
-  section("Natural head position");
-  disabled_wrapped("From one photograph of the patient in NHP with ceramic markers, and the CT with the same markers (POSIT).");
+  disabled_wrapped("From one photograph of the patient in NHP with ceramic markers, and the CT with the same markers (POSIT). "
+                   "The CT with the markers is opened in Plan step 1.");
 
   section("Photograph");
   std::string photo_path = n.photo_path;
@@ -67,6 +108,11 @@ std::vector<NhpAction> draw_nhp_panel(const NhpState& n, const NhpPanelView& vie
     }
   }
 
+}
+
+void markers_step(const NhpState& n, const NhpPanelView& view, Out& out) {
+  const float s = view.scale, bh = 52 * s;
+  const bool idle = !view.busy;
   section("Markers");
   if (!idle || !n.photo) ImGui::BeginDisabled();
   if (ImGui::Button("Detect markers [D]", ImVec2(button_width(1), bh))) out.push_back(a::Detect{});
@@ -81,13 +127,13 @@ std::vector<NhpAction> draw_nhp_panel(const NhpState& n, const NhpPanelView& vie
   if (!has_sel) ImGui::EndDisabled();
   if (!idle || !n.photo) ImGui::EndDisabled();
   ImGui::Text("%zu in the photograph, %zu in the CT", n.photo_markers.size(), n.ct_markers.size());
+  if (!n.ct_markers.empty()) ImGui::TextDisabled("CT markers: x y z (mm), volume (mm\xc2\xb3)");
   for (size_t i = 0; i < n.ct_markers.size() && i < 24; ++i) {
     const auto& m = n.ct_markers[i];
     ImGui::PushID(int(i));
     if (ImGui::SmallButton("x")) out.push_back(a::DeleteCtMarker{int(i)});
     ImGui::SameLine();
-    ImGui::TextDisabled("CT %zu: %.1f, %.1f, %.1f mm  (%.0f mm\xc2\xb3)", i + 1, m.centre_ct_mm.x(), m.centre_ct_mm.y(),
-                        m.centre_ct_mm.z(), m.volume_mm3);
+    ImGui::TextDisabled("CT %zu  %.1f %.1f %.1f  %.0f", i + 1, m.centre_ct_mm.x(), m.centre_ct_mm.y(), m.centre_ct_mm.z(), m.volume_mm3);
     ImGui::PopID();
   }
   if (!idle || !view.have_cursor) ImGui::BeginDisabled();
@@ -119,8 +165,12 @@ std::vector<NhpAction> draw_nhp_panel(const NhpState& n, const NhpPanelView& vie
     ImGui::TextDisabled("%zu pairs set by hand", n.manual_pairs.size());
   }
 
-  if (n.scroll_to_result) ImGui::SetScrollHereY(0.0f);  // once: the Session clears the flag
-  section("Result");
+}
+
+void solve_step(const NhpState& n, const NhpPanelView& view, Out& out) {
+  const float s = view.scale, bh = 52 * s;
+  const bool idle = !view.busy;
+  section("Head position (POSIT, refined)");
   const bool can_solve = idle && n.photo_markers.size() >= 4 && n.ct_markers.size() >= 4;
   if (!can_solve) ImGui::BeginDisabled();
   if (ImGui::Button("Solve [Enter]", ImVec2(button_width(1), bh))) out.push_back(a::Solve{});
@@ -141,6 +191,18 @@ std::vector<NhpAction> draw_nhp_panel(const NhpState& n, const NhpPanelView& vie
                           sol.refined.residuals_px[i]);
     if (sol.correspondence.ambiguous)
       ImGui::TextColored(ImVec4(1.0f, 0.45f, 0.40f, 1.0f), "Ambiguous pairing: check the numbers.");
+  } else {
+    ImGui::TextDisabled("not solved");
+  }
+}
+
+void apply_step(const NhpState& n, const NhpPanelView& view, Out& out) {
+  const float s = view.scale, bh = 52 * s;
+  const bool idle = !view.busy;
+  section("Apply to the case");
+  if (n.solution) {
+    const auto& sol = *n.solution;
+    ImGui::Text("roll %+.2f\xc2\xb0  pitch %+.2f\xc2\xb0  yaw %+.2f\xc2\xb0", sol.angles.roll_deg, sol.angles.pitch_deg, sol.angles.yaw_deg);
     const float w = button_width(3);
     if (tool_button("Photo", n.view_photo, ImVec2(w, bh))) out.push_back(a::ShowPhoto{});
     ImGui::SameLine();
@@ -151,12 +213,12 @@ std::vector<NhpAction> draw_nhp_panel(const NhpState& n, const NhpPanelView& vie
     if (ImGui::Button("Apply to case", ImVec2(button_width(1), bh))) out.push_back(a::ApplyToCase{});
     if (!idle || !view.have_volume) ImGui::EndDisabled();
   } else {
-    ImGui::TextDisabled("not solved");
+    ImGui::TextDisabled("Solve first (step 3).");
   }
   if (view.case_in_nhp) ImGui::TextWrapped("The case is in its natural head position.");
-  if (!n.message.empty()) ImGui::TextWrapped("%s", n.message.c_str());
-  return out;
 }
+
+}  // namespace
 
 void Session::draw_photo_view(float x, float y, float w, float h) {
   const NhpState& n = nhp_.state();

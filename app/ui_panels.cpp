@@ -32,13 +32,11 @@ void Session::draw_side_panel(float x, float y, float w, float h) {
                                 state_.view.cursor_mm.has_value(),
                                 plan_.state().result && plan_.state().result->frame.source == "nhp"};
         for (const NhpAction& a : draw_nhp_panel(nhp_.state(), view)) nhp_apply(a);
-        nhp_.state().scroll_to_result = false;  // once
         break;
       }
       case Mode::Navigate: {
         for (const NavAction& a : draw_navigate_panel(nav_.state(), {state_.ui.scale, plan_.state().result != nullptr}))
           nav_.apply(a, plan_.state().result.get());
-        nav_.state().scroll_to_top = nav_.state().scroll_to_capture = false;  // once
         break;
       }
     }
@@ -92,58 +90,14 @@ void Session::draw_plan_panel() {
 // buttons (Ctrl PgUp / Ctrl PgDn).
 void Session::draw_plan_step_bar(const std::array<bool, kPlanStepCount>& done) {
   static const char* const kCaptions[kPlanStepCount] = {"Case", "Landm.", "Cuts", "Segm.", "Moves", "Check", "Export"};
-  const float s = state_.ui.scale, bh = 52 * s;
+  const char* names[kPlanStepCount];
+  for (int i = 0; i < kPlanStepCount; ++i) names[i] = plan_step_name(PlanStep(i));
   const PlanState& p = plan_.state();
-  const PlanStep next = suggested_plan_step(done);
-  ImGui::PushStyleVar(ImGuiStyleVar_ItemSpacing, ImVec2(4 * s, 6 * s));
-  const float w = button_width(kPlanStepCount);
-  ImDrawList* dl = ImGui::GetWindowDrawList();
-  ImFont* small = static_cast<ImFont*>(small_font());
-  std::optional<PlanStep> go;
-  for (int i = 0; i < kPlanStepCount; ++i) {
-    if (i) ImGui::SameLine();
-    const PlanStep step = PlanStep(i);
-    const bool open = p.step == step;
-    char id[16];
-    std::snprintf(id, sizeof id, "##step%d", i);
-    if (tool_button(id, open, ImVec2(w, bh))) go = step;
-    const ImVec2 a = ImGui::GetItemRectMin(), b = ImGui::GetItemRectMax();
-    char num[4];
-    std::snprintf(num, sizeof num, "%d", i + 1);
-    const ImU32 text = open ? IM_COL32(255, 255, 255, 255) : IM_COL32(225, 230, 238, 255);
-    const float nw = ImGui::CalcTextSize(num).x;
-    dl->AddText(ImVec2(0.5f * (a.x + b.x - nw), a.y + 4 * s), text, num);
-    if (small) {
-      const float cw = small->CalcTextSizeA(small->FontSize, FLT_MAX, 0, kCaptions[i]).x;
-      dl->AddText(small, small->FontSize, ImVec2(0.5f * (a.x + b.x - cw), b.y - small->FontSize - 8 * s), text, kCaptions[i]);
-    }
-    if (done[size_t(i)]) dl->AddRectFilled(ImVec2(a.x + 4 * s, b.y - 5 * s), ImVec2(b.x - 4 * s, b.y - 2 * s), IM_COL32(90, 200, 120, 255), 1.5f * s);
-    if (step == next && !open) dl->AddRect(a, b, IM_COL32(240, 180, 60, 255), 6 * s, 0, 2.5f * s);
-  }
-  ImGui::PopStyleVar();
-  // The open step's name, coloured by its state; previous / next.
-  const int cur = int(p.step);
-  char title[64];
-  std::snprintf(title, sizeof title, "%d  %s", cur + 1, plan_step_name(p.step));
-  const ImVec4 colour = done[size_t(cur)] ? ImVec4(0.45f, 0.85f, 0.55f, 1.0f) : p.step == next ? ImVec4(0.95f, 0.72f, 0.30f, 1.0f)
-                                                                                                : ImVec4(0.92f, 0.94f, 0.97f, 1.0f);
-  const float nav_w = 56 * s, sp = ImGui::GetStyle().ItemSpacing.x, row_y = ImGui::GetCursorPosY();
-  if (big_font()) ImGui::PushFont(static_cast<ImFont*>(big_font()));
-  ImGui::SetCursorPosY(row_y + 0.5f * (48 * s - ImGui::GetTextLineHeight()));
-  ImGui::TextColored(colour, "%s", title);
-  if (big_font()) ImGui::PopFont();
-  ImGui::SameLine(ImGui::GetWindowContentRegionMax().x - 2 * nav_w - sp);
-  ImGui::SetCursorPosY(row_y);
-  if (cur == 0) ImGui::BeginDisabled();
-  if (ImGui::Button("\xe2\x97\x80##prevstep", ImVec2(nav_w, 48 * s))) go = PlanStep(cur - 1);
-  if (cur == 0) ImGui::EndDisabled();
-  ImGui::SameLine();
-  if (cur == kPlanStepCount - 1) ImGui::BeginDisabled();
-  if (ImGui::Button("\xe2\x96\xb6##nextstep", ImVec2(nav_w, 48 * s))) go = PlanStep(cur + 1);
-  if (cur == kPlanStepCount - 1) ImGui::EndDisabled();
-  if (go && *go != p.step) {
+  const auto go = step_bar(kCaptions, names, kPlanStepCount, done.data(), int(p.step), int(suggested_plan_step(done)), state_.ui.scale,
+                           static_cast<ImFont*>(small_font()), static_cast<ImFont*>(big_font()));
+  if (go) {
     PlanFields f = p;
-    f.step = *go;
+    f.step = PlanStep(*go);
     plan_apply(plan_action::SetFields{f});
   }
 }

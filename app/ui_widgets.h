@@ -8,6 +8,7 @@
 #include <cfloat>
 #include <cstdio>
 #include <cstdlib>
+#include <optional>
 #include <string>
 
 #include "keys.h"
@@ -162,6 +163,57 @@ inline std::string wrap_at_spaces(ImFont* font, float size, const std::string& t
 // Wrapped text in the current window, broken at spaces only.
 inline void text_wrapped_whole(const std::string& text) {
   ImGui::TextUnformatted(wrap_at_spaces(ImGui::GetFont(), ImGui::GetFontSize(), text, ImGui::GetContentRegionAvail().x).c_str());
+}
+
+// A row of step buttons across the panel (the number, a caption under it in `small`): the open one
+// filled, the done ones with a green bar, `next` (the one to do next) outlined in amber. Below: the
+// open step's number and name in `big` (green when done, amber when next) and previous / next
+// buttons. Returns the step touched, if any.
+inline std::optional<int> step_bar(const char* const* captions, const char* const* names, int count, const bool* done, int open,
+                                   int next, float scale, ImFont* small, ImFont* big) {
+  const float s = scale, bh = 52 * s;
+  std::optional<int> go;
+  ImGui::PushStyleVar(ImGuiStyleVar_ItemSpacing, ImVec2(4 * s, 6 * s));
+  const float w = button_width(count);
+  ImDrawList* dl = ImGui::GetWindowDrawList();
+  for (int i = 0; i < count; ++i) {
+    if (i) ImGui::SameLine();
+    char id[16];
+    std::snprintf(id, sizeof id, "##step%d", i);
+    if (tool_button(id, open == i, ImVec2(w, bh))) go = i;
+    const ImVec2 a = ImGui::GetItemRectMin(), b = ImGui::GetItemRectMax();
+    char num[4];
+    std::snprintf(num, sizeof num, "%d", i + 1);
+    const ImU32 text = open == i ? IM_COL32(255, 255, 255, 255) : IM_COL32(225, 230, 238, 255);
+    dl->AddText(ImVec2(0.5f * (a.x + b.x - ImGui::CalcTextSize(num).x), a.y + 4 * s), text, num);
+    if (small) {
+      const float cw = small->CalcTextSizeA(small->FontSize, FLT_MAX, 0, captions[i]).x;
+      dl->AddText(small, small->FontSize, ImVec2(0.5f * (a.x + b.x - cw), b.y - small->FontSize - 8 * s), text, captions[i]);
+    }
+    if (done[i]) dl->AddRectFilled(ImVec2(a.x + 4 * s, b.y - 5 * s), ImVec2(b.x - 4 * s, b.y - 2 * s), IM_COL32(90, 200, 120, 255), 1.5f * s);
+    if (i == next && open != i) dl->AddRect(a, b, IM_COL32(240, 180, 60, 255), 6 * s, 0, 2.5f * s);
+  }
+  ImGui::PopStyleVar();
+  char title[64];
+  std::snprintf(title, sizeof title, "%d  %s", open + 1, names[open]);
+  const ImVec4 colour = done[open] ? ImVec4(0.45f, 0.85f, 0.55f, 1.0f) : open == next ? ImVec4(0.95f, 0.72f, 0.30f, 1.0f)
+                                                                                    : ImVec4(0.92f, 0.94f, 0.97f, 1.0f);
+  const float nav_w = 56 * s, sp = ImGui::GetStyle().ItemSpacing.x, row_y = ImGui::GetCursorPosY();
+  if (big) ImGui::PushFont(big);
+  ImGui::SetCursorPosY(row_y + 0.5f * (48 * s - ImGui::GetTextLineHeight()));
+  ImGui::TextColored(colour, "%s", title);
+  if (big) ImGui::PopFont();
+  ImGui::SameLine(ImGui::GetWindowContentRegionMax().x - 2 * nav_w - sp);
+  ImGui::SetCursorPosY(row_y);
+  if (open == 0) ImGui::BeginDisabled();
+  if (ImGui::Button("\xe2\x97\x80##prevstep", ImVec2(nav_w, 48 * s))) go = open - 1;
+  if (open == 0) ImGui::EndDisabled();
+  ImGui::SameLine();
+  if (open == count - 1) ImGui::BeginDisabled();
+  if (ImGui::Button("\xe2\x96\xb6##nextstep", ImVec2(nav_w, 48 * s))) go = open + 1;
+  if (open == count - 1) ImGui::EndDisabled();
+  if (go && *go == open) go.reset();
+  return go;
 }
 
 }  // namespace og::app::ui

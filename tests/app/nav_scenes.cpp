@@ -156,8 +156,15 @@ std::function<void(og::app::Session&)> nav_scene(NavScene scene) {
   return [scene](og::app::Session& session) {
     stage_nav_scene(session, scene);
     og::app::NavState& n = session.nav().state();
-    n.scroll_to_top = scene != NavScene::Capturing;  // the panel shows its top, or its Capture section
-    n.scroll_to_capture = scene == NavScene::Capturing;
+    // The panel's step for the scene: where the operator is in the workflow.
+    using S = og::app::NavStep;
+    switch (scene) {
+      case NavScene::Disconnected: n.step = S::Tracker; break;
+      case NavScene::Registration:
+      case NavScene::Collecting: n.step = S::Registration; break;
+      case NavScene::Capturing: n.step = S::Capture; break;
+      default: n.step = S::Guide; break;
+    }
   };
 }
 

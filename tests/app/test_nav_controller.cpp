@@ -476,16 +476,27 @@ TEST(NavigateMode, ThePracticeScenarioRegistersWithItsBodyFileAndGuides) {
     return n.tools.size() == 3 && std::all_of(n.tools.begin(), n.tools.end(), [](const og::nav::ToolRow& t) { return t.status == og::nav::ToolStatus::Ok; });
   })) << n.message << " / " << n.guidance.source_state();
   EXPECT_EQ(n.guidance.role(og::nav::Role::RegistrationBody), "regbody") << "found by its name";
+  using og::app::NavStep;
+  auto done = [&](NavStep st) { return og::app::nav_steps_done(n)[size_t(st)]; };
+  EXPECT_TRUE(done(NavStep::Tracker));
+  EXPECT_EQ(og::app::suggested_nav_step(og::app::nav_steps_done(n)), NavStep::Registration);
   nav.set_plan(small_plan(), "test plan");
   nav.register_body(dir + "practice-registration-body.json", dir + "practice-ct-fiducials.csv");
   ASSERT_EQ(n.message.rfind("Registration made", 0), 0u) << n.message;
   const auto& reg = n.guidance.registration()->result;
   ASSERT_TRUE(reg.fre_rms_mm.has_value());
   EXPECT_LT(*reg.fre_rms_mm, 0.1) << "the CT fiducials are given to 0.1 mm";
+  EXPECT_TRUE(done(NavStep::Registration));
+  EXPECT_EQ(og::app::suggested_nav_step(og::app::nav_steps_done(n)), NavStep::Capture);
   ASSERT_TRUE(nav.capture_registration()) << n.message;
   ASSERT_TRUE(wait_for(nav, [&] { return n.guidance.registration_pose_captured(); })) << n.message;
   ASSERT_TRUE(nav.capture_maxilla()) << n.message;
   ASSERT_TRUE(wait_for(nav, [&] { return n.reading.valid(); })) << n.not_tracking << " / " << n.message;
+  EXPECT_TRUE(done(NavStep::Capture));
+  EXPECT_TRUE(done(NavStep::Guide));
+  nav.apply(og::app::nav_action::SetStep{NavStep::Guide}, nullptr);
+  EXPECT_EQ(n.step, NavStep::Guide);
+  for (int i = 0; i < og::app::kNavStepCount; ++i) EXPECT_STRNE(og::app::nav_step_name(NavStep(i)), "");
   // Just captured, the maxilla is where it was: each point is about |T_plan_init p - p| from its
   // plan (0.1 mm marker jitter, averaged).
   const og::plan::NavigationPlan plan = small_plan();

@@ -115,11 +115,19 @@ TEST(NhpController, TheCameraIsEq11FromTheLensFieldsOrTheCalibrationRead) {
 
 TEST(NhpController, SolveFindsThePoseThatMadeTheMarkersAndApplyGivesItsFrame) {
   NhpController c;
+  using og::app::NhpStep;
+  auto done = [&](bool in_nhp = false) { return og::app::nhp_steps_done(c.state(), in_nhp); };
+  EXPECT_EQ(og::app::suggested_nhp_step(done()), NhpStep::Photo);
   c.state().photo = blank_photo();
   c.update();
+  EXPECT_TRUE(done()[size_t(NhpStep::Photo)]) << "a photograph with its camera";
+  EXPECT_EQ(og::app::suggested_nhp_step(done()), NhpStep::Markers);
   const og::HeadAngles pose{-3.0, 5.0, -4.0};  // roll, pitch, yaw (deg)
   c.state().ct_markers = ct_markers();
   c.state().photo_markers = photo_markers(c.state().ct_markers, *c.state().camera, pose);
+  EXPECT_EQ(og::app::suggested_nhp_step(done()), NhpStep::Solve);
+  c.apply(act::SetStep{NhpStep::Markers}, {});
+  EXPECT_EQ(c.state().step, NhpStep::Markers);
   // Nothing to apply before a solve.
   og::app::NhpEffect e = c.apply(act::ApplyToCase{}, {});
   EXPECT_FALSE(e.frame_op);
@@ -129,6 +137,9 @@ TEST(NhpController, SolveFindsThePoseThatMadeTheMarkersAndApplyGivesItsFrame) {
   EXPECT_FALSE(c.state().solution);
   c.apply(act::Solve{}, {});
   ASSERT_TRUE(c.state().solution) << c.state().message;
+  EXPECT_EQ(og::app::suggested_nhp_step(done()), NhpStep::Apply);
+  EXPECT_TRUE(done(true)[size_t(NhpStep::Apply)]) << "applied once the case's frame is the NHP's";
+  for (int i = 0; i < og::app::kNhpStepCount; ++i) EXPECT_STRNE(og::app::nhp_step_name(NhpStep(i)), "");
   const auto& sol = *c.state().solution;
   EXPECT_NEAR(sol.angles.roll_deg, pose.roll_deg, 0.01);
   EXPECT_NEAR(sol.angles.pitch_deg, pose.pitch_deg, 0.01);

@@ -160,19 +160,24 @@ TEST(UiSnapshots, NhpModeWithASimulatedPhotographMatchesItsGoldenImages) {
   so.pose = {4.0, -6.0, 5.0};
   const og::Volume ct = og::read_volume(sample);
   og::nhp::write_simulation(sim.string(), ct, so, og::nhp::simulate_photo(ct, so));
-  std::vector<og::app::SnapshotOptions> list(2);
-  for (int i = 0; i < 2; ++i) {
+  std::vector<og::app::SnapshotOptions> list(4);
+  for (int i = 0; i < 4; ++i) {
     list[size_t(i)].volume = (sim / "ct_markers.nii.gz").string();
     list[size_t(i)].mode = og::app::Mode::Nhp;
     list[size_t(i)].width = 1280;
     list[size_t(i)].height = 800;
     list[size_t(i)].nhp_photo = (sim / "photo.png").string();
     list[size_t(i)].nhp_after = i == 1;
-    list[size_t(i)].out = (out_dir / (i == 0 ? "nhp_photo.png" : "nhp_after_frontal.png")).string();
+    // Then the photograph's steps 1 and 2 (photo and camera; the markers found in both).
+    if (i >= 2) list[size_t(i)].nhp_step = i == 2 ? og::app::NhpStep::Photo : og::app::NhpStep::Markers;
+    const char* names[] = {"nhp_photo", "nhp_after_frontal", "nhp_step1_photo", "nhp_step2_markers"};
+    list[size_t(i)].out = (out_dir / (std::string(names[i]) + ".png")).string();
   }
   og::app::snapshots(list);
   check_golden("nhp_photo", list[0].out, out_dir);
   check_golden("nhp_after_frontal", list[1].out, out_dir);
+  check_golden("nhp_step1_photo", list[2].out, out_dir);
+  check_golden("nhp_step2_markers", list[3].out, out_dir);
 }
 
 TEST(UiResponsiveness, FramesKeepComingWhileTheCaseLoadsAndTheSurfaceIsExtracted) {
