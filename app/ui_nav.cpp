@@ -80,7 +80,6 @@ std::vector<NavAction> draw_navigate_panel(const NavState& n, const NavPanelView
   std::vector<NavAction> out;
   const float s = view.scale, bh = 52 * s;
   const nav::GuidanceSession& g = n.guidance;
-  const float w2 = button_width(2);
   // The steps: Tracker, Registration, Capture, Guide; the outcome of the last action under the bar.
   static const char* const kCaptions[kNavStepCount] = {"Tracker", "Regist.", "Capture", "Guide"};
   const char* names[kNavStepCount];
@@ -94,6 +93,7 @@ std::vector<NavAction> draw_navigate_panel(const NavState& n, const NavPanelView
   ImGui::Separator();
   ImGui::BeginChild("##navstep", ImVec2(0, 0), false);
   const NavStep step = n.step;
+  const float w2 = button_width(2);  // inside the step's region (its scroll bar narrows it)
 
   if (step == NavStep::Tracker) {
     section("Tracker");
