@@ -60,7 +60,7 @@ void hold_bar(const nav::HoldProgress& h, float width, float height) {
 void hold_note(const NavState& n, bool here) {
   if (!here || n.hold_note.text.empty() || n.hold) return;
   ImGui::PushStyleColor(ImGuiCol_Text, n.hold_note.ok ? kGreen : kOrange);
-  ImGui::TextWrapped("%s", n.hold_note.text.c_str());
+  text_wrapped_whole(numbers_whole(n.hold_note.text));
   ImGui::PopStyleColor();
 }
 
@@ -89,7 +89,7 @@ std::vector<NavAction> draw_navigate_panel(const NavState& n, const NavPanelView
   if (const auto go = step_bar(kCaptions, names, kNavStepCount, done.data(), int(n.step), int(next_step), s,
                                static_cast<ImFont*>(small_font()), static_cast<ImFont*>(big_font())))
     out.push_back(a::SetStep{NavStep(*go)});
-  if (!n.message.empty()) text_wrapped_whole(n.message);
+  message_box(n.message, ImVec4(0.85f, 0.90f, 0.95f, 1.0f));
   ImGui::Separator();
   ImGui::BeginChild("##navstep", ImVec2(0, 0), false);
   const NavStep step = n.step;

@@ -35,7 +35,7 @@ std::vector<NhpAction> draw_nhp_panel(const NhpState& n, const NhpPanelView& vie
   if (const auto go = step_bar(kCaptions, names, kNhpStepCount, done.data(), int(n.step), int(next), s,
                                static_cast<ImFont*>(small_font()), static_cast<ImFont*>(big_font())))
     out.push_back(a::SetStep{NhpStep(*go)});
-  if (!n.message.empty()) text_wrapped_whole(n.message);
+  message_box(n.message, ImVec4(0.85f, 0.90f, 0.95f, 1.0f));
   ImGui::Separator();
   ImGui::BeginChild("##nhpstep", ImVec2(0, 0), false);
   switch (n.step) {

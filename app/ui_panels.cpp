@@ -59,11 +59,7 @@ void Session::draw_plan_panel() {
   draw_plan_step_bar(done);
   const PlanState& p = plan_.state();
   // The outcome of the last action, under the step bar: seen whatever the step's scroll.
-  if (!p.message.empty() || !c.error.empty()) {
-    ImGui::PushStyleColor(ImGuiCol_Text, c.error.empty() ? ImVec4(0.85f, 0.90f, 0.95f, 1.0f) : ImVec4(1.0f, 0.55f, 0.45f, 1.0f));
-    ImGui::TextWrapped("%s", (c.error.empty() ? p.message : c.error).c_str());
-    ImGui::PopStyleColor();
-  }
+  message_box(c.error.empty() ? p.message : c.error, c.error.empty() ? ImVec4(0.85f, 0.90f, 0.95f, 1.0f) : ImVec4(1.0f, 0.55f, 0.45f, 1.0f));
   ImGui::Separator();
   ImGui::BeginChild("##planstep", ImVec2(0, 0), false);
   if (p.step == PlanStep::Case) draw_case_step();

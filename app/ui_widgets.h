@@ -147,13 +147,22 @@ inline std::string wrap_at_spaces(ImFont* font, float size, const std::string& t
   while (start <= text.size()) {
     size_t end = text.find(' ', start);
     if (end == std::string::npos) end = text.size();
-    const std::string word = text.substr(start, end - start);
+    std::string word = text.substr(start, end - start);
     const std::string candidate = line.empty() ? word : line + " " + word;
     if (!line.empty() && font->CalcTextSizeA(size, FLT_MAX, 0.0f, candidate.c_str()).x > width) {
       out += line + "\n";
       line = word;
     } else {
       line = candidate;
+    }
+    // A word wider than the line on its own (a path): broken where it must be, between UTF-8
+    // characters, so that nothing runs out of the panel.
+    while (font->CalcTextSizeA(size, FLT_MAX, 0.0f, line.c_str()).x > width && line.size() > 1) {
+      size_t cut = line.size() - 1;
+      while (cut > 1 && font->CalcTextSizeA(size, FLT_MAX, 0.0f, line.c_str(), line.c_str() + cut).x > width) --cut;
+      while (cut > 1 && (static_cast<unsigned char>(line[cut]) & 0xC0) == 0x80) --cut;  // not inside a character
+      out += line.substr(0, cut) + "\n";
+      line = line.substr(cut);
     }
     start = end + 1;
   }
@@ -163,6 +172,32 @@ inline std::string wrap_at_spaces(ImFont* font, float size, const std::string& t
 // Wrapped text in the current window, broken at spaces only.
 inline void text_wrapped_whole(const std::string& text) {
   ImGui::TextUnformatted(wrap_at_spaces(ImGui::GetFont(), ImGui::GetFontSize(), text, ImGui::GetContentRegionAvail().x).c_str());
+}
+
+// The outcome of the last action under a step bar: a box of exactly `lines` lines, whatever the
+// text (so that the controls below never move when a message changes), wrapped at spaces; what
+// does not fit ends in "..." and the whole text shows as the box's tooltip.
+inline void message_box(const std::string& text, ImVec4 colour, int lines = 3) {
+  const float h = ImGui::GetTextLineHeightWithSpacing() * float(lines);
+  ImGui::PushStyleColor(ImGuiCol_ChildBg, ImVec4(0, 0, 0, 0));
+  ImGui::BeginChild("##message", ImVec2(0, h), false, ImGuiWindowFlags_NoScrollbar | ImGuiWindowFlags_NoScrollWithMouse);
+  if (!text.empty()) {
+    std::string wrapped = wrap_at_spaces(ImGui::GetFont(), ImGui::GetFontSize(), text, ImGui::GetContentRegionAvail().x);
+    // The end of the last line that fits: the `lines`-th line break, if there is one.
+    size_t cut = std::string::npos, from = 0;
+    for (int i = 0; i < lines; ++i) {
+      cut = wrapped.find('\n', from);
+      if (cut == std::string::npos) break;
+      from = cut + 1;
+    }
+    if (cut != std::string::npos) wrapped = wrapped.substr(0, cut >= 3 ? cut - 3 : cut) + "...";
+    ImGui::PushStyleColor(ImGuiCol_Text, colour);
+    ImGui::TextUnformatted(wrapped.c_str());
+    ImGui::PopStyleColor();
+  }
+  ImGui::EndChild();
+  ImGui::PopStyleColor();
+  if (!text.empty() && ImGui::IsItemHovered()) ImGui::SetTooltip("%s", text.c_str());
 }
 
 // A row of step buttons across the panel (the number, a caption under it in `small`): the open one

@@ -40,6 +40,11 @@ set_tests_properties(window_smoke PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)
 add_test(NAME window_plan_workflow COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/app/window_plan_workflow.sh $<TARGET_FILE:orthoguide>
   ${CMAKE_BINARY_DIR}/window-plan-workflow)
 set_tests_properties(window_plan_workflow PROPERTIES TIMEOUT 240 RUN_SERIAL TRUE)
+# Navigate mode in that window against tracker-sim: connect, body registration, captures, numbers,
+# unplug and back.
+add_test(NAME window_navigate_workflow COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/app/window_navigate_workflow.sh $<TARGET_FILE:orthoguide>
+  ${CMAKE_BINARY_DIR}/window-navigate-workflow)
+set_tests_properties(window_navigate_workflow PROPERTIES TIMEOUT 240 RUN_SERIAL TRUE)
 
 # The planning library: landmarks, osteotomy, segments.
 file(GLOB OG_PLANNING_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/planning/*.cpp)

@@ -602,9 +602,11 @@ TEST(UiText, NumbersAndTheirUnitsStayOnOneLineAndLinesBreakAtSpacesOnly) {
   for (float width : {60.0f, 90.0f, 140.0f, 400.0f}) {
     const std::string wrapped = og::app::ui::wrap_at_spaces(font, 13.0f, text, width);
     // Only the ASCII spaces became line breaks: the text is the same with them put back.
-    std::string back = wrapped;
-    std::replace(back.begin(), back.end(), '\n', ' ');
-    EXPECT_EQ(back, text) << width;
+    if (width >= 140.0f) {  // (narrower, the longest words are broken too; below)
+      std::string back = wrapped;
+      std::replace(back.begin(), back.end(), '\n', ' ');
+      EXPECT_EQ(back, text) << width;
+    }
     // No line splits "250.0" or "100.0 ms" (at their no-break space) and no line but a single word is too wide.
     size_t start = 0;
     while (start <= wrapped.size()) {
@@ -617,6 +619,24 @@ TEST(UiText, NumbersAndTheirUnitsStayOnOneLineAndLinesBreakAtSpacesOnly) {
       }
       start = end + 1;
     }
+  }
+  // A word wider than a line (a path) is broken between characters, and nothing is lost.
+  const std::string path = "Recording to /tmp/nw/home/.local/state/orthoguide/sessions/session-20261222-045122";
+  const std::string cut = og::app::ui::wrap_at_spaces(font, 13.0f, path, 120.0f);
+  std::string joined;
+  for (char ch : cut) {
+    if (ch != '\n') joined += ch;
+  }
+  std::string spaceless = path;
+  spaceless.erase(std::remove(spaceless.begin(), spaceless.end(), ' '), spaceless.end());
+  joined.erase(std::remove(joined.begin(), joined.end(), ' '), joined.end());
+  EXPECT_EQ(joined, spaceless);
+  size_t start = 0;
+  while (start <= cut.size()) {
+    size_t end = cut.find('\n', start);
+    if (end == std::string::npos) end = cut.size();
+    EXPECT_LE(font->CalcTextSizeA(13.0f, FLT_MAX, 0, cut.substr(start, end - start).c_str()).x, 120.0f) << cut;
+    start = end + 1;
   }
   ImGui::DestroyContext();
 }

@@ -39,14 +39,14 @@ type_text() { xdotool type --delay 25 "$1"; sleep 0.3; actions=$((actions + 1));
 shot() { xdotool mousemove 800 560; sleep 0.3; import -window root "$out/$1.png"; echo "window_plan_workflow: $1 after $actions actions"; actions=0; }
 shot 0_opened                       # the window opens on the Landmarks step of the new case
 
-click 189 492; key ctrl+a; key BackSpace; type_text "$out/work/landmarks.csv"; key Return; sleep 3
+click 189 589; key ctrl+a; key BackSpace; type_text "$out/work/landmarks.csv"; key Return; sleep 3
 shot 1_landmarks_imported
-key ctrl+Next; click 93 400; sleep 1          # step 3, Le Fort I previewed
+key ctrl+Next; click 93 448; sleep 1          # step 3, Le Fort I previewed
 shot 2_template_previewed
-click 176 699; sleep 4                         # Apply Le Fort I
-key ctrl+Next; click 189 431; sleep 10         # step 4, Split into segments
+click 176 748; sleep 4                         # Apply Le Fort I
+key ctrl+Next; click 189 479; sleep 10         # step 4, Split into segments
 shot 3_split
-key ctrl+Next; click 189 283; click 111 410    # step 5, the segment with U1 (second largest)
+key ctrl+Next; click 189 332; click 111 459    # step 5, the segment with U1 (second largest)
 for _ in 1 2 3; do key alt+Up; done; sleep 5   # raised 3 mm
 shot 4_moved
 key ctrl+Next; sleep 1
