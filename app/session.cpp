@@ -272,10 +272,10 @@ void Session::remember_case(const std::string& path) {
   const std::string abs = std::filesystem::absolute(path, ec).lexically_normal().string();
   recent_cases_ = with_recent_file(recent_cases_, ec ? path : abs);
   if (recent_file_.empty()) return;
-  io_.run([file = recent_file_, text = format_recent_files(recent_cases_)]() -> std::function<void()> {
+  io_.run([file = recent_file_, list = recent_cases_]() -> std::function<void()> {
     try {
       std::filesystem::create_directories(std::filesystem::path(file).parent_path());
-      write_file_atomic(file, text);
+      write_file_atomic(file, format_recent_files(list));  // (a path with a line break: not written)
     } catch (const std::exception&) {
       // the list is a convenience: a full disk must not interrupt the case
     }

@@ -359,11 +359,7 @@ std::vector<NavAction> draw_navigate_panel(const NavState& n, const NavPanelView
                        double(n.thresholds_mm[1]), double(n.thresholds_mm[2]));
   }  // Guide
 
-  if (next_step != step && done[size_t(step)]) {
-    ImGui::Spacing();
-    const std::string label = std::string("Next: ").append(nav_step_name(next_step)).append("  \xe2\x96\xb6");
-    if (ImGui::Button(label.c_str(), ImVec2(button_width(1), bh))) out.push_back(a::SetStep{next_step});
-  }
+  if (next_step_button(next_step != step && done[size_t(step)], nav_step_name(next_step), bh)) out.push_back(a::SetStep{next_step});
   ImGui::EndChild();
   return out;
 }

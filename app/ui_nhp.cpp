@@ -44,11 +44,7 @@ std::vector<NhpAction> draw_nhp_panel(const NhpState& n, const NhpPanelView& vie
     case NhpStep::Solve: solve_step(n, view, out); break;
     case NhpStep::Apply: apply_step(n, view, out); break;
   }
-  if (next != n.step && done[size_t(n.step)]) {
-    ImGui::Spacing();
-    const std::string label = std::string("Next: ").append(nhp_step_name(next)).append("  \xe2\x96\xb6");
-    if (ImGui::Button(label.c_str(), ImVec2(button_width(1), bh))) out.push_back(a::SetStep{next});
-  }
+  if (next_step_button(next != n.step && done[size_t(n.step)], nhp_step_name(next), bh)) out.push_back(a::SetStep{next});
   ImGui::EndChild();
   return out;
 }

@@ -66,14 +66,10 @@ void Session::draw_plan_panel() {
   else for (PlanAction& a : draw_plan_step(p, view)) actions.push_back(std::move(a));
   // The next step, suggested where this one ends.
   const PlanStep next = suggested_plan_step(done);
-  if (next != p.step && done[size_t(p.step)]) {
-    ImGui::Spacing();
-    const std::string label = std::string("Next: ").append(plan_step_name(next)).append("  \xe2\x96\xb6");
-    if (ImGui::Button(label.c_str(), ImVec2(button_width(1), 52 * s))) {
-      PlanFields f = p;
-      f.step = next;
-      actions.push_back(plan_action::SetFields{f});
-    }
+  if (next_step_button(next != p.step && done[size_t(p.step)], plan_step_name(next), 52 * s)) {
+    PlanFields f = p;
+    f.step = next;
+    actions.push_back(plan_action::SetFields{f});
   }
   ImGui::EndChild();
   for (const PlanAction& a : actions) plan_apply(a);

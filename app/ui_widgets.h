@@ -200,6 +200,14 @@ inline void message_box(const std::string& text, ImVec4 colour, int lines = 3) {
   if (!text.empty() && ImGui::IsItemHovered()) ImGui::SetTooltip("%s", text.c_str());
 }
 
+// Where a done step ends: "Next: <name>" when the step to do next is another one. True when touched.
+inline bool next_step_button(bool show, const char* next_name, float height) {
+  if (!show) return false;
+  ImGui::Spacing();
+  const std::string label = std::string("Next: ").append(next_name).append("  \xe2\x96\xb6");
+  return ImGui::Button(label.c_str(), ImVec2(button_width(1), height));
+}
+
 // A row of step buttons across the panel (the number, a caption under it in `small`): the open one
 // filled, the done ones with a green bar, `next` (the one to do next) outlined in amber. Below: the
 // open step's number and name in `big` (green when done, amber when next) and previous / next

@@ -19,6 +19,8 @@ sample=${OG_SAMPLE_CASE:-${XDG_CACHE_HOME:-$HOME/.cache}/orthoguide/samples/Cran
 [[ -f $sample ]] || { echo "window_navigate_workflow: no sample case at $sample (tools/fetch-sample.sh)"; exit 1; }
 sim=
 source "$(dirname "$0")/xvfb_display.sh"
+name=window_navigate_workflow
+source "$(dirname "$0")/window_drive.sh"
 trap '[[ -n ${xvfb:-} ]] && kill $xvfb 2>/dev/null || true; [[ -n ${app:-} ]] && kill $app 2>/dev/null || true; [[ -n ${sim:-} ]] && kill $sim 2>/dev/null || true' EXIT
 if [[ -n ${ASAN_OPTIONS:-} ]]; then export ASAN_OPTIONS="$ASAN_OPTIONS:detect_leaks=0"; fi
 
@@ -34,15 +36,8 @@ port=${source_spec##*:}
 
 HOME="$out/home" XDG_CONFIG_HOME= XDG_STATE_HOME= OG_SAMPLE_CASE="$sample" "$bin" >"$out/window.log" 2>&1 &
 app=$!
-for _ in $(seq 100); do xdotool search --name '^OrthoGuide$' >/dev/null 2>&1 && break; sleep 0.2; done
-xdotool search --name '^OrthoGuide$' >/dev/null || { echo "window_navigate_workflow: no window appeared"; cat "$out/window.log"; exit 1; }
-sleep 8
+wait_for_window
 
-actions=0
-key() { xdotool keydown "$@"; sleep 0.15; xdotool keyup "$@"; sleep 0.4; actions=$((actions + 1)); }
-click() { xdotool mousemove "$1" "$2"; sleep 0.2; xdotool mousedown 1; sleep 0.15; xdotool mouseup 1; sleep 0.6; actions=$((actions + 1)); }
-field() { click "$1" "$2"; key ctrl+a; key BackSpace; xdotool type --delay 25 "$3"; sleep 0.3; actions=$((actions + 1)); key Return; }
-shot() { xdotool mousemove 800 560; sleep 0.3; import -window root "$out/$1.png"; echo "window_navigate_workflow: $1 after $actions actions"; actions=0; }
 
 key 3                                                       # Navigate mode, step 1 Tracker
 field 177 462 "$source_spec"; field 177 524 "head, maxilla, regbody"; click 92 585; sleep 3
@@ -65,11 +60,7 @@ sim=$!
 sleep 6                                                     # back: the source reconnects by itself
 shot 5_back
 
-xdotool keydown ctrl; xdotool keydown q; sleep 0.2; xdotool keyup q; xdotool keyup ctrl
-for _ in $(seq 50); do kill -0 $app 2>/dev/null || break; sleep 0.2; done
-kill -0 $app 2>/dev/null && { echo "window_navigate_workflow: orthoguide did not quit on Ctrl+Q"; exit 1; }
-wait $app || { echo "window_navigate_workflow: orthoguide exited with $?"; exit 1; }
-app=
+quit_window
 
 events=$(find "$out/home" -name events.jsonl | head -1)
 [[ -n $events ]] || { echo "window_navigate_workflow: no session recording (guidance never started)"; exit 1; }

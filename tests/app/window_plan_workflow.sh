@@ -16,6 +16,8 @@ for tool in Xvfb xdotool import python3; do command -v $tool >/dev/null || { ech
 sample=${OG_SAMPLE_CASE:-${XDG_CACHE_HOME:-$HOME/.cache}/orthoguide/samples/Cranium.inv3}
 [[ -f $sample ]] || { echo "window_plan_workflow: no sample case at $sample (tools/fetch-sample.sh)"; exit 1; }
 source "$(dirname "$0")/xvfb_display.sh"
+name=window_plan_workflow
+source "$(dirname "$0")/window_drive.sh"
 if [[ -n ${ASAN_OPTIONS:-} ]]; then export ASAN_OPTIONS="$ASAN_OPTIONS:detect_leaks=0"; fi
 
 cat >"$out/work/landmarks.csv" <<'CSV'
@@ -28,18 +30,11 @@ CSV
 # A home of its own: no autosave, settings or recent cases of the person running the tests.
 (cd "$out/work" && HOME="$out/home" XDG_CONFIG_HOME= XDG_STATE_HOME= OG_SAMPLE_CASE="$sample" "$bin" >"$out/window.log" 2>&1) &
 app=$!
-for _ in $(seq 100); do xdotool search --name '^OrthoGuide$' >/dev/null 2>&1 && break; sleep 0.2; done
-xdotool search --name '^OrthoGuide$' >/dev/null || { echo "window_plan_workflow: no window appeared"; cat "$out/window.log"; exit 1; }
-sleep 8
+wait_for_window
 
-actions=0
-key() { xdotool keydown "$@"; sleep 0.15; xdotool keyup "$@"; sleep 0.4; actions=$((actions + 1)); }
-click() { xdotool mousemove "$1" "$2"; sleep 0.2; xdotool mousedown 1; sleep 0.15; xdotool mouseup 1; sleep 0.6; actions=$((actions + 1)); }
-type_text() { xdotool type --delay 25 "$1"; sleep 0.3; actions=$((actions + 1)); }
-shot() { xdotool mousemove 800 560; sleep 0.3; import -window root "$out/$1.png"; echo "window_plan_workflow: $1 after $actions actions"; actions=0; }
 shot 0_opened                       # the window opens on the Landmarks step of the new case
 
-click 189 589; key ctrl+a; key BackSpace; type_text "$out/work/landmarks.csv"; key Return; sleep 3
+field 189 589 "$out/work/landmarks.csv"; sleep 3
 shot 1_landmarks_imported
 key ctrl+Next; click 93 448; sleep 1          # step 3, Le Fort I previewed
 shot 2_template_previewed
@@ -54,11 +49,7 @@ shot 5_check
 key ctrl+Next; key ctrl+e; sleep 6
 shot 6_exported
 
-xdotool keydown ctrl; xdotool keydown q; sleep 0.2; xdotool keyup q; xdotool keyup ctrl
-for _ in $(seq 50); do kill -0 $app 2>/dev/null || break; sleep 0.2; done
-kill -0 $app 2>/dev/null && { echo "window_plan_workflow: orthoguide did not quit on Ctrl+Q"; exit 1; }
-wait $app || { echo "window_plan_workflow: orthoguide exited with $?"; exit 1; }
-app=
+quit_window
 
 python3 - "$out/work/orthoguide-plan" <<'PY'
 import json, os, sys

@@ -300,6 +300,28 @@ TEST(TemplatesJaw, BilateralSagittalSplitGivesDistalAndTwoProximalSegments) {
 
 // ---- on the sample CT ------------------------------------------------------------------------------
 
+// A script replayed on the sample CT at `path`, without surfaces.
+CaseResult replay_on_sample(const std::string& script, const std::string& path) {
+  ReplayOptions opt;
+  opt.volume = std::make_shared<const og::Volume>(og::read_inv3(path));
+  opt.surfaces = false;
+  return replay(parse_script(script), opt);
+}
+
+// U1 and both U6 on the maxilla, N on the skull, the maxilla a plausible volume.
+void expect_maxilla_freed(const CaseResult& r) {
+  const auto on = segment_of(r);
+  EXPECT_EQ(on.at("U1"), "maxilla");
+  EXPECT_EQ(on.at("U6-L"), "maxilla");
+  EXPECT_EQ(on.at("U6-R"), "maxilla");
+  EXPECT_EQ(on.at("N"), "skull");
+  for (const auto& s : r.segments)
+    if (s.name == "maxilla") {
+      EXPECT_GT(s.volume_mm3, 15000.0);
+      EXPECT_LT(s.volume_mm3, 60000.0);
+    }
+}
+
 // The landmarks of assets/plans/lefort1_sample.ogplan (picked on the sample CT), with its threshold.
 constexpr const char* kSampleLandmarks = R"(
 threshold 226 3071
@@ -342,20 +364,7 @@ join maxilla at-landmark U6-R
     EXPECT_LT(best, 8.0) << c.transpose();
   }
 
-  ReplayOptions opt;
-  opt.volume = std::make_shared<const og::Volume>(og::read_inv3(path));
-  opt.surfaces = false;
-  const CaseResult r = replay(parse_script(script), opt);
-  const auto on = segment_of(r);
-  EXPECT_EQ(on.at("U1"), "maxilla");
-  EXPECT_EQ(on.at("U6-L"), "maxilla");
-  EXPECT_EQ(on.at("U6-R"), "maxilla");
-  EXPECT_EQ(on.at("N"), "skull");
-  for (const auto& s : r.segments)
-    if (s.name == "maxilla") {
-      EXPECT_GT(s.volume_mm3, 15000.0);
-      EXPECT_LT(s.volume_mm3, 60000.0);
-    }
+  expect_maxilla_freed(replay_on_sample(script, path));
 }
 
 TEST(TemplatesSample, LeFortITemplateAtItsDefaultKerfFreesTheMaxilla) {
@@ -369,19 +378,9 @@ split min-fragment 50 merge
 name maxilla at-landmark U1
 name skull at-landmark N
 )";
-  ReplayOptions opt;
-  opt.volume = std::make_shared<const og::Volume>(og::read_inv3(path));
-  opt.surfaces = false;
-  const CaseResult r = replay(parse_script(script), opt);
-  const auto on = segment_of(r);
-  EXPECT_EQ(on.at("U1"), "maxilla");
-  EXPECT_EQ(on.at("U6-L"), "maxilla");
-  EXPECT_EQ(on.at("U6-R"), "maxilla");
-  EXPECT_EQ(on.at("N"), "skull");
-  const auto* maxilla = r.find_segment("maxilla");
-  ASSERT_NE(maxilla, nullptr);
-  EXPECT_GT(maxilla->volume_mm3, 15000.0);
-  EXPECT_LT(maxilla->volume_mm3, 60000.0);
+  const CaseResult r = replay_on_sample(script, path);
+  expect_maxilla_freed(r);
+  ASSERT_NE(r.find_segment("maxilla"), nullptr);
   // The report says the grid made the horizontal slab thicker than the blade.
   bool said = false;
   for (const auto& line : r.report) said = said || (line.find("lefort1-horizontal") != std::string::npos && line.find("on this CT's grid") != std::string::npos);
