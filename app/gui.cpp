@@ -48,7 +48,7 @@ struct ImGuiScope {
 
 }  // namespace
 
-int run_window(const std::string& case_path) {
+int run_window(const std::string& case_path, const DemoOptions* demo) {
   gfx::Window window(1600, 1000, "OrthoGuide");
   float scale = window.content_scale();
   ImGuiScope imgui(scale);
@@ -62,7 +62,8 @@ int run_window(const std::string& case_path) {
     if (!nav_settings.empty()) session.use_recent_cases((std::filesystem::path(nav_settings).parent_path() / "recent-cases").string());
     if (!session.state().autosave_dir.empty())
       session.nav().state().record_root = (std::filesystem::path(session.state().autosave_dir).parent_path() / "sessions").string();
-    session.open_case(case_path);
+    if (demo) session.open_demo(*demo);
+    else session.open_case(case_path);
     while (!window.should_close() && !session.state().quit_requested) {
       window.poll_events(session.busy() ? 0.0 : 0.02);
       imgui.rescale(scale, session.state().ui.scale);
@@ -235,5 +236,27 @@ void snapshots(const std::vector<SnapshotOptions>& list) {
 }
 
 void snapshot(const SnapshotOptions& options) { snapshots({options}); }
+
+void demo_snapshots(const DemoOptions& demo, const std::vector<DemoShot>& shots, int width, int height, float scale) {
+  HeadlessUi ui(scale);
+  Session session;
+  session.state().ui.scale = scale;
+  session.open_demo(demo);
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::minutes(10);
+  while (session.demo() && !session.demo()->ready()) {
+    if (session.demo()->failed()) throw std::runtime_error(session.demo()->message());
+    if (std::chrono::steady_clock::now() > deadline) throw std::runtime_error("the demo took more than 10 minutes: " + session.demo()->message());
+    ui.frame(session, width, height);
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  if (!session.demo()) throw std::runtime_error("the demo ended before it was ready");
+  for (const DemoShot& shot : shots) {
+    session.state().mode = shot.mode;
+    // Frames for ImGui to lay the mode out and for the view to settle on entering it (Navigate
+    // frames its segment), then the one captured.
+    for (int i = 0; i < 4; ++i) ui.frame(session, width, height);
+    write_png(ui.capture(), shot.out);
+  }
+}
 
 }  // namespace og::app

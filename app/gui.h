@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "app_state.h"
+#include "demo.h"
 #include "nhp_controller.h"
 #include "plan_controller.h"
 #include "engine/image.h"
@@ -36,8 +37,9 @@ class HeadlessUi {
   std::unique_ptr<Impl> impl_;
 };
 
-/// Opens the window on `case_path` and runs until closed. Returns the exit code.
-int run_window(const std::string& case_path);
+/// Opens the window on `case_path`, or on the demo (demo.h) when `demo` is given, and runs until
+/// closed. Returns the exit code.
+int run_window(const std::string& case_path, const DemoOptions* demo = nullptr);
 
 struct SnapshotOptions {
   std::string volume;               ///< case to open
@@ -68,5 +70,15 @@ struct SnapshotOptions {
 void snapshot(const SnapshotOptions& options);
 /// The same for several snapshots of one case (loaded once).
 void snapshots(const std::vector<SnapshotOptions>& list);
+
+/// The demo (demo.h) run headless until it is ready, then each mode rendered to its PNG (width x
+/// height at `scale`), as the window shows it. Throws std::runtime_error with the demo's message
+/// when it fails or takes longer than 10 minutes.
+struct DemoShot {
+  Mode mode = Mode::Plan;
+  std::string out;  ///< PNG path
+};
+void demo_snapshots(const DemoOptions& demo, const std::vector<DemoShot>& shots, int width = 1600, int height = 1000,
+                    float scale = 1.0f);
 
 }  // namespace og::app

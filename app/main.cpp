@@ -38,7 +38,11 @@ using Clock = std::chrono::steady_clock;
 const char* kUsage = R"(OrthoGuide )" OG_VERSION R"( - orthognathic surgery planning, natural head position, navigation
 
 usage:
-  orthoguide [<volume>]            open the window on a case (default: the bundled sample case);
+  orthoguide                       the demo: the sample case planned, in its natural head position from a
+                                   simulated photograph, and guided against a simulated tracker (DEMO);
+                                   with no display, render its three modes to PNG and say where
+  orthoguide demo                  the same
+  orthoguide <volume> | sample     open the window on a case (a real case: no simulator is started);
                                    with no display, render the three modes to PNG and say where
   orthoguide snapshot [--volume V] --mode plan|nhp|navigate [--view frontal|posterior|lateral-left|
                      lateral-right|top|bottom] [--size WxH] [--scale S] [--help-overlay] [--plan P.ogplan
@@ -269,6 +273,32 @@ int cmd_snapshot(int argc, char** argv) {
   return 0;
 }
 
+// No display: the demo's three modes, rendered headless to PNG.
+int render_demo_headless(const og::app::DemoOptions& demo) {
+  const std::filesystem::path out_dir = std::filesystem::absolute("orthoguide-out");
+  std::filesystem::create_directories(out_dir);
+  std::vector<og::app::DemoShot> shots;
+  for (og::app::Mode m : {og::app::Mode::Plan, og::app::Mode::Nhp, og::app::Mode::Navigate})
+    shots.push_back({m, (out_dir / ("demo-" + std::string(og::app::mode_name(m)) + ".png")).string()});
+  std::cout << "No display: running the demo on the sample case headless (DEMO - SIMULATED TRACKER):\n"
+               "  the Le Fort I sample plan, the natural head position from a simulated photograph, guidance\n"
+               "  against a simulated NDI tracker. The first run makes the photograph (about a minute).\n";
+  og::app::demo_snapshots(demo, shots);
+  for (const auto& s : shots) std::cout << "  " << og::app::mode_name(s.mode) << ": " << s.out << "\n";
+  std::cout << "Open the window on a display to use it; 'orthoguide <volume>' opens a case of your own.\n";
+  return 0;
+}
+
+// The sample as the demo (demo.h): the window, or headless without a display.
+int cmd_demo() {
+  og::app::DemoOptions demo = og::app::default_demo_options();
+  demo.log = [](const std::string& line) { std::cout << line << std::endl; };
+  if (!std::filesystem::exists(demo.sample_volume))
+    throw og::IoError(demo.sample_volume, "sample case not found (run tools/fetch-sample.sh)");
+  if (!og::gfx::Window::display_available()) return render_demo_headless(demo);
+  return og::app::run_window(demo.sample_volume, &demo);
+}
+
 // No display: the three modes of `volume`, rendered headless to PNG.
 int render_modes_headless(const std::string& volume) {
   const std::filesystem::path out_dir = std::filesystem::absolute("orthoguide-out");
@@ -381,7 +411,7 @@ int cmd_sample_job() {
 int main(int argc, char** argv) {
   const std::string cmd = argc > 1 ? argv[1] : "";
   try {
-    if (cmd.empty()) return cmd_open(og::sample_case_path());
+    if (cmd.empty()) return cmd_demo();
     if (cmd == "snapshot") return cmd_snapshot(argc, argv);
     if (cmd == "nhp") return og::app::cmd_nhp(argc, argv);
     if (cmd == "register") return og::app::cmd_register(argc, argv);
@@ -404,6 +434,7 @@ int main(int argc, char** argv) {
     if (cmd == "info") return cmd_info(argc, argv);
     if (cmd == "surface") return cmd_surface(argc, argv);
     if (cmd == "plan") return cmd_plan(argc, argv);
+    if (cmd == "demo" && argc == 2) return cmd_demo();
     if (cmd == "sample" && argc == 2) return cmd_open(og::sample_case_path());
     if (cmd.rfind("-", 0) != 0 && argc == 2 && std::filesystem::exists(cmd)) return cmd_open(cmd);
     throw UsageError("unknown command '" + cmd + "' (try: orthoguide help)");

@@ -74,6 +74,28 @@ void Session::nav_load_tool_models() {
 Session::~Session() {
   if (state_.job.progress) state_.job.progress->cancel = true;
   if (worker_.joinable()) worker_.join();
+  nav_.disconnect();  // the client goes before the demo's simulated tracker
+  demo_.reset();
+}
+
+void Session::open_demo(DemoOptions options) {
+  demo_saved_autosave_dir_ = state_.autosave_dir;
+  demo_saved_nav_settings_ = nav_.state().settings_path;
+  demo_saved_record_root_ = nav_.state().record_root;
+  state_.autosave_dir.clear();  // the demo's plan is not the user's work
+  demo_ = std::make_unique<Demo>(std::move(options));
+}
+
+void Session::end_demo() {
+  if (!demo_) return;
+  // Nothing of the demo goes on with the case that replaces it: not its tracker, its registration,
+  // its captures or its photograph.
+  nav_.reset();
+  demo_.reset();
+  nhp_.reset();
+  state_.autosave_dir = demo_saved_autosave_dir_;
+  nav_.state().record_root = demo_saved_record_root_;
+  if (!demo_saved_nav_settings_.empty()) nav_.use_settings(demo_saved_nav_settings_);
 }
 
 void Session::post(std::function<void()> fn) {
@@ -232,6 +254,7 @@ void Session::open_case(const std::string& path) {
   start_job("Loading " + path, [this, path, iso](Progress& progress) {
     auto volume = std::make_shared<const Volume>(read_volume(path));
     post([this, volume, path] {
+      if (demo_ && path != demo_->case_path()) end_demo();
       state_.case_data = {};
       plan_.reset();  // its surfaces go at the next sync_plan_result
       state_.case_data.path = path;
@@ -245,7 +268,7 @@ void Session::open_case(const std::string& path) {
       if (bone_pick_ >= 0) picker_.remove(bone_pick_);
       bone_pick_ = -1;
       apply_volume(volume);
-      remember_case(path);
+      if (!demo_) remember_case(path);
     });
     extract_on_worker(volume, iso, progress);
   });
@@ -382,6 +405,7 @@ void Session::frame() {
   plan_.update(plan_context());  // once per case: the look for an autosave to offer
   nav_.update();  // Navigate mode: drain the tracker every frame, whatever the mode
   nhp_.update();
+  if (demo_) demo_->tick(*this);
   ++state_.frame;
   const ImGuiIO& io = ImGui::GetIO();
   const float W = io.DisplaySize.x, H = io.DisplaySize.y, s = state_.ui.scale;

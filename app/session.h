@@ -11,6 +11,7 @@
 
 #include "app_state.h"
 #include "background.h"
+#include "demo.h"
 #include "nav_controller.h"
 #include "nhp_controller.h"
 #include "plan_controller.h"
@@ -33,6 +34,11 @@ class Session {
   /// Starts loading `path` and extracting its bone surface on the worker thread. The open case
   /// stays until the new one is read (an error leaves it as it was).
   void open_case(const std::string& path);
+  /// Opens the sample as the demo (demo.h): its stages run from frame(). Opening another case ends
+  /// it, stops its simulated tracker and leaves Navigate mode as it was before the demo.
+  void open_demo(DemoOptions options);
+  /// The demo while it runs (null otherwise: a real case).
+  const Demo* demo() const { return demo_.get(); }
   /// The file of recent cases (engine/recent_files.h; "" = none): read now through the I/O thread,
   /// written after each case opened.
   void use_recent_cases(const std::string& file);
@@ -147,6 +153,10 @@ class Session {
   bool step_chosen_for_case_ = false;
   Mode last_mode_ = Mode::Plan;            // the mode of the last frame (Navigate frames its segment on entry)      // the Plan step was set to the suggested one once the case loaded
   std::string recent_file_;
+  // The demo (null for a real case), and what it set aside to put back when it ends.
+  std::unique_ptr<Demo> demo_;
+  std::string demo_saved_autosave_dir_, demo_saved_nav_settings_, demo_saved_record_root_;
+  void end_demo();
 
   // One file each (ui_*.cpp): the parts of the frame.
   void draw_top_bar(float x, float y, float w, float h);

@@ -1,6 +1,7 @@
 // The frame around the views: mode switcher, status bar, job progress, help overlay, shortcuts.
 #include <imgui.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 
@@ -40,7 +41,7 @@ constexpr Shortcut kShortcuts[] = {
     {"Alt + arrows", "move the selected segment 1 mm: Left/Right along x (patient right), Up/Down along z"},
     {"Alt + Page Up / Down", "move the selected segment 1 mm along y (anterior / posterior); with Shift: 0.5 mm"},
     {"K", "show / hide the red collision lines"},
-    {"D / Enter / Delete", "NHP mode: detect the markers / solve / delete the selected photo marker"},
+    {"D / Enter / A / Delete", "NHP mode: detect the markers / solve / apply to the case / delete the selected photo marker"},
     {"Enter in a field", "name the selected segment, join it into the typed one, import the mesh or the landmark "
                          "file, rename the landmark, open the typed case (never a cut)"},
     {"X", "cut with the typed cutting plane"},
@@ -129,9 +130,10 @@ void Session::handle_shortcuts() {
   if (pressed_repeat(keys::kPageUp)) plan_apply(plan_action::NudgePlane{1.0f, 0, 0, true});
   if (pressed_repeat(keys::kPageDown)) plan_apply(plan_action::NudgePlane{-1.0f, 0, 0, true});
   if (state_.mode == Mode::Nhp) {
-    // NHP mode: detect, solve, delete the selected photo marker.
+    // NHP mode: detect, solve, apply, delete the selected photo marker.
     if (pressed('D') && !state_.job.running()) nhp_apply(nhp_action::Detect{});
     if ((pressed(keys::kEnter) || pressed(keys::kKpEnter)) && !state_.job.running()) nhp_apply(nhp_action::Solve{});
+    if (pressed('A') && nhp_.state().solution && !state_.job.running()) nhp_apply(nhp_action::ApplyToCase{});
     if (pressed(keys::kDelete)) nhp_apply(nhp_action::DeleteSelected{});
   } else {
     plan_shortcuts(shift);
@@ -212,6 +214,33 @@ void Session::draw_top_bar(float x, float y, float w, float h) {
       ImGui::SameLine();
     }
     const float right_w = 3 * (64 * s) + 2 * ImGui::GetStyle().ItemSpacing.x;
+    if (demo_) {
+      // DEMO - SIMULATED TRACKER on every screen while the demo runs, between the modes and the
+      // buttons on the right; its tooltip says what is simulated and how to leave it.
+      const float x0 = ImGui::GetCursorPosX() + 16 * s, x1 = w - right_w - ImGui::GetStyle().WindowPadding.x - 16 * s;
+      const char* line1 = "DEMO";
+      const char* line2 = "SIMULATED TRACKER";
+      const float tw = std::max(ImGui::CalcTextSize(line1).x, ImGui::CalcTextSize(line2).x) + 24 * s;
+      if (x1 - x0 > ImGui::CalcTextSize(line1).x + 24 * s) {
+        const float bw = std::min(tw, x1 - x0);
+        ImGui::SameLine(x0);
+        const ImVec2 p = ImGui::GetCursorScreenPos();
+        ImGui::InvisibleButton("##demo", ImVec2(bw, bh));
+        ImDrawList* dl = ImGui::GetWindowDrawList();
+        const ImU32 fill = demo_->failed() ? IM_COL32(200, 70, 60, 255) : IM_COL32(235, 150, 40, 255);
+        dl->AddRectFilled(p, ImVec2(p.x + bw, p.y + bh), fill, 6 * s);
+        const float lh = ImGui::GetTextLineHeight();
+        const bool two = tw <= x1 - x0;
+        const float y0 = p.y + (bh - (two ? 2 * lh : lh)) * 0.5f;
+        dl->AddText(ImVec2(p.x + (bw - ImGui::CalcTextSize(line1).x) * 0.5f, y0), IM_COL32(20, 20, 20, 255), line1);
+        if (two) dl->AddText(ImVec2(p.x + (bw - ImGui::CalcTextSize(line2).x) * 0.5f, y0 + lh), IM_COL32(20, 20, 20, 255), line2);
+        if (ImGui::IsItemHovered())
+          ImGui::SetTooltip("%s\n\nThe sample CT with 10 simulated NHP markers, a simulated photograph and a simulated NDI\n"
+                            "tracker (assets/scenarios/practice-body.json) in this process. Nothing of the demo is saved.\n"
+                            "Open a case (Plan, step 1) to leave it.",
+                            demo_->message().c_str());
+      }
+    }
     ImGui::SameLine(w - right_w - ImGui::GetStyle().WindowPadding.x);
     if (ImGui::Button("A-", ImVec2(64 * s, bh))) state_.ui.scale = std::max(0.75f, state_.ui.scale - 0.25f);
     ImGui::SameLine();
@@ -241,10 +270,15 @@ void Session::draw_status_bar(float x, float y, float w, float h) {
       ImGui::TextUnformatted("Frame: CT (patient LPS)");
     ImGui::SameLine(0, 30 * state_.ui.scale);
     const nav::GuidanceSession& g = nav_.state().guidance;
-    ImGui::TextDisabled("Tracker: %s", g.source() ? g.source_state().c_str() : g.any_sample() ? "test samples" : "not connected");
+    ImGui::TextDisabled("Tracker: %s%s", g.source() ? g.source_state().c_str() : g.any_sample() ? "test samples" : "not connected",
+                        demo_ && g.source() ? " (DEMO: simulated)" : "");
     if (!c.error.empty()) {
       ImGui::SameLine(0, 30 * state_.ui.scale);
       ImGui::TextColored(ImVec4(1.0f, 0.45f, 0.4f, 1.0f), "Error: %s", c.error.c_str());
+    } else if (demo_ && !demo_->ready()) {
+      ImGui::SameLine(0, 30 * state_.ui.scale);
+      if (demo_->failed()) ImGui::TextColored(ImVec4(1.0f, 0.45f, 0.4f, 1.0f), "%s", demo_->message().c_str());
+      else ImGui::TextUnformatted(demo_->message().c_str());
     } else if (!state_.status_message.empty()) {
       ImGui::SameLine(0, 30 * state_.ui.scale);
       ImGui::TextUnformatted(state_.status_message.c_str());

@@ -206,7 +206,7 @@ void apply_step(const NhpState& n, const NhpPanelView& view, Out& out) {
     ImGui::SameLine();
     if (tool_button("After", !n.view_photo && n.show_after, ImVec2(w, bh))) out.push_back(a::ShowSkull{true});
     if (!idle || !view.have_volume) ImGui::BeginDisabled();
-    if (ImGui::Button("Apply to case", ImVec2(button_width(1), bh))) out.push_back(a::ApplyToCase{});
+    if (ImGui::Button("Apply to case [A]", ImVec2(button_width(1), bh))) out.push_back(a::ApplyToCase{});
     if (!idle || !view.have_volume) ImGui::EndDisabled();
   } else {
     ImGui::TextDisabled("Solve first (step 3).");

@@ -45,6 +45,11 @@ set_tests_properties(window_plan_workflow PROPERTIES TIMEOUT 240 RUN_SERIAL TRUE
 add_test(NAME window_navigate_workflow COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/app/window_navigate_workflow.sh $<TARGET_FILE:orthoguide>
   ${CMAKE_BINARY_DIR}/window-navigate-workflow)
 set_tests_properties(window_navigate_workflow PROPERTIES TIMEOUT 240 RUN_SERIAL TRUE)
+# The first run in that window (the demo, its photograph made in a fresh cache), then NHP mode by
+# keys and clicks on its CT with markers: photo, markers, solve, apply, export.
+add_test(NAME window_demo_nhp COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/app/window_demo_nhp.sh $<TARGET_FILE:orthoguide>
+  ${CMAKE_BINARY_DIR}/window-demo-nhp)
+set_tests_properties(window_demo_nhp PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
 
 # The planning library: landmarks, osteotomy, segments.
 file(GLOB OG_PLANNING_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/planning/*.cpp)

@@ -4,8 +4,7 @@
 
 namespace og {
 
-std::string sample_case_path() {
-  if (const char* p = std::getenv("OG_SAMPLE_CASE"); p && *p) return p;
+std::string cache_dir() {
   std::string cache;
   if (const char* x = std::getenv("XDG_CACHE_HOME"); x && *x) {
     cache = x;
@@ -14,7 +13,12 @@ std::string sample_case_path() {
   } else {
     cache = "/tmp";
   }
-  return cache + "/orthoguide/samples/Cranium.inv3";
+  return cache + "/orthoguide";
+}
+
+std::string sample_case_path() {
+  if (const char* p = std::getenv("OG_SAMPLE_CASE"); p && *p) return p;
+  return cache_dir() + "/samples/Cranium.inv3";
 }
 
 std::string volume_path_of(const std::string& arg) { return arg == "sample" ? sample_case_path() : arg; }

@@ -15,6 +15,7 @@
 #include <filesystem>
 #include <fstream>
 #include <thread>
+#include <nlohmann/json.hpp>
 
 #include "ui_test_support.h"
 #include "engine/image.h"
@@ -79,7 +80,8 @@ const Golden kGoldens[] = {
 };
 
 // Compares a snapshot with tests/golden/<name>.png (or, with OG_REFRESH_GOLDENS=1, replaces it).
-void check_golden(const std::string& name, const std::string& actual_path, const fs::path& out_dir) {
+void check_golden(const std::string& name, const std::string& actual_path, const fs::path& out_dir,
+                  double max_fraction_over = kMaxFractionOver) {
   const std::string golden = std::string(OG_SOURCE_DIR) + "/tests/golden/" + name + ".png";
   const char* refresh = std::getenv("OG_REFRESH_GOLDENS");
   if (refresh && std::string(refresh) == "1") {
@@ -90,12 +92,12 @@ void check_golden(const std::string& name, const std::string& actual_path, const
   ASSERT_TRUE(fs::exists(golden)) << golden << " is missing: refresh with tools/refresh-goldens.sh and look at it";
   const og::Image ref = og::read_png(golden), actual = og::read_png(actual_path);
   const og::ImageDiff d = og::compare_images(ref, actual, kPixelTolerance);
-  const bool ok = d.same_size && d.fraction_pixels_over <= kMaxFractionOver;
+  const bool ok = d.same_size && d.fraction_pixels_over <= max_fraction_over;
   if (!ok && !d.diff.empty()) {
     const std::string diff_path = (out_dir / (name + "_diff.png")).string();
     og::write_png(d.diff, diff_path);
     ADD_FAILURE() << name << ": " << d.fraction_pixels_over * 100 << "% of pixels differ by more than " << kPixelTolerance
-                  << " (allowed " << kMaxFractionOver * 100 << "%); actual " << actual_path << ", diff " << diff_path;
+                  << " (allowed " << max_fraction_over * 100 << "%); actual " << actual_path << ", diff " << diff_path;
   } else {
     EXPECT_TRUE(ok) << name << ": size differs from the golden";
   }
@@ -178,6 +180,93 @@ TEST(UiSnapshots, NhpModeWithASimulatedPhotographMatchesItsGoldenImages) {
   check_golden("nhp_after_frontal", list[1].out, out_dir);
   check_golden("nhp_step1_photo", list[2].out, out_dir);
   check_golden("nhp_step2_markers", list[3].out, out_dir);
+}
+
+TEST(UiDemo, TheSampleDemoPlansPutsTheHeadInNhpAndGuidesAgainstItsSimulatedTracker) {
+  OG_REQUIRE_SAMPLE(sample);
+  const fs::path out_dir = fs::path(OG_BINARY_DIR) / "snapshots";
+  fs::create_directories(out_dir);
+  og::app::DemoOptions o = og::app::default_demo_options();
+  o.sample_volume = sample;
+  o.cache_folder = (fs::path(OG_BINARY_DIR) / "demo-cache" / "nhp-sample").string();  // made at the first run
+  o.orthoguide_exe = OG_CLI_PATH;
+  og::app::HeadlessUi ui;
+  og::app::Session session;
+  const std::string user_autosave = (fs::path(OG_BINARY_DIR) / "demo-user-state").string();
+  session.state().autosave_dir = user_autosave;
+  session.open_demo(o);
+  ASSERT_NE(session.demo(), nullptr);
+  EXPECT_TRUE(session.state().autosave_dir.empty()) << "the demo's plan is not autosaved";
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::minutes(5);
+  while (!session.demo()->ready() && !session.demo()->failed() && std::chrono::steady_clock::now() < deadline) {
+    ui.frame(session, 1280, 800);
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  ASSERT_TRUE(session.demo()->ready()) << session.demo()->message();
+
+  // Plan: the sample plan replayed on the CT with markers, in NHP axes.
+  const og::app::PlanState& p = session.plan().state();
+  ASSERT_TRUE(p.result);
+  EXPECT_EQ(p.result->frame.source, "nhp");
+  EXPECT_TRUE(session.recent_cases().empty()) << "the demo's case is not a recent case";
+  // NHP: the solved head angles against the simulation's truth (nhp simulate's truth.json).
+  const auto truth = nlohmann::json::parse(og::test::read_bytes(o.cache_folder + "/truth.json"));
+  const auto& sol = session.nhp().state().solution;
+  ASSERT_TRUE(sol);
+  EXPECT_NEAR(sol->angles.roll_deg, truth["pose"]["roll_deg"].get<double>(), 0.5);
+  EXPECT_NEAR(sol->angles.pitch_deg, truth["pose"]["pitch_deg"].get<double>(), 0.5);
+  EXPECT_NEAR(sol->angles.yaw_deg, truth["pose"]["yaw_deg"].get<double>(), 0.5);
+  // Navigate: live numbers from the simulated tracker on a loopback port, nothing remembered. Just
+  // captured, the maxilla is where it was: each point is |planned - initial| from its plan.
+  const og::app::NavState& n = session.nav().state();
+  EXPECT_EQ(session.demo()->tracker_source().rfind("ndi-tcp:127.0.0.1:", 0), 0u) << session.demo()->tracker_source();
+  EXPECT_EQ(n.source_text, session.demo()->tracker_source());
+  EXPECT_TRUE(n.settings_path.empty());
+  EXPECT_TRUE(n.record_root.empty());
+  ASSERT_TRUE(n.reading.valid()) << n.not_tracking << " / " << n.message;
+  const og::plan::NavigationPlan& np = *n.guidance.plan();
+  ASSERT_EQ(n.reading.reading->points.size(), 3u) << "U1, U6-R, U6-L on the maxilla";
+  for (const auto& d : n.reading.reading->points) {
+    const auto pt = std::find_if(np.points.begin(), np.points.end(), [&](const auto& q) { return q.name == d.name; });
+    ASSERT_NE(pt, np.points.end()) << d.name;
+    EXPECT_NEAR(d.distance_mm, (pt->planned_ct_mm - pt->initial_ct_mm).norm(), 0.5) << d.name;
+    EXPECT_GT(d.distance_mm, 4.0) << d.name << ": the planned move is 5 mm forward and 3 mm up";
+  }
+
+  // The three modes as the window shows them (Navigate's numbers jitter by the simulated 0.1 mm:
+  // its comparison allows those digits).
+  const char* names[] = {"demo_plan", "demo_nhp", "demo_navigate"};
+  const og::app::Mode modes[] = {og::app::Mode::Plan, og::app::Mode::Nhp, og::app::Mode::Navigate};
+  for (int i = 0; i < 3; ++i) {
+    session.state().mode = modes[i];
+    for (int f = 0; f < 4; ++f) ui.frame(session, 1280, 800);
+    const std::string path = (out_dir / (std::string(names[i]) + ".png")).string();
+    og::write_png(ui.capture(), path);
+    check_golden(names[i], path, out_dir, i == 2 ? 0.01 : kMaxFractionOver);
+  }
+
+  // A real case ends the demo: its simulated tracker, registration and captures go with it, and
+  // the user's autosave comes back.
+  session.open_case(sample);
+  og::test::settle(ui, session);
+  EXPECT_EQ(session.demo(), nullptr);
+  EXPECT_EQ(n.guidance.source(), nullptr);
+  EXPECT_FALSE(n.guidance.registration().has_value());
+  EXPECT_FALSE(n.guidance.plan().has_value());
+  EXPECT_FALSE(session.nhp().state().solution.has_value());
+  EXPECT_EQ(session.state().autosave_dir, user_autosave);
+}
+
+TEST(UiDemo, ARealCaseStartsNoSimulator) {
+  OG_REQUIRE_SAMPLE(sample);
+  og::app::HeadlessUi ui;
+  og::app::Session session;
+  session.open_case(sample);  // the sample itself, opened as a case
+  og::test::settle(ui, session);
+  ASSERT_TRUE(session.state().case_data.bone);
+  EXPECT_EQ(session.demo(), nullptr);
+  EXPECT_EQ(session.nav().state().guidance.source(), nullptr);
+  EXPECT_FALSE(session.nhp().state().photo);
 }
 
 TEST(UiResponsiveness, FramesKeepComingWhileTheCaseLoadsAndTheSurfaceIsExtracted) {

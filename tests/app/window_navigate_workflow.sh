@@ -34,7 +34,7 @@ source_spec=$(sed -n 's/.*(--source \(.*\))/\1/p' "$out/sim.log")
 port=${source_spec##*:}
 [[ -n $source_spec ]] || { echo "window_navigate_workflow: tracker-sim did not start"; cat "$out/sim.log"; exit 1; }
 
-HOME="$out/home" XDG_CONFIG_HOME= XDG_STATE_HOME= OG_SAMPLE_CASE="$sample" "$bin" >"$out/window.log" 2>&1 &
+HOME="$out/home" XDG_CONFIG_HOME= XDG_STATE_HOME= OG_SAMPLE_CASE="$sample" "$bin" "$sample" >"$out/window.log" 2>&1 &
 app=$!
 wait_for_window
 

@@ -28,7 +28,7 @@ U6-R,101.9,-171.2,3.0
 U6-L,151.1,-172.0,3.0
 CSV
 # A home of its own: no autosave, settings or recent cases of the person running the tests.
-(cd "$out/work" && HOME="$out/home" XDG_CONFIG_HOME= XDG_STATE_HOME= OG_SAMPLE_CASE="$sample" "$bin" >"$out/window.log" 2>&1) &
+(cd "$out/work" && HOME="$out/home" XDG_CONFIG_HOME= XDG_STATE_HOME= OG_SAMPLE_CASE="$sample" "$bin" "$sample" >"$out/window.log" 2>&1) &
 app=$!
 wait_for_window
 

@@ -17,7 +17,8 @@ source "$(dirname "$0")/xvfb_display.sh"
 # it, LeakSanitizer's own stop-the-world tracer crashed (signal 11) in one run of two. Memory
 # errors are still fatal here; leaks in the UI code are checked by og_app_tests (EGL, same code).
 if [[ -n ${ASAN_OPTIONS:-} ]]; then export ASAN_OPTIONS="$ASAN_OPTIONS:detect_leaks=0"; fi
-"$bin" >"$out/window.log" 2>&1 &
+sample=${OG_SAMPLE_CASE:-${XDG_CACHE_HOME:-$HOME/.cache}/orthoguide/samples/Cranium.inv3}
+"$bin" "$sample" >"$out/window.log" 2>&1 &
 app=$!
 # Wait for the window, then for the case to load (the bone surface text appears in the panel).
 for _ in $(seq 100); do xdotool search --name '^OrthoGuide$' >/dev/null 2>&1 && break; sleep 0.2; done

@@ -4,6 +4,10 @@
 
 namespace og {
 
+/// OrthoGuide's cache: ${XDG_CACHE_HOME:-$HOME/.cache}/orthoguide (/tmp/orthoguide with neither
+/// variable set). Things that can be made again: the sample case, the demo's photograph.
+std::string cache_dir();
+
 /// The bundled sample case: $OG_SAMPLE_CASE if set, else
 /// ${XDG_CACHE_HOME:-$HOME/.cache}/orthoguide/samples/Cranium.inv3 (put there by
 /// tools/fetch-sample.sh). The file may not exist; callers check.
