@@ -1,6 +1,7 @@
 // Plan mode's controller: the plan script's operations added from the panel's actions and
 // replayed on the worker with og_planning; files through the I/O runner (see plan_controller.h).
 #include "plan_controller.h"
+#include "planning/segment_names.h"
 
 #include <Eigen/Geometry>
 #include <algorithm>
@@ -56,6 +57,7 @@ void PlanController::reset() {
   p_ = std::move(fresh);
   autosave_check_pending_ = autosave_dirty_ = false;
   replay_note_.clear();
+  name_after_split_ = size_t(-1);
   ++case_generation_;
 }
 
@@ -104,6 +106,7 @@ PlanEffect PlanController::apply(const PlanAction& action, const PlanContext& c)
                    sp.min_fragment_mm3 = std::max(0.0f, p_.min_fragment_mm3);
                    sp.merge = p_.merge_fragments;
                    push({sp}, c);
+                   name_after_split_ = p_.applied;  // its result names the segments (take_result)
                  },
                  [&](const a::SelectSegment& s) {
                    if (!p_.result || s.index < 0 || size_t(s.index) >= p_.result->segments.size()) {
@@ -185,7 +188,7 @@ void PlanController::replay(const PlanContext& c) {
   std::shared_ptr<const plan::CaseResult> previous = p_.result;
   const std::string base_dir = p_.base_dir;
   const std::uint64_t gen = case_generation_;
-  jobs_("Replaying the plan", [this, volume, ops, applied, path, previous, base_dir, gen](Progress& progress) -> std::function<void()> {
+  jobs_("Replaying the plan", [this, volume, ops, applied, path, previous, base_dir, gen, c](Progress& progress) -> std::function<void()> {
     plan::ReplayOptions opt;
     opt.volume = volume;
     opt.volume_path = path;
@@ -194,8 +197,10 @@ void PlanController::replay(const PlanContext& c) {
     opt.base_dir = base_dir;
     try {
       auto r = std::make_shared<const plan::CaseResult>(plan::replay(ops, opt));
-      return [this, r, applied, gen] {
-        if (gen == case_generation_) take_result(r, applied);
+      return [this, r, applied, gen, c] {
+        if (gen != case_generation_) return;
+        take_result(r, applied);
+        if (name_after_split_ == applied && p_.applied == applied) name_segments(c);
       };
     } catch (const Cancelled&) {
       throw;
@@ -228,6 +233,23 @@ void PlanController::take_result(std::shared_ptr<const plan::CaseResult> r, size
   refresh_template_preview();  // from the landmarks as they are now
   p_.message = r->report.empty() ? "Plan replayed" : r->report.back();
   if (!replay_note_.empty()) p_.message = std::exchange(replay_note_, std::string()) + "\n" + p_.message;
+}
+
+// A split just made: the segments with U1, N or L1 on them take their anatomical names, as plan
+// operations (planning/segment_names.h); the message says so.
+void PlanController::name_segments(const PlanContext& c) {
+  name_after_split_ = size_t(-1);
+  if (!p_.result) return;
+  const std::vector<plan::OpName> names = plan::anatomical_segment_names(*p_.result);
+  if (names.empty()) return;
+  std::string said;
+  std::vector<plan::Op> ops;
+  for (const plan::OpName& n : names) {
+    said.append(said.empty() ? "" : ", ").append(n.segment).append(" (").append(n.landmark).append(")");
+    ops.push_back(n);
+  }
+  replay_note_ = p_.message + "\nNamed after the landmarks on them: " + said + ".";
+  push(std::move(ops), c);
 }
 
 // ---- The click tools ----------------------------------------------------------------------------

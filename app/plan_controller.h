@@ -318,6 +318,8 @@ class PlanController {
   bool autosave_check_pending_ = false;  // the look for an autosave is on the I/O thread
   bool autosave_dirty_ = false;          // a change waits for that look before it is written
   std::string replay_note_;  // said before the next replay's own line (a loaded plan's warnings)
+  size_t name_after_split_ = size_t(-1);  // the op count whose result is a fresh split to name
+  void name_segments(const PlanContext& c);
   std::uint64_t case_generation_ = 0;    // bumped by reset(): a late result of the last case is dropped
 };
 

@@ -513,6 +513,36 @@ TEST(UiPlanTools, ATemplateButtonAddsItsCutsAsOrdinaryOperations) {
   EXPECT_EQ(session.plan().state().applied, 5u) << "each cut undoes on its own";
 }
 
+TEST(UiPlanTools, ASplitAfterTheLeFortICutsNamesTheMaxillaAndTheSkullFromTheirLandmarks) {
+  OG_REQUIRE_SAMPLE(sample);
+  og::app::HeadlessUi ui;
+  og::app::Session session;
+  session.open_case(sample);
+  settle(ui, session);
+  session.plan_apply(pa::Load{std::string(OG_SOURCE_DIR) + "/tests/app/data/lefort1_landmarks.ogplan"});
+  settle(ui, session);
+  session.plan_apply(pa::ApplyTemplate{og::plan::OpTemplate::Kind::LeFort1});
+  settle(ui, session);
+  session.plan_apply(pa::Split{});
+  settle(ui, session);
+  const og::app::PlanState& p = session.plan().state();
+  ASSERT_TRUE(p.result) << p.message;
+  const og::plan::Landmark* u1 = p.result->landmarks.find("U1");
+  const og::plan::Landmark* n = p.result->landmarks.find("N");
+  ASSERT_TRUE(u1 && n);
+  EXPECT_EQ(u1->segment, "maxilla") << p.message;
+  EXPECT_EQ(n->segment, "skull") << p.message;
+  EXPECT_NE(p.message.find("maxilla (U1)"), std::string::npos) << p.message;
+  // Plan operations like any other: in the script, undone one by one.
+  ASSERT_GE(p.ops.size(), 2u);
+  const auto* last = std::get_if<og::plan::OpName>(&p.ops.back().op);
+  ASSERT_NE(last, nullptr);
+  EXPECT_EQ(last->segment, "maxilla");
+  session.plan_apply(pa::Undo{});
+  settle(ui, session);
+  EXPECT_NE(session.plan().state().result->landmarks.find("U1")->segment, "maxilla");
+}
+
 TEST(UiPlanMoves, NudgesAddUpIntoOneTranslateTypedMovesAndRotationsArePlanOperations) {
   const std::string sample = og::sample_case_path();
   ASSERT_TRUE(fs::exists(sample)) << "run tools/fetch-sample.sh";

@@ -60,6 +60,7 @@ case = json.load(open(os.path.join(d, "case.json")))
 on = {l["name"]: l.get("segment") for l in case["landmarks"]}
 assert on["U1"] and on["U1"] != on["N"], f"U1 and N on one segment: the maxilla was not freed ({on})"
 assert on["U6-L"] == on["U1"] == on["U6-R"], f"the maxilla's landmarks on different segments ({on})"
+assert on["U1"] == "maxilla" and on["N"] == "skull", f"the split did not name the maxilla and the skull ({on})"
 seg = next(s for s in case["segments"] if s["name"] == on["U1"])
 assert 15000 < seg["volume_mm3"] < 60000, f"the freed maxilla is {seg['volume_mm3']} mm3"
 plan = open(os.path.join(d, "plan.ogplan")).read().splitlines()
