@@ -105,7 +105,7 @@ SimTool parse_tool(const Reader& r, const json& t, const std::string& path) {
   r.only_keys(t, path,
               {"name", "handle", "center_mm", "amplitude_mm", "axis", "period_frames", "q_tracker_tool",
                "rotation_amplitude_deg", "rotation_axis", "move", "T_tracker_target", "move_start_frame",
-               "move_frames"});
+               "move_frames", "tour"});
   SimTool tool;
   const double big = std::numeric_limits<double>::max();
   tool.name = r.string(r.need(t, path, "name"), Reader::join(path, "name"));
@@ -138,6 +138,24 @@ SimTool parse_tool(const Reader& r, const json& t, const std::string& path) {
     tool.move_start_frame = static_cast<std::uint64_t>(r.integer(*v, Reader::join(path, "move_start_frame"), 0, std::numeric_limits<std::int64_t>::max()));
   if (const json* v = r.find(t, "move_frames"))
     tool.move_frames = static_cast<std::uint64_t>(r.integer(*v, Reader::join(path, "move_frames"), 1, std::numeric_limits<std::int64_t>::max()));
+  if (const json* v = r.find(t, "tour")) {
+    const std::string p = Reader::join(path, "tour");
+    if (!v->is_object()) r.fail(p, "expected an object");
+    r.only_keys(*v, p, {"stops_mm", "start_frame", "travel_frames", "rest_frames", "loop"});
+    const std::string sp = Reader::join(p, "stops_mm");
+    const json& stops = r.need(*v, p, "stops_mm");
+    if (!stops.is_array() || stops.empty()) r.fail(sp, "expected a non-empty array of [x, y, z] stops");
+    for (std::size_t i = 0; i < stops.size(); ++i)
+      tool.tour.stops_mm.push_back(r.vector(stops[i], sp + "[" + std::to_string(i) + "]", 3, "an array of 3 numbers"));
+    const std::int64_t most = std::numeric_limits<std::int32_t>::max();
+    if (const json* f = r.find(*v, "start_frame"))
+      tool.tour.start_frame = static_cast<std::uint64_t>(r.integer(*f, Reader::join(p, "start_frame"), 0, most));
+    if (const json* f = r.find(*v, "travel_frames"))
+      tool.tour.travel_frames = static_cast<std::uint64_t>(r.integer(*f, Reader::join(p, "travel_frames"), 1, most));
+    if (const json* f = r.find(*v, "rest_frames"))
+      tool.tour.rest_frames = static_cast<std::uint64_t>(r.integer(*f, Reader::join(p, "rest_frames"), 1, most));
+    if (const json* f = r.find(*v, "loop")) tool.tour.loop = r.boolean(*f, Reader::join(p, "loop"));
+  }
   return tool;
 }
 

@@ -504,6 +504,61 @@ TEST(NavigateMode, ThePracticeScenarioRegistersWithItsBodyFileAndGuides) {
     EXPECT_NEAR(n.reading.reading->points[i].distance_mm, (plan.points[i].planned_ct_mm - plan.points[i].initial_ct_mm).norm(), 0.5);
 }
 
+TEST(NavigateMode, ThePracticeProbeRestsInEachDivotInTurnForProbeCollection) {
+  // assets/scenarios/practice-probe.json: the practice kit with a probe that rests 4 s in each of
+  // the body's divots in turn, F1 to F6 (docs/navigation.md, "Practice"); here at twice the
+  // speed (the motion is in device frames: 2 s rests). Each fiducial is recorded while the probe rests in its
+  // divot; the points, taken in the body marker's frame, are the body file's (an independent
+  // reference: what `orthoguide regbody` measured), and the registration is accepted.
+  const std::string dir = std::string(OG_SOURCE_DIR) + "/assets/scenarios/";
+  og::nav::Scenario scenario = og::nav::read_scenario(dir + "practice-probe.json");
+  constexpr double kSpeedUp = 2;
+  scenario.frame_rate_hz *= kSpeedUp;
+  const og::nav::SimTour tour = std::find_if(scenario.tools.begin(), scenario.tools.end(), [](const auto& t) { return t.name == "probe"; })->tour;
+  ASSERT_EQ(tour.stops_mm.size(), 6u);
+  og::nav::ScenarioRunner sim(scenario, og::nav::ScenarioTransport::NdiTcp, 0);
+  sim.start();
+  og::app::NavController nav;
+  og::app::NavState& n = nav.state();
+  n.source_text = sim.source_spec();
+  n.tool_names_text = "head, maxilla, regbody, probe";
+  nav.connect();
+  ASSERT_TRUE(wait_for(nav, [&] {
+    return n.tools.size() == 4 && std::all_of(n.tools.begin(), n.tools.end(), [](const og::nav::ToolRow& t) { return t.status == og::nav::ToolStatus::Ok; });
+  })) << n.message;
+  nav.set_plan(small_plan(), "test plan");
+  n.tip_path = dir + "practice-probe-tip.json";
+  n.ct_fiducials_path = dir + "practice-ct-fiducials.csv";
+  nav.collect_start();
+  ASSERT_EQ(n.message.rfind("Collecting", 0), 0u) << n.message;
+  const og::nav::ProbeCollection& c = *n.guidance.collection();
+  EXPECT_EQ(c.reference_tool, "regbody");
+  const og::nav::RegistrationBody body = og::nav::read_registration_body(dir + "practice-registration-body.json");
+  const std::uint64_t leg = tour.travel_frames + tour.rest_frames;
+  for (size_t i = 0; i < 6; ++i) {
+    // Wait for the probe to rest in divot i (the next round's, if this one's rest has begun).
+    const std::uint64_t now = sim.ndi()->frame_number();
+    std::uint64_t round = now > tour.start_frame ? (now - tour.start_frame) / (6 * leg) : 0;
+    if (now > tour.start_frame + round * 6 * leg + i * leg + tour.travel_frames) ++round;
+    const std::uint64_t rest = tour.start_frame + round * 6 * leg + i * leg + tour.travel_frames + 4;
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+    while (sim.ndi()->frame_number() < rest && std::chrono::steady_clock::now() < deadline) {
+      nav.update();
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+    ASSERT_TRUE(nav.collect_record()) << n.message;
+    ASSERT_TRUE(wait_for(nav, [&] { return !n.guidance.hold(); })) << n.message;
+    ASSERT_TRUE(c.p_mm[i].has_value()) << c.ct[i].name << ": " << n.message;
+    const auto f = std::find_if(body.fiducials.begin(), body.fiducials.end(), [&](const auto& b) { return b.name == c.ct[i].name; });
+    ASSERT_NE(f, body.fiducials.end());
+    EXPECT_LT((*c.p_mm[i] - f->p_marker_mm).norm(), 0.3) << c.ct[i].name << " recorded " << c.p_mm[i]->transpose();
+  }
+  ASSERT_TRUE(c.fit.has_value()) << c.fit_problem;
+  EXPECT_LT(c.fit->fit.fre_rms_mm, 0.3);
+  ASSERT_TRUE(nav.collect_accept()) << n.message;
+  ASSERT_TRUE(n.guidance.registration()->result.T_ct_maxR.has_value());
+}
+
 TEST(NavigateMode, LoadsWhatOrthoguideRegisterWrites) {
   og::app::NavController nav;
   og::app::NavState& n = nav.state();

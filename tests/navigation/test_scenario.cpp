@@ -151,6 +151,13 @@ TEST(Scenario, EveryErrorNamesFileFieldAndExpectation) {
       {doc("", R"("name":"t","T_tracker_target":[[2,0,0,0],[0,1,0,0],[0,0,1,0],[0,0,0,1]])"), "bad.json: tools[0].T_tracker_target: not a rigid transform: not a rotation"},
       {doc("", R"("name":"t","move_start_frame":-1)"), "bad.json: tools[0].move_start_frame: expected an integer in [0, "},
       {doc("", R"("name":"t","move_frames":0)"), "bad.json: tools[0].move_frames: expected an integer in [1, "},
+      {doc("", R"("name":"t","tour":[1])"), "bad.json: tools[0].tour: expected an object"},
+      {doc("", R"("name":"t","tour":{})"), "bad.json: tools[0].tour.stops_mm: missing (required)"},
+      {doc("", R"("name":"t","tour":{"stops_mm":[]})"), "bad.json: tools[0].tour.stops_mm: expected a non-empty array"},
+      {doc("", R"("name":"t","tour":{"stops_mm":[[1,2,3],[1,2]]})"), "bad.json: tools[0].tour.stops_mm[1]: expected an array of 3 numbers"},
+      {doc("", R"("name":"t","tour":{"stops_mm":[[1,2,3]],"rest_frames":0})"), "bad.json: tools[0].tour.rest_frames: expected an integer in [1, "},
+      {doc("", R"("name":"t","tour":{"stops_mm":[[1,2,3]],"speed":2})"), "bad.json: tools[0].tour.speed: unknown key"},
+      {doc("", R"("name":"t","tour":{"stops_mm":[[1,2,3]],"loop":"yes"})"), "bad.json: tools[0].tour.loop: expected true or false"},
       {doc("", R"("name":"t"},{"name":"t","handle":3)"), "bad.json: tools[1].name: expected a unique name"},
       {doc("", R"("name":"t"},{"name":"u")"), "bad.json: tools[1].handle: expected a unique handle, 10 is used twice"},
       {doc(R"("events":{})"), "bad.json: events: expected an array"},
@@ -173,12 +180,55 @@ TEST(Scenario, EveryErrorNamesFileFieldAndExpectation) {
   }
 }
 
+TEST(SimMotion, ATourGlidesToEachStopRestsThereAndStartsAgain) {
+  og::nav::SimTool t;
+  t.center_mm = {0, 0, -1500};
+  t.amplitude_mm = 0;
+  t.tour.stops_mm = {{10, 0, -1500}, {10, 20, -1500}};
+  t.tour.start_frame = 100;
+  t.tour.travel_frames = 10;
+  t.tour.rest_frames = 30;
+  auto at = [&](std::uint64_t f) { return Eigen::Vector3d(og::nav::sim_pose(t, f).translation()); };
+  EXPECT_LT((at(0) - t.center_mm).norm(), 1e-12) << "before the tour: the centre";
+  EXPECT_LT((at(100) - t.center_mm).norm(), 1e-12);
+  EXPECT_LT((at(105) - Eigen::Vector3d(5, 0, -1500)).norm(), 1e-12) << "half way to the first stop";
+  for (std::uint64_t f = 110; f < 140; ++f) EXPECT_LT((at(f) - t.tour.stops_mm[0]).norm(), 1e-12) << f;
+  EXPECT_LT((at(145) - Eigen::Vector3d(10, 10, -1500)).norm(), 1e-12) << "half way to the second";
+  EXPECT_LT((at(150) - t.tour.stops_mm[1]).norm(), 1e-12);
+  EXPECT_LT((at(185) - Eigen::Vector3d(10, 10, -1500)).norm(), 1e-12) << "second round: from the last stop back to the first";
+  EXPECT_LT((at(190) - t.tour.stops_mm[0]).norm(), 1e-12);
+  t.tour.loop = false;
+  EXPECT_LT((at(100000) - t.tour.stops_mm[1]).norm(), 1e-12) << "without loop it stays at the last stop";
+  // The sine stays on top of the tour.
+  t.amplitude_mm = 2;
+  t.axis = {0, 1, 0};
+  t.period_frames = 40;
+  EXPECT_LT((at(120) - (t.tour.stops_mm[0] + Eigen::Vector3d(0, 2 * std::sin(2 * M_PI * 120 / 40.0), 0))).norm(), 1e-12);
+  // Read from a file: the same tour.
+  const og::nav::Scenario s = og::nav::parse_scenario(
+      R"({"format":"orthoguide-tracker-scenario","version":1,"protocol":"ndi","tools":[{"name":"p","tour":{"stops_mm":[[1,2,3],[4,5,6]],"start_frame":7,"travel_frames":8,"rest_frames":9,"loop":false}}]})",
+      "t.json");
+  const og::nav::SimTour& r = s.tools[0].tour;
+  ASSERT_EQ(r.stops_mm.size(), 2u);
+  EXPECT_EQ(r.stops_mm[1], Eigen::Vector3d(4, 5, 6));
+  EXPECT_EQ(r.start_frame, 7u);
+  EXPECT_EQ(r.travel_frames, 8u);
+  EXPECT_EQ(r.rest_frames, 9u);
+  EXPECT_FALSE(r.loop);
+}
+
 TEST(Scenario, ReadsTheAssets) {
   for (const char* name : {"head-maxilla.json", "head-maxilla-faults.json", "head-maxilla-igtl.json"}) {
     const Scenario s = og::nav::read_scenario(std::string(OG_SOURCE_DIR) + "/assets/scenarios/" + name);
     EXPECT_EQ(s.tools.size(), 2u) << name;
     for (const auto& t : s.tools) EXPECT_GT(-t.center_mm.z(), 1000) << name;  // Polaris distances
   }
+  // The practice kit: the body's three tools, and the probe with its tour of the six divots.
+  EXPECT_EQ(og::nav::read_scenario(std::string(OG_SOURCE_DIR) + "/assets/scenarios/practice-body.json").tools.size(), 3u);
+  const Scenario probe = og::nav::read_scenario(std::string(OG_SOURCE_DIR) + "/assets/scenarios/practice-probe.json");
+  ASSERT_EQ(probe.tools.size(), 4u);
+  EXPECT_EQ(probe.tools[3].name, "probe");
+  EXPECT_EQ(probe.tools[3].tour.stops_mm.size(), 6u);
   EXPECT_THROW(og::nav::read_scenario("/no/such/scenario.json"), og::IoError);
 }
 

@@ -9,7 +9,8 @@
 //    "igtl_message": "transform" | "position" | "qtdata" | "tdata", "igtl_header_version": 1 | 2,
 //    "tools": [{"name", "handle", "center_mm": [3], "amplitude_mm", "axis": [3], "period_frames",
 //               "q_tracker_tool": [w, x, y, z], "rotation_amplitude_deg", "rotation_axis": [3],
-//               "move", "T_tracker_target": [[4] x 4 rows], "move_start_frame", "move_frames"}],
+//               "move", "T_tracker_target": [[4] x 4 rows], "move_start_frame", "move_frames",
+//               "tour": {"stops_mm": [[3], ...], "start_frame", "travel_frames", "rest_frames", "loop"}}],
 //    "events": [{"at_s": 2.0, "event": "corrupt_crc", "count": 3}, {"at_s", "event": "stall", "ms"},
 //               {"at_s", "event": "disconnect", "for_s"}, {"at_s", "event": "out_of_volume", "tool", "for_s"},
 //               {"at_s", "event": "missing", "tool", "for_s"}]}

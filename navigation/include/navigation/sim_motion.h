@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <random>
 #include <string>
+#include <vector>
 
 namespace og::nav {
 
@@ -15,6 +16,25 @@ namespace og::nav {
 ///                       * q_tracker_tool
 /// then, when `move` is set, blended linearly (translation) / by slerp (rotation) from that pose
 /// towards T_tracker_target over frames [move_start_frame, move_start_frame + move_frames].
+/// With a tour, center_mm is replaced from tour.start_frame on by the tour's position (the sine
+/// stays on top: a probe resting in a divot of a body that moves with the patient's breathing
+/// moves with it when both have the same sine).
+///
+/// A tour: the tool rests at each stop in turn. Leg i (i = 0, 1, ...) lasts travel_frames +
+/// rest_frames: a straight glide from the previous stop (center_mm before the first stop of the
+/// first round) over travel_frames, then rest_frames at stop i. With loop it starts again at stop 0
+/// (gliding from the last stop); without, it stays at the last stop.
+struct SimTour {
+  std::vector<Eigen::Vector3d> stops_mm;  ///< tracker frame; empty: no tour
+  std::uint64_t start_frame = 0;          ///< the first frame of the first glide
+  std::uint64_t travel_frames = 1;        ///< >= 1
+  std::uint64_t rest_frames = 1;          ///< >= 1
+  bool loop = true;
+};
+
+/// Where a tour puts its tool's centre at device frame `frame` (`before` until it starts).
+Eigen::Vector3d tour_position(const SimTour& tour, const Eigen::Vector3d& before, std::uint64_t frame);
+
 struct SimTool {
   std::string name = "tool";                                        ///< tool / device name
   std::uint8_t handle = 0x0A;                                       ///< NDI port handle (non-zero)
@@ -29,6 +49,7 @@ struct SimTool {
   Eigen::Isometry3d T_tracker_target = Eigen::Isometry3d::Identity();  ///< where the glide ends
   std::uint64_t move_start_frame = 0;                               ///< first frame of the glide
   std::uint64_t move_frames = 1;                                    ///< glide length (>= 1)
+  SimTour tour;                                                     ///< stops to rest at in turn (none: empty)
 };
 
 /// The noise-free pose T_tracker_tool of `tool` at device frame `frame` (the formula above).
