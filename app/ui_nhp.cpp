@@ -236,6 +236,12 @@ void Session::draw_photo_view(float x, float y, float w, float h) {
     // Markers: numbered circles; matched ones green with their CT number and the projected CT
     // marker (residual drawn 50x so that sub-pixel errors show).
     const float sc = state_.ui.scale;
+    ui::LabelPlacer labels(o, ImVec2(o.x + img.x, o.y + img.y));
+    for (const auto& m : n.photo_markers) {  // no label covers a marker
+      const ImVec2 c = to_screen(m.centre_px);
+      const float r = std::max(9.0f * sc, float(m.radius_px) * scale + 4.0f);
+      labels.reserve(ImVec2(c.x - r, c.y - r), ImVec2(c.x + r, c.y + r));
+    }
     for (size_t i = 0; i < n.photo_markers.size(); ++i) {
       const auto& m = n.photo_markers[i];
       const ImVec2 c = to_screen(m.centre_px);
@@ -251,11 +257,12 @@ void Session::draw_photo_view(float x, float y, float w, float h) {
       const ImU32 col = ct >= 0 ? IM_COL32(80, 230, 120, 255) : IM_COL32(255, 210, 60, 255);
       const float r = std::max(9.0f * sc, float(m.radius_px) * scale + 4.0f);
       dl->AddCircle(c, r, col, 24, int(i) == n.selected_marker ? 4.0f : 2.0f);
-      char label[32];
+      char label[48];
       if (ct >= 0) std::snprintf(label, sizeof label, "%zu = CT %d", i + 1, ct + 1);
       else std::snprintf(label, sizeof label, "%zu", i + 1);
-      const ImVec2 at(c.x + r + 3, c.y - r - 3);
-      const ImVec2 ts = ImGui::CalcTextSize(label);
+      const ImVec2 ts = ImGui::CalcTextSize(label), asked(c.x + r + 3, c.y - r - 3);
+      const ImVec2 at = labels.place(asked, ImVec2(ts.x + 6, ts.y + 2));
+      if (ui::LabelPlacer::moved(asked, at)) dl->AddLine(c, ImVec2(at.x - 3, at.y + 0.5f * ts.y), col, 1.5f);
       dl->AddRectFilled(ImVec2(at.x - 3, at.y - 1), ImVec2(at.x + ts.x + 3, at.y + ts.y + 1), IM_COL32(0, 0, 0, 170), 3.0f);
       dl->AddText(at, col, label);
       if (ct >= 0) {

@@ -7,6 +7,7 @@
 #include <cstdio>
 
 #include "session.h"
+#include "ui_widgets.h"
 #include "ui_theme.h"
 
 namespace og::app {
@@ -206,10 +207,14 @@ void Session::draw_view3d(float x, float y, float w, float h) {
     }
 
     // Labels, orientation triad, on-screen zoom and pan buttons (touch).
+    ui::LabelPlacer placer(ImVec2(p0.x + 4, p0.y + 2), ImVec2(p0.x + size.x - 4, p0.y + size.y - 2));
     for (const auto& l : labels) {
       if (!l.in_front) continue;
-      const ImVec2 at(p0.x + l.position_px.x() / io.DisplayFramebufferScale.x + 10, p0.y + l.position_px.y() / io.DisplayFramebufferScale.y - 12);
       const ImVec2 ts = ImGui::CalcTextSize(l.text.c_str());
+      const ImVec2 point(p0.x + l.position_px.x() / io.DisplayFramebufferScale.x, p0.y + l.position_px.y() / io.DisplayFramebufferScale.y);
+      const ImVec2 asked(point.x + 10, point.y - 12);
+      const ImVec2 at = placer.place(asked, ImVec2(ts.x + 8, ts.y + 4));
+      if (ui::LabelPlacer::moved(asked, at)) dl->AddLine(point, ImVec2(at.x - 4, at.y + 0.5f * ts.y), IM_COL32(255, 255, 255, 200), 1.5f);
       dl->AddRectFilled(ImVec2(at.x - 4, at.y - 2), ImVec2(at.x + ts.x + 4, at.y + ts.y + 2), IM_COL32(0, 0, 0, 170), 4.0f);
       dl->AddText(at, IM_COL32(255, 255, 255, 255), l.text.c_str());
     }

@@ -10,6 +10,7 @@
 #include <cstdlib>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "keys.h"
 
@@ -258,5 +259,50 @@ inline std::optional<int> step_bar(const char* const* captions, const char* cons
   if (go && *go == open) go.reset();
   return go;
 }
+
+// Labels drawn over a picture (markers on the photograph, landmarks in the 3D view) that would
+// cover one another or run off it: each is kept inside the picture's rectangle, placed where asked
+// unless it overlaps one placed before, then moved down (below it) until it overlaps none. The
+// order given is the order of priority. A label moved away from its point gets a leader line
+// (moved()) from the caller.
+class LabelPlacer {
+ public:
+  LabelPlacer() = default;
+  /// Labels kept within [clip_min, clip_max] (the picture on screen).
+  LabelPlacer(ImVec2 clip_min, ImVec2 clip_max) : clip_(true), clip_min_(clip_min), clip_max_(clip_max) {}
+  /// Where to draw a label of `size` asked for at `at` (its top-left corner), keeping `gap` clear.
+  ImVec2 place(ImVec2 at, ImVec2 size, float gap = 2.0f) {
+    if (clip_) {
+      at.x = std::max(clip_min_.x, std::min(at.x, clip_max_.x - size.x));
+      at.y = std::max(clip_min_.y, std::min(at.y, clip_max_.y - size.y));
+    }
+    for (int tries = 0; tries < 64; ++tries) {
+      const Box* hit = nullptr;
+      for (const Box& b : placed_)
+        if (at.x < b.max.x + gap && at.x + size.x + gap > b.min.x && at.y < b.max.y + gap && at.y + size.y + gap > b.min.y) {
+          hit = &b;
+          break;
+        }
+      if (!hit) break;
+      at.y = hit->max.y + gap;
+    }
+    placed_.push_back({at, ImVec2(at.x + size.x, at.y + size.y)});
+    return at;
+  }
+  /// Keeps [min, max] free of labels (what they label: the markers' circles).
+  void reserve(ImVec2 min, ImVec2 max) { placed_.push_back({min, max}); }
+  /// Whether `placed` is more than `px` from where it was asked (`asked`): draw a leader line.
+  static bool moved(ImVec2 asked, ImVec2 placed, float px = 3.0f) {
+    return std::abs(asked.x - placed.x) > px || std::abs(asked.y - placed.y) > px;
+  }
+
+ private:
+  struct Box {
+    ImVec2 min, max;
+  };
+  bool clip_ = false;
+  ImVec2 clip_min_{0, 0}, clip_max_{0, 0};
+  std::vector<Box> placed_;
+};
 
 }  // namespace og::app::ui

@@ -706,6 +706,21 @@ TEST(UiNhp, LoadDetectSolveAndApplyPutTheCaseInItsNaturalHeadPosition) {
   EXPECT_TRUE(session.state().view.slices[0].frame.isIdentity(1e-6f));
 }
 
+TEST(UiText, LabelsThatWouldCoverOneAnotherAreMovedBelowTheOnesPlacedBefore) {
+  og::app::ui::LabelPlacer placer;
+  const ImVec2 size(60, 20);
+  const ImVec2 a = placer.place(ImVec2(100, 100), size);
+  EXPECT_EQ(a.x, 100);
+  EXPECT_EQ(a.y, 100) << "the first goes where it was asked";
+  const ImVec2 b = placer.place(ImVec2(130, 105), size);  // would overlap a
+  EXPECT_EQ(b.x, 130);
+  EXPECT_GE(b.y, 100 + 20 + 2) << "moved below it";
+  const ImVec2 c = placer.place(ImVec2(110, 110), size);  // would overlap a, then b
+  EXPECT_GE(c.y, b.y + 20 + 2);
+  const ImVec2 d = placer.place(ImVec2(300, 100), size);  // clear of all
+  EXPECT_EQ(d.y, 100);
+}
+
 TEST(UiText, NumbersAndTheirUnitsStayOnOneLineAndLinesBreakAtSpacesOnly) {
   // A bare ImGui context with its default font (no window, no GL): the banner's wrapping.
   ImGui::CreateContext();
