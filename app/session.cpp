@@ -407,13 +407,13 @@ void Session::frame() {
   nhp_.update();
   if (demo_) demo_->tick(*this);
   ++state_.frame;
+  handle_shortcuts();  // first: a mode key takes effect in this frame's layout and its entry rules
   const ImGuiIO& io = ImGui::GetIO();
   const float W = io.DisplaySize.x, H = io.DisplaySize.y, s = state_.ui.scale;
   const float top_h = 72 * s, status_h = 40 * s, side_w = std::min(380 * s, 0.32f * W);
   // Navigate mode: the guidance numbers take the slices' column (wider), beside the 3D view.
   const bool guidance = state_.mode == Mode::Navigate;
   const float slice_w = guidance ? std::min(400 * s, 0.3f * W) : state_.ui.show_slices ? std::min(320 * s, 0.25f * W) : 0.0f;
-  handle_shortcuts();
   // Entering Navigate mode with the current plan: the view frames the tracked segment (planned
   // and current both near it), once per entry.
   if (guidance && last_mode_ != Mode::Navigate) {

@@ -245,6 +245,27 @@ TEST(UiDemo, TheSampleDemoPlansPutsTheHeadInNhpAndGuidesAgainstItsSimulatedTrack
     check_golden(names[i], path, out_dir, i == 2 ? 0.01 : kMaxFractionOver);
   }
 
+  // Key 3 from Plan mode frames the tracked maxilla, as a touch on the Navigate tab does.
+  {
+    session.state().mode = og::app::Mode::Plan;
+    session.set_standard_view(og::StandardView::Frontal);  // the whole skull
+    ui.frame(session, 1280, 800);
+    ImGui::GetIO().KeysDown['3'] = true;
+    ui.frame(session, 1280, 800);
+    ImGui::GetIO().KeysDown['3'] = false;
+    for (int f = 0; f < 3; ++f) ui.frame(session, 1280, 800);
+    EXPECT_EQ(session.state().mode, og::app::Mode::Navigate);
+    const og::Camera by_key = session.state().view.camera;
+    int maxilla = -1;
+    for (size_t i = 0; i < p.result->segments.size(); ++i)
+      if (p.result->segments[i].name == "maxilla") maxilla = int(i);
+    ASSERT_GE(maxilla, 0);
+    session.focus_segment(maxilla);
+    const og::Camera framed = session.state().view.camera;
+    EXPECT_LT((by_key.target_mm - framed.target_mm).norm(), 0.5f) << "key 3 did not frame the maxilla";
+    EXPECT_NEAR(by_key.distance_mm, framed.distance_mm, 0.25f * framed.distance_mm);
+  }
+
   // A real case ends the demo: its simulated tracker, registration and captures go with it, and
   // the user's autosave comes back.
   session.open_case(sample);
