@@ -102,6 +102,16 @@ void Demo::fail(const std::string& why) {
   if (o_.log) o_.log(message_);
 }
 
+bool Demo::remake(const std::string& why) {
+  if (remade_) return false;
+  remade_ = true;
+  std::error_code ec;
+  fs::remove_all(o_.cache_folder, ec);
+  if (o_.log) o_.log("Demo: " + why + "; making it again");
+  next(DemoStage::Photo);
+  return true;
+}
+
 bool Demo::timed_out(double seconds) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - since_).count() > seconds;
 }
@@ -141,8 +151,14 @@ void Demo::tick(Session& session) {
         sub_ = 1;
         return;
       }
-      if (!case_error.empty()) return fail(case_error);
-      if (session.state().case_data.path != case_path() || !session.state().case_data.bone) return fail("the case did not open");
+      if (!case_error.empty() || session.state().case_data.path != case_path() || !session.state().case_data.bone) {
+        // A cached CT that does not read (a disk that filled up, a file edited by hand) is made
+        // again, once; then the error is said.
+        const std::string why = case_error.empty() ? "the case did not open" : case_error;
+        session.state().case_data.error.clear();
+        if (!remake("the cached photograph's CT did not open (" + why + ")")) fail(why);
+        return;
+      }
       return next(DemoStage::Plan);
 
     case DemoStage::Plan: {
@@ -161,7 +177,10 @@ void Demo::tick(Session& session) {
       switch (sub_++) {
         case 0: session.nhp_apply(nhp_action::LoadPhoto{(fs::path(o_.cache_folder) / "photo.png").string()}); return;
         case 1:
-          if (!n.photo) return fail(n.message);
+          if (!n.photo) {
+            if (!remake("the cached photograph did not read (" + n.message + ")")) fail(n.message);
+            return;
+          }
           session.nhp_apply(nhp_action::Detect{});
           return;
         case 2: session.nhp_apply(nhp_action::Solve{}); return;

@@ -71,12 +71,15 @@ class Demo {
 
  private:
   void fail(const std::string& why);
+  /// A cached photograph that does not read is made again, once (false: it was already).
+  bool remake(const std::string& why);
   bool timed_out(double seconds);
   void next(DemoStage s);
 
   DemoOptions o_;
   DemoStage stage_ = DemoStage::Photo;
   int sub_ = 0;  // the action within the stage
+  bool remade_ = false;  // the cached photograph was made again after it did not read
   std::chrono::steady_clock::time_point since_;
   std::string message_;
   std::future<std::string> photo_job_;  // "" or why it failed

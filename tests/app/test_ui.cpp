@@ -278,6 +278,31 @@ TEST(UiDemo, TheSampleDemoPlansPutsTheHeadInNhpAndGuidesAgainstItsSimulatedTrack
   EXPECT_EQ(session.state().autosave_dir, user_autosave);
 }
 
+TEST(UiDemo, ACachedPhotographWhoseCtDoesNotReadIsMadeAgain) {
+  OG_REQUIRE_SAMPLE(sample);
+  og::app::DemoOptions o = og::app::default_demo_options();
+  o.sample_volume = sample;
+  o.cache_folder = (fs::path(OG_BINARY_DIR) / "demo-cache-corrupt" / "nhp-sample").string();
+  o.orthoguide_exe = OG_CLI_PATH;
+  fs::create_directories(o.cache_folder);
+  for (const char* f : {"photo.png", "ct_markers.nii.gz", "truth.json"}) std::ofstream(o.cache_folder + "/" + f) << "not what it says";
+  // (The CT is read first; a photograph that does not read takes the same path, Demo::remake.)
+  std::vector<std::string> log;
+  o.log = [&](const std::string& line) { log.push_back(line); };
+  og::app::HeadlessUi ui;
+  og::app::Session session;
+  session.open_demo(o);
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::minutes(5);
+  while (!session.demo()->ready() && !session.demo()->failed() && std::chrono::steady_clock::now() < deadline) {
+    ui.frame(session, 1280, 800);
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  EXPECT_TRUE(session.demo()->ready()) << session.demo()->message();
+  EXPECT_GT(fs::file_size(o.cache_folder + "/ct_markers.nii.gz"), 1000000u) << "made again";
+  const bool said = std::any_of(log.begin(), log.end(), [](const std::string& l) { return l.find("making it again") != std::string::npos; });
+  EXPECT_TRUE(said);
+}
+
 TEST(UiDemo, ARealCaseStartsNoSimulator) {
   OG_REQUIRE_SAMPLE(sample);
   og::app::HeadlessUi ui;
