@@ -278,6 +278,20 @@ void NavController::reset() {
   n_.settings_path = settings;
 }
 
+void NavController::forget_case() {
+  NavState& n = n_;
+  const bool had = n.guidance.plan() || n.guidance.registration() || n.guidance.calibration();
+  n.guidance.forget_case();
+  n.plan_from.clear();
+  n.hold_note = {};
+  n.confirm_intermediate = false;
+  n.step = n.step == NavStep::Tracker ? NavStep::Tracker : NavStep::Registration;
+  if (had) {
+    n.message = "Another case was opened: its plan, registration and captures are needed again";
+    event("case_changed");
+  }
+}
+
 void NavController::take_events() {
   for (const nav::GuidanceEvent& e : n_.guidance.take_events()) take_event(e);
 }

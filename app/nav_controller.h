@@ -153,6 +153,10 @@ class NavController {
   NavState& state() { return n_; }
   /// Starts afresh (the source disconnected, the recording stopped), keeping the settings path.
   void reset();
+  /// Another case was opened: its plan, registration and captures are not this one's
+  /// (nav::GuidanceSession::forget_case); the tracker stays connected. Said in message and the
+  /// event log.
+  void forget_case();
 
   /// Carries out an action of the panel; `current_plan` is Plan mode's result (may be null).
   void apply(const NavAction& action, const plan::CaseResult* current_plan);

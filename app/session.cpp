@@ -255,6 +255,12 @@ void Session::open_case(const std::string& path) {
     auto volume = std::make_shared<const Volume>(read_volume(path));
     post([this, volume, path] {
       if (demo_ && path != demo_->case_path()) end_demo();
+      // Another patient's case: Navigate's plan, registration and captures, and NHP's photograph,
+      // markers and solution, were the last case's.
+      if (!state_.case_data.path.empty() && state_.case_data.path != path) {
+        nav_.forget_case();
+        nhp_.reset();
+      }
       state_.case_data = {};
       plan_.reset();  // its surfaces go at the next sync_plan_result
       state_.case_data.path = path;

@@ -312,6 +312,18 @@ std::vector<std::pair<std::string, double>> tre_at(const NamedRegistration& fit,
 }
 }  // namespace
 
+void GuidanceSession::forget_case() {
+  hold_.reset();
+  plan_.reset();
+  segment_.clear();
+  registration_.reset();
+  collection_.reset();
+  calibration_.reset();
+  initial_captured_ = false;
+  chain_.reset();
+  measurement_.reset();
+}
+
 void GuidanceSession::set_plan(plan::NavigationPlan p, const std::string& segment) {
   std::string chosen = segment;
   if (!chosen.empty() && !p.find_segment(chosen)) {

@@ -502,6 +502,20 @@ TEST(NavigateMode, ThePracticeScenarioRegistersWithItsBodyFileAndGuides) {
   const og::plan::NavigationPlan plan = small_plan();
   for (size_t i = 0; i < 3; ++i)
     EXPECT_NEAR(n.reading.reading->points[i].distance_mm, (plan.points[i].planned_ct_mm - plan.points[i].initial_ct_mm).norm(), 0.5);
+
+  // Another case opened: its plan, registration and captures go; the tracker and roles stay.
+  nav.forget_case();
+  nav.update();
+  EXPECT_FALSE(n.guidance.plan().has_value());
+  EXPECT_FALSE(n.guidance.registration().has_value());
+  EXPECT_FALSE(n.guidance.registration_pose_captured());
+  EXPECT_FALSE(n.reading.valid());
+  EXPECT_TRUE(n.plan_from.empty());
+  EXPECT_NE(n.message.find("Another case"), std::string::npos) << n.message;
+  EXPECT_NE(n.guidance.source(), nullptr);
+  EXPECT_EQ(n.guidance.role(og::nav::Role::RegistrationBody), "regbody");
+  EXPECT_TRUE(done(NavStep::Tracker));
+  EXPECT_FALSE(done(NavStep::Registration));
 }
 
 TEST(NavigateMode, ThePracticeProbeRestsInEachDivotInTurnForProbeCollection) {

@@ -23,7 +23,10 @@
 #include "engine/paths.h"
 #include "../engine/test_support.h"
 #include "engine/volume.h"
+#include "engine/volume_io.h"
 #include "gui.h"
+#include "planning/anatomical_frame.h"
+#include "planning/navigation_plan.h"
 #include "nav_scenes.h"
 #include "nhp/simulate.h"
 #include "session.h"
@@ -301,6 +304,39 @@ TEST(UiDemo, ACachedPhotographWhoseCtDoesNotReadIsMadeAgain) {
   EXPECT_GT(fs::file_size(o.cache_folder + "/ct_markers.nii.gz"), 1000000u) << "made again";
   const bool said = std::any_of(log.begin(), log.end(), [](const std::string& l) { return l.find("making it again") != std::string::npos; });
   EXPECT_TRUE(said);
+}
+
+TEST(UiCase, OpeningAnotherCaseDropsTheLastOnesNavigationPlanAndNhpPhotograph) {
+  OG_REQUIRE_SAMPLE(sample);
+  og::app::HeadlessUi ui;
+  og::app::Session session;
+  session.open_case(sample);
+  og::test::settle(ui, session);
+  og::plan::NavigationPlan plan;
+  plan.frame = og::plan::ct_anatomical_frame();
+  og::plan::NavigationSegment m;
+  m.name = "maxilla";
+  plan.segments.push_back(m);
+  session.nav().set_plan(plan, "test plan");
+  ASSERT_TRUE(session.nav().state().guidance.plan().has_value());
+  session.nhp_apply(og::app::nhp_action::LoadPhoto{std::string(OG_SOURCE_DIR) + "/tests/golden/help.png"});  // any picture
+  og::test::settle(ui, session);
+  ASSERT_TRUE(session.nhp().state().photo) << session.nhp().state().message;
+  session.open_case(sample);  // the same case again: the same patient
+  og::test::settle(ui, session);
+  EXPECT_TRUE(session.nav().state().guidance.plan().has_value());
+  EXPECT_TRUE(session.nhp().state().photo);
+  // Another CT (a small one written here).
+  const fs::path other = fs::path(::testing::TempDir()) / "another-case.nii.gz";
+  og::write_nifti(og::test::make_volume({24, 24, 24}, Eigen::Vector3d(1, 1, 1), [](const Eigen::Vector3d& p) {
+                    return (p - Eigen::Vector3d(12, 12, 12)).norm() < 8 ? 1000.0 : -1000.0;
+                  }),
+                  other.string());
+  session.open_case(other.string());
+  og::test::settle(ui, session);
+  ASSERT_EQ(session.state().case_data.path, other.string()) << session.state().case_data.error;
+  EXPECT_FALSE(session.nav().state().guidance.plan().has_value()) << "the last case's plan was kept";
+  EXPECT_FALSE(session.nhp().state().photo) << "the last case's photograph was kept";
 }
 
 TEST(UiDemo, ARealCaseStartsNoSimulator) {

@@ -238,6 +238,11 @@ class GuidanceSession {
   /// else the maxilla marker (the registration splint carries the maxilla marker).
   const std::string& registration_marker() const;
 
+  /// Another patient's case: drops the plan, the registration, a probe collection, the captures,
+  /// the chain and the last measurement, and cancels a hold. The source, its samples and the
+  /// roles stay (the tracker and its tools are the theatre's, not the case's).
+  void forget_case();
+
   // ---- Plan ----------------------------------------------------------------------------------
   /// Navigates `plan`; tracked segment `segment`, or when "" the one named "maxilla", else the
   /// plan's only segment; with several and none named "maxilla" no segment is tracked until
