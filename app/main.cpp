@@ -380,7 +380,7 @@ int cmd_plan(int argc, char** argv) {
   }
   for (const auto& line : result.report) std::cout << line << "\n";
   std::cout << "\ncase written to " << *out << " (case.json, report.txt, plan.ogplan, segments/ and planned/*.stl, case.glb, navigation-plan.json,\n"
-               "landmarks.mrk.json/.csv, landmark-movements.csv, transforms/*.tfm) in "
+               "landmarks-initial/-planned.mrk.json, landmarks.csv, landmark-movements.csv, transforms/*.tfm) in "
             << fmt(seconds, 2) << " s\n";
   return 0;
 }

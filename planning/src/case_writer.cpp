@@ -97,8 +97,12 @@ void write_case(const CaseResult& r, const std::string& out_dir) {
   j["fragments"] = nlohmann::json::array();
   for (const auto& f : r.fragments) j["fragments"].push_back({{"voxels", f.voxels}, {"volume_mm3", f.volume_mm3}, {"centroid_mm", vec(f.centroid_mm)}});
   write_file_atomic((fs::path(out_dir) / "case.json").string(), j.dump(2) + "\n");
-  write_landmarks_markups_json((fs::path(out_dir) / "landmarks.mrk.json").string(), r.landmarks);
-  write_landmarks_csv((fs::path(out_dir) / "landmarks.csv").string(), r.landmarks);
+  // The landmarks both where the CT has them and where the plan puts them (never one file that
+  // could be either).
+  write_landmarks_markups_json((fs::path(out_dir) / "landmarks-initial.mrk.json").string(), r.initial_landmarks);
+  write_landmarks_markups_json((fs::path(out_dir) / "landmarks-planned.mrk.json").string(), r.landmarks);
+  write_file_atomic((fs::path(out_dir) / "landmarks.csv").string(),
+                    format_landmarks_csv_initial_planned(r.initial_landmarks, r.landmarks));
   write_file_atomic((fs::path(out_dir) / "plan.ogplan").string(), to_script(r.operations));
   std::string rep = "OrthoGuide plan report\n\n";
   for (const auto& line : r.report) rep += "- " + line + "\n";

@@ -369,6 +369,8 @@ LandmarkSet parse_landmarks_csv(std::string_view text, const std::string& source
   if (text.substr(0, kBom.size()) == kBom) text.remove_prefix(kBom.size());
 
   static const std::array<const char*, 5> kColumns = {"name", "x", "y", "z", "segment"};
+  static const std::array<const char*, 8> kBothColumns = {"name",         "segment",      "initial_x_mm", "initial_y_mm",
+                                                          "initial_z_mm", "planned_x_mm", "planned_y_mm", "planned_z_mm"};
   LandmarkSet set;
   size_t columns = 0;  // 0 until the header is read; then 4 or 5
   size_t line_no = 0;
@@ -384,10 +386,34 @@ LandmarkSet parse_landmarks_csv(std::string_view text, const std::string& source
     if (columns == 0) {
       bool ok = fields.size() == 4 || fields.size() == 5;
       for (size_t i = 0; ok && i < fields.size(); ++i) ok = lower(fields[i]) == kColumns[i];
-      if (!ok)
-        throw IoError(source_name, at + ": expected the header 'name,x,y,z' (or 'name,x,y,z,segment'), got " +
-                                       in_quotes(content));
+      bool both = fields.size() == kBothColumns.size();
+      for (size_t i = 0; both && i < fields.size(); ++i) both = lower(fields[i]) == kBothColumns[i];
+      if (!ok && !both)
+        throw IoError(source_name, at + ": expected the header 'name,x,y,z' (or 'name,x,y,z,segment', or a planned case's "
+                                       "'name,segment,initial_x_mm,...,planned_z_mm'), got " + in_quotes(content));
       columns = fields.size();
+      continue;
+    }
+    if (columns == kBothColumns.size()) {
+      // A planned case's landmarks.csv: the initial positions (where the CT has them) are read.
+      if (fields.size() != columns)
+        throw IoError(source_name, at + ": expected 8 fields (name,segment,initial x y z,planned x y z), got " +
+                                       std::to_string(fields.size()));
+      const std::string name(fields[0]), segment(fields[1]);
+      if (const std::string problem = landmark_name_problem(name); !problem.empty())
+        throw IoError(source_name, at + ", field name: " + in_quotes(name) + " " + problem);
+      if (const std::string problem = landmark_name_problem(segment); !segment.empty() && !problem.empty())
+        throw IoError(source_name, at + ", field segment: " + in_quotes(segment) + " " + problem);
+      Eigen::Vector3d p[2];
+      for (int k = 0; k < 6; ++k)
+        if (!parse_finite_double(fields[size_t(k) + 2], p[k / 3][k % 3]))
+          throw IoError(source_name, at + ", field " + kBothColumns[size_t(k) + 2] + ": " + in_quotes(fields[size_t(k) + 2]) +
+                                         " is not a finite number");
+      try {
+        set.add(name, p[0], segment);
+      } catch (const ArgumentError& e) {
+        throw IoError(source_name, at + ": " + e.what());
+      }
       continue;
     }
 
@@ -437,6 +463,25 @@ std::string format_landmarks_csv(const LandmarkSet& set) {
       out += ',';
       out += l.segment;
     }
+    out += '\n';
+  }
+  return out;
+}
+
+std::string format_landmarks_csv_initial_planned(const LandmarkSet& initial, const LandmarkSet& planned) {
+  std::string out = "# OrthoGuide landmarks of a planned case: CT frame (DICOM patient LPS), mm; initial = where the CT has "
+                    "them, planned = after the plan's moves\n";
+  out += "name,segment,initial_x_mm,initial_y_mm,initial_z_mm,planned_x_mm,planned_y_mm,planned_z_mm\n";
+  for (const Landmark& l : initial.list()) {
+    const Landmark* moved = planned.find(l.name);
+    out += l.name;
+    out += ',';
+    out += moved ? moved->segment : l.segment;
+    for (const Eigen::Vector3d& p : {l.p_ct_mm, moved ? moved->p_ct_mm : l.p_ct_mm})
+      for (int k = 0; k < 3; ++k) {
+        out += ',';
+        out += format_double(p[k]);
+      }
     out += '\n';
   }
   return out;

@@ -16,6 +16,7 @@
 #include "engine/mesh_ops.h"
 #include "engine/paths.h"
 #include "cli_test_support.h"
+#include "planning/landmarks.h"
 
 namespace fs = std::filesystem;
 
@@ -163,7 +164,17 @@ TEST(CliPlan, TheLeFortIExamplePlanSeparatesTheMaxillaAndReplaysIdentically) {
   std::set<int> labels;
   for (const char* n : {"skull", "maxilla", "ramus-L", "ramus-R"}) labels.insert(label_of[n]);
   EXPECT_EQ(labels.size(), 4u);
-  EXPECT_TRUE(fs::exists(a + "/landmarks.mrk.json") && fs::exists(a + "/landmarks.csv") && fs::exists(a + "/report.txt"));
+  EXPECT_TRUE(fs::exists(a + "/report.txt"));
+  // The landmarks where the CT has them and where the plan puts them: U1 as the script places it,
+  // and moved by the plan (5 mm forward, 3 mm up, then the cant correction).
+  const og::plan::LandmarkSet initial_lm = og::plan::read_landmarks(a + "/landmarks-initial.mrk.json");
+  const og::plan::LandmarkSet planned_lm = og::plan::read_landmarks(a + "/landmarks-planned.mrk.json");
+  ASSERT_TRUE(initial_lm.find("U1") && planned_lm.find("U1"));
+  EXPECT_LT((initial_lm.find("U1")->p_ct_mm - Eigen::Vector3d(126.3, -206.7, 0.0)).norm(), 1e-9);
+  EXPECT_GT((planned_lm.find("U1")->p_ct_mm - initial_lm.find("U1")->p_ct_mm).norm(), 5.0);
+  EXPECT_LT((planned_lm.find("N")->p_ct_mm - initial_lm.find("N")->p_ct_mm).norm(), 1e-9) << "N is on the skull, which stays";
+  EXPECT_TRUE(og::plan::read_landmarks(a + "/landmarks.csv") == initial_lm) << "the CSV with both reads back as the initial ones";
+  EXPECT_FALSE(fs::exists(a + "/landmarks.mrk.json")) << "no file that could be either";
 
   // The moves and their exports: the plan file navigation reads, planned meshes, the glTF scene,
   // the movement table and the ITK transforms.

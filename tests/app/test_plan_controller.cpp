@@ -425,7 +425,7 @@ TEST(PlanController, TheStepsFollowTheWorkAndTheLandmarkListGoesOnToTheNextUnpla
   c.apply(act::SetFields{f}, ctx);
   c.apply(act::ExportCase{}, ctx);
   EXPECT_NE(p.message.find("Exported the case to"), std::string::npos) << p.message;
-  for (const char* file : {"case.json", "navigation-plan.json", "case.glb", "landmarks.mrk.json", "landmark-movements.csv", "plan.ogplan"})
+  for (const char* file : {"case.json", "navigation-plan.json", "case.glb", "landmarks-initial.mrk.json", "landmarks-planned.mrk.json", "landmarks.csv", "landmark-movements.csv", "plan.ogplan"})
     EXPECT_TRUE(fs::exists(dir.file(std::string("export/") + file))) << file;
   EXPECT_FALSE(fs::is_empty(dir.file("export/segments")));
   EXPECT_FALSE(fs::is_empty(dir.file("export/transforms")));

@@ -54,7 +54,7 @@ quit_window
 python3 - "$out/work/orthoguide-plan" <<'PY'
 import json, os, sys
 d = sys.argv[1]
-for f in ["case.json", "navigation-plan.json", "case.glb", "landmarks.mrk.json", "landmark-movements.csv", "plan.ogplan", "report.txt"]:
+for f in ["case.json", "navigation-plan.json", "case.glb", "landmarks-initial.mrk.json", "landmarks-planned.mrk.json", "landmarks.csv", "landmark-movements.csv", "plan.ogplan", "report.txt"]:
     assert os.path.exists(os.path.join(d, f)), f"the export has no {f}"
 case = json.load(open(os.path.join(d, "case.json")))
 on = {l["name"]: l.get("segment") for l in case["landmarks"]}

@@ -441,6 +441,25 @@ TEST(LandmarkCsv, RoundTrip) {
   EXPECT_TRUE(og::plan::read_landmarks_csv(path) == plain);
 }
 
+TEST(LandmarkCsv, APlannedCasesCsvHoldsBothPositionsAndReadsBackAsTheInitialOnes) {
+  LandmarkSet initial, planned;
+  initial.add("N", {0.5, -1, 2}, "skull");
+  initial.add("U1", {126.25, -206.5, 0}, "maxilla");
+  initial.add("B", {1, 2, 3});  // not in the planned set: both columns give its initial place
+  planned.add("N", {0.5, -1, 2}, "skull");
+  planned.add("U1", {126.25, -211.5, 3}, "maxilla");
+  const std::string text = og::plan::format_landmarks_csv_initial_planned(initial, planned);
+  EXPECT_HAS(text, "name,segment,initial_x_mm,initial_y_mm,initial_z_mm,planned_x_mm,planned_y_mm,planned_z_mm\n");
+  EXPECT_HAS(text, "\nU1,maxilla,126.25,-206.5,0,126.25,-211.5,3\n");
+  EXPECT_HAS(text, "\nB,,1,2,3,1,2,3\n");
+  // Imported, it gives the landmarks where the CT has them (a plan replays from those).
+  EXPECT_TRUE(og::plan::parse_landmarks_csv(text, "case/landmarks.csv") == initial);
+  const std::string bad = "name,segment,initial_x_mm,initial_y_mm,initial_z_mm,planned_x_mm,planned_y_mm,planned_z_mm\nU1,maxilla,1,2,3,4,x,6\n";
+  EXPECT_HAS(io_error([&] { og::plan::parse_landmarks_csv(bad, "b.csv"); }), "b.csv: line 2, field planned_y_mm: 'x' is not a finite number");
+  EXPECT_HAS(io_error([&] { og::plan::parse_landmarks_csv("name,segment,initial_x_mm,initial_y_mm,initial_z_mm,planned_x_mm,planned_y_mm,planned_z_mm\nU1,maxilla,1,2,3\n", "c.csv"); }),
+             "c.csv: line 2: expected 8 fields");
+}
+
 TEST(LandmarkCsv, ReadsHandWrittenFile) {
   const LandmarkSet s = og::plan::parse_landmarks_csv(
       "\xEF\xBB\xBF# exported by hand\r\n"

@@ -126,6 +126,12 @@ LandmarkSet parse_landmarks_csv(std::string_view text, const std::string& source
 /// The CSV text of `set`: a comment naming the frame, the header (with the segment column only when
 /// some landmark has a segment), one line per landmark, coordinates with round-trip precision.
 std::string format_landmarks_csv(const LandmarkSet& set);
+/// The CSV of a planned case (its landmarks.csv): a comment naming the frame, then
+/// `name,segment,initial_x_mm,initial_y_mm,initial_z_mm,planned_x_mm,planned_y_mm,planned_z_mm`, one
+/// line per landmark of `initial` (where the CT has it) with its position in `planned` (after the
+/// moves; the initial one when `planned` lacks it). parse_landmarks_csv reads it back as the initial
+/// positions with their segments.
+std::string format_landmarks_csv_initial_planned(const LandmarkSet& initial, const LandmarkSet& planned);
 /// Reads a landmark CSV file (see parse_landmarks_csv). Throws og::IoError(path, problem).
 LandmarkSet read_landmarks_csv(const std::string& path);
 /// Writes `set` to `path` as CSV, atomically. Throws og::IoError(path, problem).

@@ -100,7 +100,7 @@ struct ReplayOptions {
 CaseResult replay(const std::vector<Operation>& ops, const ReplayOptions& options);
 
 /// Writes the case into `out_dir` (created if needed): case.json (versioned schema), one binary STL
-/// per segment under segments/, landmarks.mrk.json and landmarks.csv, plan.ogplan (the canonical
+/// per segment under segments/, landmarks-initial.mrk.json and landmarks-planned.mrk.json (3D Slicer markups) and landmarks.csv (both positions), plan.ogplan (the canonical
 /// script) and report.txt. Every file is written atomically.
 void write_case(const CaseResult& result, const std::string& out_dir);
 
