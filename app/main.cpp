@@ -22,6 +22,7 @@
 #include "engine/mesh_io.h"
 #include "engine/mesh_ops.h"
 #include "engine/paths.h"
+#include "engine/transform_json.h"
 #include "engine/volume.h"
 #include "engine/volume_io.h"
 #include "engine/window.h"
@@ -123,7 +124,12 @@ int cmd_info(int argc, char** argv) {
     j["dimensions"] = v.dims;
     j["spacing_mm"] = vec_json(v.spacing_mm);
     j["origin_mm"] = vec_json(v.origin_mm);
-    j["direction"] = {vec_json(v.direction.col(0)), vec_json(v.direction.col(1)), vec_json(v.direction.col(2))};
+    // Row-major, like every matrix OrthoGuide writes: its columns are the i, j, k axes in LPS.
+    j["direction"] = og::matrix3_to_json(v.direction);
+    Eigen::Matrix4d ijk_to_lps = Eigen::Matrix4d::Identity();
+    ijk_to_lps.topLeftCorner<3, 3>() = v.direction * v.spacing_mm.asDiagonal();
+    ijk_to_lps.topRightCorner<3, 1>() = v.origin_mm;
+    j["ijk_to_lps"] = og::matrix_to_json(ijk_to_lps);
     j["value_range"] = {range[0], range[1]};
     j["modality"] = v.modality;
     j["series_description"] = v.series_description;

@@ -16,6 +16,8 @@
 #include "engine/mesh_ops.h"
 #include "engine/paths.h"
 #include "cli_test_support.h"
+#include "../engine/test_support.h"
+#include "engine/volume_io.h"
 #include "planning/landmarks.h"
 
 namespace fs = std::filesystem;
@@ -49,6 +51,30 @@ TEST(Cli, InfoOnTheSamplePrintsGeometryAndHidesIdentifiers) {
   EXPECT_EQ(run("info " + sample).out.find("ProMED"), std::string::npos);
   const Result shown = run("info " + sample + " --json --show-identifiers");
   EXPECT_EQ(nlohmann::json::parse(shown.out)["patient_name"], "ProMED CT 0051");
+}
+
+TEST(Cli, InfoWritesTheDirectionRowMajorAndTheVoxelToLpsMatrix) {
+  // A sagittal-like series (i toward posterior, j toward inferior, k toward the patient's right):
+  // a direction that is not its own transpose, written through NIfTI and read back by info.
+  Eigen::Matrix3d D;
+  D.col(0) = Eigen::Vector3d(0, 1, 0);
+  D.col(1) = Eigen::Vector3d(0, 0, -1);
+  D.col(2) = Eigen::Vector3d(-1, 0, 0);
+  const Eigen::Vector3d origin(10, -20, 30), spacing(0.5, 0.75, 2.0);
+  const std::string path = tmp("sagittal.nii.gz");
+  og::write_nifti(og::test::make_volume({8, 6, 4}, spacing, [](const Eigen::Vector3d&) { return 100.0; }, D, origin), path);
+  const Result r = run("info " + path + " --json");
+  ASSERT_EQ(r.code, 0) << r.out;
+  const auto j = nlohmann::json::parse(r.out);
+  for (int row = 0; row < 3; ++row)
+    for (int c = 0; c < 3; ++c) EXPECT_NEAR(j["direction"][size_t(row)][size_t(c)].get<double>(), D(row, c), 1e-6) << row << "," << c;
+  // Voxel (1, 2, 3) is at origin + 1 * 0.5 * i + 2 * 0.75 * j + 3 * 2 * k.
+  const Eigen::Vector3d expect = origin + D * Eigen::Vector3d(0.5, 1.5, 6.0);
+  for (int row = 0; row < 3; ++row) {
+    double p = j["ijk_to_lps"][size_t(row)][3].get<double>();
+    for (int c = 0; c < 3; ++c) p += j["ijk_to_lps"][size_t(row)][size_t(c)].get<double>() * double(c + 1);
+    EXPECT_NEAR(p, expect[row], 1e-5) << row;
+  }
 }
 
 TEST(Cli, SurfaceOnTheSampleWritesAWatertightMeshAndReportsIt) {

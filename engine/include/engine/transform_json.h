@@ -76,6 +76,14 @@ Json matrix_to_json(const Eigen::Matrix4d& m) {
   return rows;
 }
 
+/// The JSON of a 3x3 matrix, row-major like every matrix in these files: 3 rows of 3 numbers.
+template <class Json = nlohmann::json>
+Json matrix3_to_json(const Eigen::Matrix3d& m) {
+  Json rows = Json::array();
+  for (int r = 0; r < 3; ++r) rows.push_back(Json::array({m(r, 0), m(r, 1), m(r, 2)}));
+  return rows;
+}
+
 /// matrix_to_json of a rigid transform.
 template <class Json = nlohmann::json>
 Json rigid_to_json(const Eigen::Isometry3d& T) {
