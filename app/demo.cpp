@@ -95,6 +95,11 @@ std::string Demo::case_path() const { return (fs::path(o_.cache_folder) / "ct_ma
 
 std::string Demo::tracker_source() const { return tracker_ ? tracker_->source_spec() : ""; }
 
+std::string Demo::what_is_simulated() const {
+  return "The sample CT with simulated NHP markers, a simulated photograph of it and a simulated NDI tracker (" +
+         fs::path(o_.scenario).filename().string() + ") in this process. Nothing of the demo is saved.";
+}
+
 void Demo::fail(const std::string& why) {
   stage_ = DemoStage::Failed;
   message_ = "Demo stopped: " + why;
@@ -211,7 +216,9 @@ void Demo::tick(Session& session) {
         n.settings_path.clear();
         n.record_root.clear();
         n.source_text = tracker_->source_spec();
-        n.tool_names_text = "head, maxilla, regbody";
+        // The scenario's tools, in the order the simulated tracker lists them (their names give the roles).
+        n.tool_names_text.clear();
+        for (const nav::SimTool& t : tracker_->scenario().tools) n.tool_names_text.append(n.tool_names_text.empty() ? "" : ", ").append(t.name);
         nav.connect();
         sub_ = 1;
         return;

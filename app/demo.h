@@ -67,6 +67,8 @@ class Demo {
   std::string case_path() const;
   /// The simulated tracker's --source ("" before stage Navigate).
   std::string tracker_source() const;
+  /// One sentence for the screens: what is simulated, and that nothing is saved.
+  std::string what_is_simulated() const;
   const DemoOptions& options() const { return o_; }
 
  private:

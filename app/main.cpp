@@ -126,10 +126,7 @@ int cmd_info(int argc, char** argv) {
     j["origin_mm"] = vec_json(v.origin_mm);
     // Row-major, like every matrix OrthoGuide writes: its columns are the i, j, k axes in LPS.
     j["direction"] = og::matrix3_to_json(v.direction);
-    Eigen::Matrix4d ijk_to_lps = Eigen::Matrix4d::Identity();
-    ijk_to_lps.topLeftCorner<3, 3>() = v.direction * v.spacing_mm.asDiagonal();
-    ijk_to_lps.topRightCorner<3, 1>() = v.origin_mm;
-    j["ijk_to_lps"] = og::matrix_to_json(ijk_to_lps);
+    j["ijk_to_lps"] = og::matrix_to_json(v.T_ct_ijk());
     j["value_range"] = {range[0], range[1]};
     j["modality"] = v.modality;
     j["series_description"] = v.series_description;
@@ -288,7 +285,7 @@ int render_demo_headless(const og::app::DemoOptions& demo) {
     shots.push_back({m, (out_dir / ("demo-" + std::string(og::app::mode_name(m)) + ".png")).string()});
   std::cout << "No display: running the demo on the sample case headless (DEMO - SIMULATED TRACKER):\n"
                "  the Le Fort I sample plan, the natural head position from a simulated photograph, guidance\n"
-               "  against a simulated NDI tracker. The first run makes the photograph (about a minute).\n";
+               "  against a simulated NDI tracker. The first run makes the photograph first (a few seconds more).\n";
   og::app::demo_snapshots(demo, shots);
   for (const auto& s : shots) std::cout << "  " << og::app::mode_name(s.mode) << ": " << s.out << "\n";
   std::cout << "Open the window on a display to use it; 'orthoguide <volume>' opens a case of your own.\n";

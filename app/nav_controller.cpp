@@ -10,6 +10,7 @@
 #include "engine/error.h"
 #include "planning/plan_export.h"
 #include "nav_controller.h"
+#include "steps.h"
 
 #include <algorithm>
 
@@ -386,10 +387,6 @@ std::array<bool, kNavStepCount> nav_steps_done(const NavState& n) {
   return d;
 }
 
-NavStep suggested_nav_step(const std::array<bool, kNavStepCount>& done) {
-  for (int i = 0; i < kNavStepCount; ++i)
-    if (!done[size_t(i)]) return NavStep(i);
-  return NavStep::Guide;
-}
+NavStep suggested_nav_step(const std::array<bool, kNavStepCount>& done) { return first_step_not_done<NavStep>(done); }
 
 }  // namespace og::app

@@ -9,6 +9,7 @@
 #include "engine/frames.h"
 #include "nhp/calibration.h"
 #include "overloaded.h"
+#include "steps.h"
 
 namespace og::app {
 
@@ -344,10 +345,6 @@ std::array<bool, kNhpStepCount> nhp_steps_done(const NhpState& n, bool case_in_n
   return d;
 }
 
-NhpStep suggested_nhp_step(const std::array<bool, kNhpStepCount>& done) {
-  for (int i = 0; i < kNhpStepCount; ++i)
-    if (!done[size_t(i)]) return NhpStep(i);
-  return NhpStep::Apply;
-}
+NhpStep suggested_nhp_step(const std::array<bool, kNhpStepCount>& done) { return first_step_not_done<NhpStep>(done); }
 
 }  // namespace og::app

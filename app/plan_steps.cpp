@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "plan_controller.h"
+#include "steps.h"
 #include "planning/landmarks.h"
 
 namespace og::app {
@@ -41,11 +42,7 @@ std::array<bool, kPlanStepCount> plan_steps_done(const PlanState& p, bool case_o
   return d;
 }
 
-PlanStep suggested_plan_step(const std::array<bool, kPlanStepCount>& done) {
-  for (int i = 0; i < kPlanStepCount; ++i)
-    if (!done[size_t(i)]) return PlanStep(i);
-  return PlanStep::Export;
-}
+PlanStep suggested_plan_step(const std::array<bool, kPlanStepCount>& done) { return first_step_not_done<PlanStep>(done); }
 
 int next_unplaced_landmark(int from, const plan::LandmarkSet& placed) {
   const auto& standard = plan::standard_landmarks();

@@ -4,10 +4,12 @@
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
+#include <optional>
 
 #include "keys.h"
 #include "session.h"
 #include "ui_theme.h"
+#include "ui_widgets.h"
 
 namespace og::app {
 namespace {
@@ -61,6 +63,12 @@ constexpr Shortcut kShortcuts[] = {
 
 bool pressed(int key) { return ImGui::IsKeyPressed(key, false); }
 bool pressed_repeat(int key) { return ImGui::IsKeyPressed(key, true); }
+// Ctrl PgUp / Ctrl PgDn on a step bar of `count` steps with `open` open: the step to open, if any.
+std::optional<int> step_key(int open, int count) {
+  const int to = pressed(keys::kPageDown) ? open + 1 : pressed(keys::kPageUp) ? open - 1 : open;
+  if (to == open || to < 0 || to >= count) return std::nullopt;
+  return to;
+}
 
 }  // namespace
 
@@ -74,26 +82,19 @@ void Session::handle_shortcuts() {
   if (ctrl && (pressed(keys::kEqual) || pressed(keys::kKpAdd))) state_.ui.scale = std::min(2.5f, state_.ui.scale + 0.25f);
   if (ctrl && (pressed(keys::kMinus) || pressed(keys::kKpSubtract))) state_.ui.scale = std::max(0.75f, state_.ui.scale - 0.25f);
   if (ctrl && state_.mode == Mode::Plan) {
-    const int step = int(plan_.state().step);
-    const int to = pressed(keys::kPageDown) ? step + 1 : pressed(keys::kPageUp) ? step - 1 : step;
-    if (to != step && to >= 0 && to < kPlanStepCount) {
+    if (const auto to = step_key(int(plan_.state().step), kPlanStepCount)) {
       PlanFields f = plan_.state();
-      f.step = PlanStep(to);
+      f.step = PlanStep(*to);
       plan_apply(plan_action::SetFields{f});
     }
     if (pressed('S')) plan_apply(plan_action::Save{});
     if (pressed('E') && !state_.job.running()) plan_apply(plan_action::ExportCase{});
   }
-  if (ctrl && state_.mode == Mode::Navigate) {
-    const int step = int(nav_.state().step);
-    const int to = pressed(keys::kPageDown) ? step + 1 : pressed(keys::kPageUp) ? step - 1 : step;
-    if (to != step && to >= 0 && to < kNavStepCount) nav_.apply(nav_action::SetStep{NavStep(to)}, plan_.state().result.get());
-  }
-  if (ctrl && state_.mode == Mode::Nhp) {
-    const int step = int(nhp_.state().step);
-    const int to = pressed(keys::kPageDown) ? step + 1 : pressed(keys::kPageUp) ? step - 1 : step;
-    if (to != step && to >= 0 && to < kNhpStepCount) nhp_apply(nhp_action::SetStep{NhpStep(to)});
-  }
+  if (ctrl && state_.mode == Mode::Navigate)
+    if (const auto to = step_key(int(nav_.state().step), kNavStepCount))
+      nav_.apply(nav_action::SetStep{NavStep(*to)}, plan_.state().result.get());
+  if (ctrl && state_.mode == Mode::Nhp)
+    if (const auto to = step_key(int(nhp_.state().step), kNhpStepCount)) nhp_apply(nhp_action::SetStep{NhpStep(*to)});
   if (ctrl) return;
   if (pressed('1')) state_.mode = Mode::Plan;
   if (pressed('2')) state_.mode = Mode::Nhp;
@@ -235,10 +236,8 @@ void Session::draw_top_bar(float x, float y, float w, float h) {
         dl->AddText(ImVec2(p.x + (bw - ImGui::CalcTextSize(line1).x) * 0.5f, y0), IM_COL32(20, 20, 20, 255), line1);
         if (two) dl->AddText(ImVec2(p.x + (bw - ImGui::CalcTextSize(line2).x) * 0.5f, y0 + lh), IM_COL32(20, 20, 20, 255), line2);
         if (ImGui::IsItemHovered())
-          ImGui::SetTooltip("%s\n\nThe sample CT with 10 simulated NHP markers, a simulated photograph and a simulated NDI\n"
-                            "tracker (assets/scenarios/practice-body.json) in this process. Nothing of the demo is saved.\n"
-                            "Open a case (Plan, step 1) to leave it.",
-                            demo_->message().c_str());
+          ImGui::SetTooltip("%s\n\n%s\nOpen a case (Plan, step 1) to leave it.", demo_->message().c_str(),
+                            ui::wrap_at_spaces(ImGui::GetFont(), ImGui::GetFontSize(), demo_->what_is_simulated(), 700 * s).c_str());
       }
     }
     ImGui::SameLine(w - right_w - ImGui::GetStyle().WindowPadding.x);

@@ -236,10 +236,11 @@ void Session::draw_photo_view(float x, float y, float w, float h) {
     // Markers: numbered circles; matched ones green with their CT number and the projected CT
     // marker (residual drawn 50x so that sub-pixel errors show).
     const float sc = state_.ui.scale;
+    const auto circle_radius = [&](const nhp::PhotoMarker& m) { return std::max(9.0f * sc, float(m.radius_px) * scale + 4.0f); };
     ui::LabelPlacer labels(o, ImVec2(o.x + img.x, o.y + img.y));
     for (const auto& m : n.photo_markers) {  // no label covers a marker
       const ImVec2 c = to_screen(m.centre_px);
-      const float r = std::max(9.0f * sc, float(m.radius_px) * scale + 4.0f);
+      const float r = circle_radius(m);
       labels.reserve(ImVec2(c.x - r, c.y - r), ImVec2(c.x + r, c.y + r));
     }
     for (size_t i = 0; i < n.photo_markers.size(); ++i) {
@@ -255,7 +256,7 @@ void Session::draw_photo_view(float x, float y, float w, float h) {
               proj = nhp::project_distorted(*n.camera, n.solution->refined.pose.apply(n.ct_markers[size_t(pr.ct)].centre_ct_mm));
           }
       const ImU32 col = ct >= 0 ? IM_COL32(80, 230, 120, 255) : IM_COL32(255, 210, 60, 255);
-      const float r = std::max(9.0f * sc, float(m.radius_px) * scale + 4.0f);
+      const float r = circle_radius(m);
       dl->AddCircle(c, r, col, 24, int(i) == n.selected_marker ? 4.0f : 2.0f);
       char label[48];
       if (ct >= 0) std::snprintf(label, sizeof label, "%zu = CT %d", i + 1, ct + 1);

@@ -267,15 +267,12 @@ inline std::optional<int> step_bar(const char* const* captions, const char* cons
 // (moved()) from the caller.
 class LabelPlacer {
  public:
-  LabelPlacer() = default;
   /// Labels kept within [clip_min, clip_max] (the picture on screen).
-  LabelPlacer(ImVec2 clip_min, ImVec2 clip_max) : clip_(true), clip_min_(clip_min), clip_max_(clip_max) {}
+  LabelPlacer(ImVec2 clip_min, ImVec2 clip_max) : clip_min_(clip_min), clip_max_(clip_max) {}
   /// Where to draw a label of `size` asked for at `at` (its top-left corner), keeping `gap` clear.
   ImVec2 place(ImVec2 at, ImVec2 size, float gap = 2.0f) {
-    if (clip_) {
-      at.x = std::max(clip_min_.x, std::min(at.x, clip_max_.x - size.x));
-      at.y = std::max(clip_min_.y, std::min(at.y, clip_max_.y - size.y));
-    }
+    at.x = std::max(clip_min_.x, std::min(at.x, clip_max_.x - size.x));
+    at.y = std::max(clip_min_.y, std::min(at.y, clip_max_.y - size.y));
     for (int tries = 0; tries < 64; ++tries) {
       const Box* hit = nullptr;
       for (const Box& b : placed_)
@@ -300,8 +297,7 @@ class LabelPlacer {
   struct Box {
     ImVec2 min, max;
   };
-  bool clip_ = false;
-  ImVec2 clip_min_{0, 0}, clip_max_{0, 0};
+  ImVec2 clip_min_, clip_max_;
   std::vector<Box> placed_;
 };
 

@@ -33,15 +33,12 @@ void write_case(const CaseResult& r, const std::string& out_dir) {
   if (r.volume) {
     // direction row-major like every matrix here (its columns are the i, j, k axes in LPS), and
     // the voxel-index-to-LPS matrix that needs no convention to read.
-    Eigen::Matrix4d ijk_to_lps = Eigen::Matrix4d::Identity();
-    ijk_to_lps.topLeftCorner<3, 3>() = r.volume->direction * r.volume->spacing_mm.asDiagonal();
-    ijk_to_lps.topRightCorner<3, 1>() = r.volume->origin_mm;
     j["volume"] = {{"path", r.volume_path},
                    {"dimensions", r.volume->dims},
                    {"spacing_mm", vec(r.volume->spacing_mm)},
                    {"origin_mm", vec(r.volume->origin_mm)},
                    {"direction", matrix3_to_json(r.volume->direction)},
-                   {"ijk_to_lps", matrix_to_json(ijk_to_lps)}};
+                   {"ijk_to_lps", matrix_to_json(r.volume->T_ct_ijk())}};
   }
   if (r.labels) j["threshold_hu"] = {r.threshold_lo_hu, r.threshold_hi_hu};
   if (r.resample_mm > 0) j["resample_mm"] = r.resample_mm;

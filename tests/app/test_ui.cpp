@@ -789,7 +789,7 @@ TEST(UiNhp, LoadDetectSolveAndApplyPutTheCaseInItsNaturalHeadPosition) {
 }
 
 TEST(UiText, LabelsThatWouldCoverOneAnotherAreMovedBelowTheOnesPlacedBefore) {
-  og::app::ui::LabelPlacer placer;
+  og::app::ui::LabelPlacer placer(ImVec2(0, 0), ImVec2(2000, 2000));  // a picture larger than the labels
   const ImVec2 size(60, 20);
   const ImVec2 a = placer.place(ImVec2(100, 100), size);
   EXPECT_EQ(a.x, 100);
