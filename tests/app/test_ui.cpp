@@ -185,6 +185,16 @@ TEST(UiSnapshots, NhpModeWithASimulatedPhotographMatchesItsGoldenImages) {
   check_golden("nhp_step2_markers", list[3].out, out_dir);
 }
 
+// Frames until the session's demo is ready or has stopped (bounded by time: the first run makes
+// its photograph).
+static void run_demo(og::app::HeadlessUi& ui, og::app::Session& session) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::minutes(5);
+  while (!session.demo()->ready() && !session.demo()->failed() && std::chrono::steady_clock::now() < deadline) {
+    ui.frame(session, 1280, 800);
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+}
+
 TEST(UiDemo, TheSampleDemoPlansPutsTheHeadInNhpAndGuidesAgainstItsSimulatedTracker) {
   OG_REQUIRE_SAMPLE(sample);
   const fs::path out_dir = fs::path(OG_BINARY_DIR) / "snapshots";
@@ -200,11 +210,7 @@ TEST(UiDemo, TheSampleDemoPlansPutsTheHeadInNhpAndGuidesAgainstItsSimulatedTrack
   session.open_demo(o);
   ASSERT_NE(session.demo(), nullptr);
   EXPECT_TRUE(session.state().autosave_dir.empty()) << "the demo's plan is not autosaved";
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::minutes(5);
-  while (!session.demo()->ready() && !session.demo()->failed() && std::chrono::steady_clock::now() < deadline) {
-    ui.frame(session, 1280, 800);
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));
-  }
+  run_demo(ui, session);
   ASSERT_TRUE(session.demo()->ready()) << session.demo()->message();
 
   // Plan: the sample plan replayed on the CT with markers, in NHP axes.
@@ -295,11 +301,7 @@ TEST(UiDemo, ACachedPhotographWhoseCtDoesNotReadIsMadeAgain) {
   og::app::HeadlessUi ui;
   og::app::Session session;
   session.open_demo(o);
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::minutes(5);
-  while (!session.demo()->ready() && !session.demo()->failed() && std::chrono::steady_clock::now() < deadline) {
-    ui.frame(session, 1280, 800);
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));
-  }
+  run_demo(ui, session);
   EXPECT_TRUE(session.demo()->ready()) << session.demo()->message();
   EXPECT_GT(fs::file_size(o.cache_folder + "/ct_markers.nii.gz"), 1000000u) << "made again";
   const bool said = std::any_of(log.begin(), log.end(), [](const std::string& l) { return l.find("making it again") != std::string::npos; });
