@@ -125,6 +125,13 @@ PlanEffect PlanController::apply(const PlanAction& action, const PlanContext& c)
                  [&](const a::NameSelected&) { name_selected(c); },
                  [&](const a::JoinSelected&) { join_selected(c); },
                  [&](const a::ImportSegment&) { import_segment(c); },
+                 [&](const a::RemoveHolder&) {
+                   if (holder_removed(p_)) {
+                     p_.message = "The plan leaves the holder out already.";
+                     return;
+                   }
+                   push({plan::OpHolderRemove{}}, c);
+                 },
                  [&](const a::MoveSelected& m) { move_selected(m.translate, c); },
                  [&](const a::Nudge& n) { nudge(n.axis, n.step_mm, c); },
                  [&](const a::LoadTable&) { load_table(c); },
@@ -161,7 +168,8 @@ void PlanController::push(std::vector<plan::Op> ops, const PlanContext& c) {
   // Cuts act on the bone label volume: the first one brings the threshold the surface was made at.
   const bool needs_labels = std::any_of(ops.begin(), ops.end(), [](const plan::Op& op) {
     return std::holds_alternative<plan::OpCutPlane>(op) || std::holds_alternative<plan::OpCutCurve>(op) ||
-           std::holds_alternative<plan::OpSplit>(op) || std::holds_alternative<plan::OpTemplate>(op);
+           std::holds_alternative<plan::OpSplit>(op) || std::holds_alternative<plan::OpTemplate>(op) ||
+           std::holds_alternative<plan::OpHolderRemove>(op);
   });
   const bool has_threshold = std::any_of(p_.ops.begin(), p_.ops.end(), [](const plan::Operation& o) {
     return std::holds_alternative<plan::OpThreshold>(o.op);

@@ -49,7 +49,7 @@ struct PlanFields {
   float cut_radius_mm = 40.0f;
   float cut_kerf_mm = 1.0f;
   bool preview_cut = false;
-  float min_fragment_mm3 = 50.0f;
+  float min_fragment_mm3 = 500.0f;  ///< mm^3 (0.5 cm^3): smaller pieces of bone are no osteotomy segment
   bool merge_fragments = true;
   std::string script_path = "plan.ogplan";
   std::map<std::string, std::string> landmark_rename_fields;  ///< typed new name, per landmark row
@@ -116,6 +116,8 @@ struct PlanState : PlanFields {
 /// Check (moved, and no segments collide in their planned positions), Export (the current result
 /// saved or exported).
 std::array<bool, kPlanStepCount> plan_steps_done(const PlanState& p, bool case_open);
+/// Whether an applied operation leaves the holder out (`holder remove`, either form).
+bool holder_removed(const PlanState& p);
 /// The first step not done (Export when every one is).
 PlanStep suggested_plan_step(const std::array<bool, kPlanStepCount>& done);
 /// The first standard landmark after `from` (wrapping) that `placed` does not hold; `from` when all are.
@@ -195,6 +197,7 @@ struct ColorSelected {
 struct NameSelected {};
 struct JoinSelected {};
 struct ImportSegment {};
+struct RemoveHolder {};  ///< `holder remove`: the parts holder.h takes for a head holder leave the bone
 /// The selected segment moved by the typed translation (translate) or rotation.
 struct MoveSelected {
   bool translate = true;
@@ -229,7 +232,7 @@ using PlanAction =
                  plan_action::ApplyTemplate, plan_action::ExportCase,
                  plan_action::Split, plan_action::SelectSegment, plan_action::SelectStep,
                  plan_action::SetSegmentOpacity, plan_action::ColorSelected, plan_action::NameSelected,
-                 plan_action::JoinSelected, plan_action::ImportSegment, plan_action::MoveSelected, plan_action::Nudge,
+                 plan_action::JoinSelected, plan_action::ImportSegment, plan_action::RemoveHolder, plan_action::MoveSelected, plan_action::Nudge,
                  plan_action::LoadTable, plan_action::ToggleCollisionLines, plan_action::Undo, plan_action::Redo,
                  plan_action::Save, plan_action::Load, plan_action::Recover, plan_action::DiscardAutosave,
                  plan_action::Focus>;

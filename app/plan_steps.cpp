@@ -21,6 +21,11 @@ const char* plan_step_name(PlanStep step) {
   return "";
 }
 
+bool holder_removed(const PlanState& p) {
+  return std::any_of(p.ops.begin(), p.ops.begin() + long(std::min(p.applied, p.ops.size())),
+                     [](const plan::Operation& o) { return std::holds_alternative<plan::OpHolderRemove>(o.op); });
+}
+
 std::array<bool, kPlanStepCount> plan_steps_done(const PlanState& p, bool case_open) {
   std::array<bool, kPlanStepCount> d{};
   const auto applied = [&](auto is) {

@@ -50,6 +50,7 @@ constexpr Shortcut kShortcuts[] = {
     {"Ctrl Page Up / Down", "the previous / next step (Plan: 1 Case ... 7 Export; NHP: 1 Photo ... 4 Apply; Navigate: 1 Tracker ... 4 Guide)"},
     {"Ctrl S / Ctrl E", "save the plan / export the case (Plan mode)"},
     {"I", "import the mesh file typed in the Plan panel as a segment"},
+    {"O", "leave the head holder the Plan panel found out of the bone"},
     {"Ctrl Z / Ctrl Y", "undo / redo the last plan operation"},
     {"[ / ]", "bone less / more opaque"},
     {"S", "show / hide the slice views"},
@@ -189,6 +190,7 @@ void Session::plan_shortcuts(bool shift) {
   }
   if (pressed('G')) plan_apply(act::SelectStep{shift ? -1 : 1});
   if (pressed('I') && idle) plan_apply(act::ImportSegment{});
+  if (pressed('O') && idle && p.result && !p.result->holder_found.empty()) plan_apply(act::RemoveHolder{});
 }
 
 void Session::draw_top_bar(float x, float y, float w, float h) {

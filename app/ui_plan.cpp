@@ -269,6 +269,35 @@ void selected_segment(const PlanState& p, PlanFields& f, const PlanPanelView& v,
   if (!can_edit) ImGui::EndDisabled();
 }
 
+// The head holder (holder.h) the bone's threshold found: what it is, and the operation that
+// leaves it out; once left out, what went.
+void holder_section(const PlanState& p, const PlanPanelView& v, Out& out) {
+  if (!p.result || p.result->holder_found.empty()) return;
+  const auto& found = p.result->holder_found;
+  if (holder_removed(p)) {
+    double cm3 = 0;
+    for (const auto& b : p.result->left_out) cm3 += b.volume_mm3 / 1000.0;
+    char line[160];
+    std::snprintf(line, sizeof line, "Head holder left out of the bone: %zu part%s, %.1f cm\xc2\xb3.", p.result->left_out.size(),
+                  p.result->left_out.size() == 1 ? "" : "s", cm3);
+    disabled_wrapped(line);
+    return;
+  }
+  section("Head holder");
+  std::string text = std::to_string(found.size()) + (found.size() == 1 ? " part looks" : " parts look") +
+                     " like a head holder or table, not bone: at the scan's edge, densest 1% under 1000 HU.";
+  for (const auto& b : found) {
+    char line[160];
+    std::snprintf(line, sizeof line, "\n  %.1f cm\xc2\xb3 at (%.0f, %.0f, %.0f) mm, %.0f HU", b.volume_mm3 / 1000.0,
+                  b.centroid_mm.x(), b.centroid_mm.y(), b.centroid_mm.z(), double(b.dense_hu));
+    text.append(line);
+  }
+  text_wrapped_whole(text);
+  if (!v.can_edit) ImGui::BeginDisabled();
+  if (ImGui::Button("Leave out the holder [O]", ImVec2(button_width(1), 52 * v.scale))) out.push_back(a::RemoveHolder{});
+  if (!v.can_edit) ImGui::EndDisabled();
+}
+
 void segment_section(const PlanState& p, PlanFields& f, const PlanPanelView& v, Out& out) {
   const float s = v.scale, bh = 52 * s;
   section("Segments");
@@ -278,6 +307,9 @@ void segment_section(const PlanState& p, PlanFields& f, const PlanPanelView& v, 
   if (!v.can_edit) ImGui::BeginDisabled();
   if (ImGui::Button("Split into segments", ImVec2(button_width(1), bh))) out.push_back(a::Split{});
   if (!v.can_edit) ImGui::EndDisabled();
+  // Under the button that made them (the holder's plates are segments until it is left out), so
+  // that nothing above moves when it appears or goes.
+  holder_section(p, v, out);
   if (!p.result) return;
   const size_t shown = std::min<size_t>(p.result->segments.size(), 12);
   for (size_t i = 0; i < shown; ++i) {

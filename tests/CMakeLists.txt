@@ -24,7 +24,8 @@ target_link_libraries(og_app_tests PRIVATE og_app $<TARGET_NAME_IF_EXISTS:og_nav
 target_compile_definitions(og_app_tests PRIVATE OG_CLI_PATH="$<TARGET_FILE:orthoguide>" OG_TEST_DATA_DIR="${OG_TEST_DATA_DIR}"
   OG_SOURCE_DIR="${CMAKE_SOURCE_DIR}" OG_BINARY_DIR="${CMAKE_BINARY_DIR}")
 add_dependencies(og_app_tests orthoguide)
-gtest_discover_tests(og_app_tests DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(og_app_tests DISCOVERY_TIMEOUT 60
+  PROPERTIES FIXTURES_REQUIRED og_test_data)
 
 # The renderer, headless through EGL.
 file(GLOB OG_RENDER_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/render/*.cpp)
@@ -55,7 +56,7 @@ set_tests_properties(window_demo_nhp PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
 file(GLOB OG_PLANNING_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/planning/*.cpp)
 add_executable(og_planning_tests ${OG_PLANNING_TEST_SOURCES})
 target_link_libraries(og_planning_tests PRIVATE og_planning og_engine og_warnings GTest::gtest_main
-  nlohmann_json::nlohmann_json)
+  nlohmann_json::nlohmann_json embree)
 target_compile_definitions(og_planning_tests PRIVATE OG_TEST_DATA_DIR="${OG_TEST_DATA_DIR}" OG_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 gtest_discover_tests(og_planning_tests DISCOVERY_TIMEOUT 60)
 

@@ -98,7 +98,19 @@ void write_case(const CaseResult& r, const std::string& out_dir) {
                                {"max_penetration_mm", c.result.max_penetration_mm},
                                {"overlap_volume_mm3", c.result.overlap_volume_mm3}});
   j["fragments"] = nlohmann::json::array();
-  for (const auto& f : r.fragments) j["fragments"].push_back({{"voxels", f.voxels}, {"volume_mm3", f.volume_mm3}, {"centroid_mm", vec(f.centroid_mm)}});
+  for (const auto& f : r.fragments) {
+    nlohmann::json merged = nullptr;  // dropped: no segment within reach
+    for (const auto& s : r.segments)
+      if (f.label != 0 && !s.imported && s.label == f.label) merged = s.name;
+    j["fragments"].push_back(
+        {{"voxels", f.voxels}, {"volume_mm3", f.volume_mm3}, {"centroid_mm", vec(f.centroid_mm)}, {"merged_into", merged}});
+  }
+  // Parts left out of the bone by `holder remove` (no anatomy: a head holder, a table).
+  j["left_out"] = nlohmann::json::array();
+  for (const auto& b : r.left_out)
+    j["left_out"].push_back({{"voxels", b.voxels}, {"volume_mm3", b.volume_mm3}, {"centroid_mm", vec(b.centroid_mm)},
+                             {"box_min_mm", vec(b.box_mm.min())}, {"box_max_mm", vec(b.box_mm.max())},
+                             {"densest_1pct_hu", b.dense_hu}, {"max_hu", b.max_hu}, {"at_scan_edge", b.at_scan_edge}});
   write_file_atomic((fs::path(out_dir) / "case.json").string(), j.dump(2) + "\n");
   // The landmarks both where the CT has them and where the plan puts them (never one file that
   // could be either).

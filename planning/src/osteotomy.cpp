@@ -295,6 +295,24 @@ LabelVolume bone_mask(const Volume& ct, float lo_hu, float hi_hu, double iso_spa
   return out;
 }
 
+float ct_value_at_label_voxel(const Volume& ct, const LabelVolume& labels, int i, int j, int k) {
+  if (labels.dims == ct.dims && labels.spacing_mm == ct.spacing_mm) return float(ct.at(i, j, k));
+  std::array<int, 3> i0{}, i1{};
+  std::array<float, 3> w{};
+  const std::array<int, 3> x{i, j, k};
+  for (size_t a = 0; a < 3; ++a) {
+    const double f = double(x[a]) * labels.spacing_mm[int(a)] / ct.spacing_mm[int(a)];
+    i0[a] = std::clamp(int(std::floor(f)), 0, ct.dims[a] - 1);
+    i1[a] = std::min(i0[a] + 1, ct.dims[a] - 1);
+    w[a] = float(std::clamp(f - double(i0[a]), 0.0, 1.0));
+  }
+  // The same order of blends as bone_mask: along k, then j, then i.
+  auto lerp = [](float p, float q, float t) { return p + (q - p) * t; };
+  auto z_at = [&](int ii, int jj) { return lerp(float(ct.at(ii, jj, i0[2])), float(ct.at(ii, jj, i1[2])), w[2]); };
+  auto y_at = [&](int ii) { return lerp(z_at(ii, i0[1]), z_at(ii, i1[1]), w[1]); };
+  return lerp(y_at(i0[0]), y_at(i1[0]), w[0]);
+}
+
 // ---------------------------------------------------------------------------------------------
 // Cuts
 

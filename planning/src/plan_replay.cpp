@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdlib>
 #include <cstdio>
 #include <filesystem>
@@ -15,6 +16,7 @@
 #include "engine/isosurface.h"
 #include "engine/mesh_io.h"
 #include "engine/mesh_ops.h"
+#include "engine/parallel.h"
 #include "engine/paths.h"
 #include "engine/transform_json.h"
 #include "engine/volume_io.h"
@@ -238,6 +240,8 @@ struct Replayer {
     r.threshold_lo_hu = o.lo_hu;
     r.threshold_hi_hu = o.hi_hu;
     r.resample_mm = o.resample_mm;
+    r.holder_found = find_holder_parts(*r.labels, *r.volume, HolderRule{}, opt.threads);
+    r.left_out.clear();
     split_done = false;
     char b[160];
     std::snprintf(b, sizeof b, "threshold: %.0f..%.0f HU%s, %zu bone voxels", double(o.lo_hu), double(o.hi_hu),
@@ -301,6 +305,48 @@ struct Replayer {
     cut(op, c, "cut curve " + o.name + " (" + std::to_string(o.points_mm.size()) + " points)");
   }
 
+  void apply(const Operation& op, const OpHolderRemove& o) {
+    LabelVolume& lv = labels(op, "holder remove");
+    std::vector<BonePart> gone;
+    try {
+      if (o.at_mm) gone.push_back(remove_part_at(lv, *r.volume, *o.at_mm, opt.threads));
+      else gone = remove_holder_parts(lv, *r.volume, HolderRule{}, opt.threads);
+    } catch (const ArgumentError& e) {
+      fail(op, std::string("holder remove: ").append(e.what()));
+    }
+    if (gone.empty()) {
+      r.report.push_back("holder remove: no part of the bone looks like a holder (none of 1 cm3 or more at the scan's edge "
+                         "with its densest 1% under 1000 HU); nothing removed");
+      return;
+    }
+    std::string line = "holder remove: " + std::to_string(gone.size()) + (gone.size() == 1 ? " part" : " parts") +
+                       " left out of the bone:";
+    for (size_t i = 0; i < gone.size(); ++i) line.append(i ? "; " : " ").append(describe(gone[i]));
+    // After a split the parts were segments: those left with no voxel go, the others are recounted.
+    if (split_done) {
+      std::vector<size_t> count(65536, 0);
+      for (const uint16_t l : lv.labels) ++count[l];
+      std::string went;
+      for (auto it = r.segments.begin(); it != r.segments.end();) {
+        if (it->imported) {
+          ++it;
+          continue;
+        }
+        it->voxels = count[it->label];
+        it->volume_mm3 = double(it->voxels) * lv.voxel_volume_mm3();
+        if (it->voxels > 0) {
+          ++it;
+          continue;
+        }
+        went.append(went.empty() ? "" : ", ").append(it->name);
+        it = r.segments.erase(it);
+      }
+      if (!went.empty()) line.append(" (segments ").append(went).append(" with them)");
+    }
+    r.report.push_back(line);
+    r.left_out.insert(r.left_out.end(), gone.begin(), gone.end());
+  }
+
   void apply(const Operation& op, const OpSplit& o) {
     LabelVolume& lv = labels(op, "split");
     // Cuts act on bone: every non-zero voxel is bone, whatever an earlier split called it.
@@ -322,9 +368,16 @@ struct Replayer {
     r.segments.insert(r.segments.begin(), fresh.begin(), fresh.end());
     r.fragments = rep.fragments;
     split_done = true;
-    char b[160];
-    std::snprintf(b, sizeof b, "split: %zu segments, %zu fragments under %.0f mm3 %s", rep.segments.size(), rep.fragments.size(),
-                  o.min_fragment_mm3, o.merge ? "merged into their neighbours" : "dropped");
+    const size_t dropped = size_t(std::count_if(rep.fragments.begin(), rep.fragments.end(), [](const Segment& f) { return f.label == 0; }));
+    char b[256];
+    if (!o.merge || dropped == rep.fragments.size())
+      std::snprintf(b, sizeof b, "split: %zu segment%s; %zu fragments under %.0f mm3 dropped", rep.segments.size(),
+                    rep.segments.size() == 1 ? "" : "s",
+                    rep.fragments.size(), o.min_fragment_mm3);
+    else
+      std::snprintf(b, sizeof b, "split: %zu segment%s; %zu fragments under %.0f mm3: %zu merged, %zu dropped (no segment within 2 mm)",
+                    rep.segments.size(), rep.segments.size() == 1 ? "" : "s", rep.fragments.size(), o.min_fragment_mm3,
+                    rep.fragments.size() - dropped, dropped);
     r.report.push_back(b);
   }
 
@@ -493,8 +546,14 @@ struct Replayer {
     r.segments.push_back(std::move(cs));
   }
 
-  // The iso-surface at the lower threshold of the CT values carrying `label` (all other voxels
-  // taken as air), over the label's bounding box plus a margin, closed at the border.
+  // The iso-surface at the lower threshold of the CT values carrying `label`, over the label's
+  // bounding box plus a margin, closed at the border. Only bone that is not this segment's (another
+  // segment, the kerf a cut cleared, a part left out) is taken as air; every voxel under the
+  // threshold keeps its CT value, so that the surface crosses each voxel edge where the whole-bone
+  // surface does and coincides with it away from the cuts. At a cut the crossing is next to the
+  // segment's last voxel: the cut face, closing the surface at the kerf. On a resampled label grid
+  // the values are the CT's trilinear interpolation at its voxel centres, as bone_mask thresholds
+  // them there.
   Mesh masked_ct_surface(uint16_t label) const {
     const LabelVolume& lv = *r.labels;
     const Volume& ct = *r.volume;
@@ -513,18 +572,26 @@ struct Replayer {
       hi[size_t(a)] = std::min(lv.dims[size_t(a)] - 1, hi[size_t(a)] + 1);
       sub.dims[size_t(a)] = hi[size_t(a)] - lo[size_t(a)] + 1;
     }
-    sub.spacing_mm = ct.spacing_mm;
-    sub.direction = ct.direction;
-    sub.origin_mm = ct.position_mm(lo[0], lo[1], lo[2]);
+    sub.spacing_mm = lv.spacing_mm;
+    sub.direction = lv.direction;
+    sub.origin_mm = lv.position_mm(lo[0], lo[1], lo[2]);
     sub.voxels.resize(sub.voxel_count());
-    const int16_t air = -1024;
-    for (int k = 0; k < sub.dims[2]; ++k)
-      for (int j = 0; j < sub.dims[1]; ++j)
-        for (int i = 0; i < sub.dims[0]; ++i) {
-          const int gi = i + lo[0], gj = j + lo[1], gk = k + lo[2];
-          const bool mine = lv.labels[lv.index(gi, gj, gk)] == label;
-          sub.voxels[sub.index(i, j, k)] = mine ? ct.at(gi, gj, gk) : std::min<int16_t>(air, ct.at(gi, gj, gk));
-        }
+    const float iso = r.threshold_lo_hu;
+    const float air = -1024.0f;
+    parallel_for(sub.dims[2], 1, opt.threads, [&](long b, long e) {
+      for (int k = int(b); k < int(e); ++k)
+        for (int j = 0; j < sub.dims[1]; ++j)
+          for (int i = 0; i < sub.dims[0]; ++i) {
+            const int gi = i + lo[0], gj = j + lo[1], gk = k + lo[2];
+            const bool mine = lv.labels[lv.index(gi, gj, gk)] == label;
+            const float hu = ct_value_at_label_voxel(ct, lv, gi, gj, gk);
+            // Rounded to int16 on the right side of the threshold: inside for this segment's
+            // voxels, outside for every other.
+            float v = mine || hu < iso ? hu : std::min(air, hu);
+            v = mine ? std::max(v, std::ceil(iso)) : std::min(v, std::ceil(iso) - 1.0f);
+            sub.voxels[sub.index(i, j, k)] = int16_t(std::clamp(std::lround(v), -32768L, 32767L));
+          }
+    });
     IsoSurfaceOptions o;
     o.iso = r.threshold_lo_hu;
     o.threads = opt.threads;
@@ -555,11 +622,9 @@ struct Replayer {
       for (size_t i = 0; i < r.segments.size(); ++i) {
         CaseSegment& s = r.segments[i];
         if (s.imported || s.mesh) continue;  // imported, or reused from an earlier replay's structure
-        // On the CT's own grid the segment's surface is the CT's iso-surface inside its label (as
-        // smooth as the whole-bone surface; closed at the cut by the cleared kerf). A resampled
-        // label grid has no CT values of its own: its binary surface is smoothed instead.
-        s.mesh = std::make_shared<const Mesh>(r.resample_mm > 0 ? segment_surface(*r.labels, s.label, opt.threads, 10)
-                                                                : masked_ct_surface(s.label));
+        // The segment's surface is the CT's iso-surface inside its label: the whole-bone surface
+        // away from the cuts, closed at each cut by the cleared kerf.
+        s.mesh = std::make_shared<const Mesh>(masked_ct_surface(s.label));
         if (opt.progress) opt.progress->set(0.5f + 0.5f * float(i + 1) / float(r.segments.size()));
       }
     }

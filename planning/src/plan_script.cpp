@@ -210,6 +210,11 @@ std::optional<Operation> parse_line(const std::string& line, int n) {
       c.fail("name needs 'at x y z', 'at-landmark <name>' or 'largest'");
     }
     out.op = nm;
+  } else if (cmd == "holder") {
+    c.expect("remove");
+    OpHolderRemove h;
+    if (c.accept("at")) h.at_mm = c.point("point on the part (mm)");
+    out.op = h;
   } else if (cmd == "join") {
     OpJoin jn;
     jn.segment = c.word("segment name");
@@ -407,6 +412,9 @@ std::string to_text(const Op& op) {
       return "";
     }
     std::string operator()(const OpImport& o) const { return "import " + quote(o.segment) + " " + quote(o.path); }
+    std::string operator()(const OpHolderRemove& o) const {
+      return o.at_mm ? "holder remove at " + pt(*o.at_mm) : std::string("holder remove");
+    }
     std::string operator()(const OpJoin& o) const {
       if (o.by == OpName::By::Landmark) return "join " + quote(o.segment) + " at-landmark " + quote(o.landmark);
       return "join " + quote(o.segment) + " at " + pt(o.p_mm);

@@ -77,6 +77,84 @@ TEST(Cli, InfoWritesTheDirectionRowMajorAndTheVoxelToLpsMatrix) {
   }
 }
 
+// The same scene acquired axial, sagittal and coronal (pydicom, tests/tools/make_test_data.py):
+// info's direction and ijk_to_lps, and case.json's, map each series' voxel centres to the LPS
+// points pydicom put them at, so the three series agree on where everything is.
+TEST(Cli, SagittalAndCoronalSeriesMapTheirVoxelsToTheSameLpsPointsAsTheAxialOne) {
+  const std::string data = OG_TEST_DATA_DIR;
+  std::ifstream in(data + "/reformat_dicom_expected.json");
+  ASSERT_TRUE(in) << "run the make_test_data test first (ctest -R make_test_data)";
+  const auto expected = nlohmann::json::parse(in);
+  std::map<std::string, std::vector<Eigen::Vector3d>> centres;  // per series, per marker
+  for (const char* name : {"axial", "sagittal", "coronal"}) {
+    SCOPED_TRACE(name);
+    const auto& e = expected["series"][name];
+    const std::string folder = e["folder"];
+    const Result r = run("info " + folder + " --json");
+    ASSERT_EQ(r.code, 0) << r.out;
+    const auto j = nlohmann::json::parse(r.out);
+    Eigen::Matrix4d M;
+    Eigen::Matrix3d D;
+    Eigen::Vector3d spacing, origin;
+    for (int a = 0; a < 4; ++a)
+      for (int b = 0; b < 4; ++b) M(a, b) = j["ijk_to_lps"][size_t(a)][size_t(b)];
+    for (int a = 0; a < 3; ++a) {
+      spacing[a] = j["spacing_mm"][size_t(a)];
+      origin[a] = j["origin_mm"][size_t(a)];
+      for (int b = 0; b < 3; ++b) D(a, b) = j["direction"][size_t(a)][size_t(b)];
+    }
+    // One convention: ijk_to_lps = [direction * diag(spacing) | origin], direction row-major.
+    const Eigen::Matrix3d linear = M.block(0, 0, 3, 3);
+    const Eigen::Vector3d offset = M.block(0, 3, 3, 1);
+    EXPECT_LT((linear - D * spacing.asDiagonal().toDenseMatrix()).cwiseAbs().maxCoeff(), 1e-9) << M;
+    EXPECT_LT((offset - origin).norm(), 1e-9) << M;
+    // case.json holds the same matrices.
+    const std::string script = tmp(std::string("reformat_") + name + ".ogplan"), out = tmp(std::string("reformat_") + name);
+    std::ofstream(script) << "load " << folder << "\nthreshold 500\n";
+    const Result pr = run("plan run " + script + " --no-surfaces --out " + out);
+    ASSERT_EQ(pr.code, 0) << pr.out;
+    std::ifstream cj(out + "/case.json");
+    const auto c = nlohmann::json::parse(cj);
+    EXPECT_EQ(c["volume"]["ijk_to_lps"], j["ijk_to_lps"]);
+    EXPECT_EQ(c["volume"]["direction"], j["direction"]);
+    // Each tagged voxel: the index the matrix gives for pydicom's LPS point is a whole voxel, and
+    // holds the tag's value.
+    const og::Volume v = og::read_volume(folder);
+    const Eigen::Matrix4d inv = M.inverse();
+    ASSERT_FALSE(e["tags"].empty());
+    for (const auto& t : e["tags"]) {
+      const Eigen::Vector3d p(t["lps"][0].get<double>(), t["lps"][1].get<double>(), t["lps"][2].get<double>());
+      const Eigen::Vector3d ijk = (inv * p.homogeneous()).head<3>();
+      const Eigen::Vector3d round = ijk.array().round();
+      ASSERT_LT((ijk - round).cwiseAbs().maxCoeff(), 1e-3) << "tag " << t["hu"] << " at " << p.transpose() << ": ijk " << ijk.transpose();
+      ASSERT_TRUE(round.minCoeff() >= 0 && round.x() < v.dims[0] && round.y() < v.dims[1] && round.z() < v.dims[2]) << ijk.transpose();
+      EXPECT_EQ(v.at(int(round.x()), int(round.y()), int(round.z())), t["hu"].get<int>()) << p.transpose();
+    }
+    // Each ball's voxels, mapped through the matrix, centre where it is in LPS.
+    for (const auto& m : expected["markers_lps"]) {
+      const Eigen::Vector3d c0(m[0].get<double>(), m[1].get<double>(), m[2].get<double>());
+      Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+      double n = 0;
+      for (int k = 0; k < v.dims[2]; ++k)
+        for (int jj = 0; jj < v.dims[1]; ++jj)
+          for (int i = 0; i < v.dims[0]; ++i) {
+            if (v.at(i, jj, k) != 1000) continue;
+            const Eigen::Vector3d p = (M * Eigen::Vector4d(i, jj, k, 1)).head<3>();
+            if ((p - c0).norm() < 4.5) {
+              sum += p;
+              n += 1;
+            }
+          }
+      ASSERT_GT(n, 20) << "no ball at " << c0.transpose();
+      centres[name].push_back(sum / n);
+      EXPECT_LT((sum / n - c0).norm(), 0.3) << c0.transpose();
+    }
+  }
+  for (size_t m = 0; m < centres["axial"].size(); ++m)
+    for (const char* other : {"sagittal", "coronal"})
+      EXPECT_LT((centres[other][m] - centres["axial"][m]).norm(), 0.4) << other << " ball " << m;
+}
+
 TEST(Cli, SurfaceOnTheSampleWritesAWatertightMeshAndReportsIt) {
   const std::string sample = og::sample_case_path();
   ASSERT_TRUE(fs::exists(sample)) << "run tools/fetch-sample.sh";

@@ -56,6 +56,7 @@ struct Golden {
   std::optional<og::app::PlanStep> step = std::nullopt;  ///< the Plan step open (none: as the window opens)
   bool help = false;                                     ///< the help overlay shown
   bool template_preview = false;                         ///< the Le Fort I template previewed from landmarks only
+  const char* frame = nullptr;                           ///< this plan segment framed in the 3D view
 };
 using Step = og::app::PlanStep;
 const Golden kGoldens[] = {
@@ -64,6 +65,11 @@ const Golden kGoldens[] = {
     {og::app::Mode::Navigate, og::StandardView::Top, "navigate_top"},
     {og::app::Mode::Plan, og::StandardView::LateralRight, "plan_lefort1_lateral-right", true, true, nullptr, 1.0f, std::nullopt, Step::Osteotomy},
     {og::app::Mode::Plan, og::StandardView::Frontal, "plan_lefort1_moved_frontal", true, false, "maxilla", 0.4f},
+    // The planned case as a surgeon reviews it: the segments' surfaces as smooth as the bone's.
+    {og::app::Mode::Plan, og::StandardView::Frontal, "plan_lefort1_planned_frontal", true, false, nullptr, 1.0f, std::nullopt, Step::Moves,
+     false, false, "maxilla"},
+    {og::app::Mode::Plan, og::StandardView::LateralLeft, "plan_lefort1_planned_lateral-left", true, false, nullptr, 1.0f, std::nullopt,
+     Step::Moves, false, false, "maxilla"},
     {og::app::Mode::Navigate, og::StandardView::Frontal, "navigate_disconnected", true, false, nullptr, 1.0f, og::test::NavScene::Disconnected},
     {og::app::Mode::Navigate, og::StandardView::Frontal, "navigate_registration", true, false, nullptr, 1.0f, og::test::NavScene::Registration},
     {og::app::Mode::Navigate, og::StandardView::Frontal, "navigate_capturing", true, false, nullptr, 1.0f, og::test::NavScene::Capturing},
@@ -137,6 +143,7 @@ TEST(UiSnapshots, EveryModeMatchesItsGoldenImage) {
     }
     o.plan_step = g.step;
     o.show_help = g.help;
+    if (g.frame) o.frame_segment = g.frame;
     if (g.template_preview) {
       o.stage = [](og::app::Session& s) {
         // The Le Fort I example's landmarks, then the template previewed (nothing cut yet).
@@ -427,7 +434,16 @@ TEST(UiPlanTools, MovePlaneCurveNameJoinAndImportArePlanOperations) {
   og::app::Session session;
   session.open_case(sample);
   settle(ui, session);
-  session.plan_apply(pa::Load{std::string(OG_SOURCE_DIR) + "/assets/plans/lefort1_sample.ogplan"});
+  // The sample plan without its name for ramus-L, which stays an unnamed piece to name and join.
+  const std::string plans = std::string(OG_SOURCE_DIR) + "/assets/plans/";
+  std::ifstream in(plans + "lefort1_sample.ogplan");
+  std::string script, line;
+  while (std::getline(in, line))
+    if (line.rfind("name ramus-L ", 0) != 0) script.append(line).append("\n");
+  script.replace(script.find("plan-table lefort1_sample_plan.csv"), 34, "plan-table " + plans + "lefort1_sample_plan.csv");
+  const fs::path plan_file = fs::path(OG_BINARY_DIR) / "ui_plan_tools.ogplan";
+  std::ofstream(plan_file) << script;
+  session.plan_apply(pa::Load{plan_file.string()});
   settle(ui, session);
   og::app::PlanState& p = session.plan().state();
   ASSERT_TRUE(p.result) << p.message;
@@ -457,7 +473,7 @@ TEST(UiPlanTools, MovePlaneCurveNameJoinAndImportArePlanOperations) {
   EXPECT_NEAR(p.cut_normal[2], 1.0f, 1e-5);
   EXPECT_EQ(p.ops.size(), ops_before);  // nothing is cut until the user presses Cut
 
-  // Name and join the selected segment (the lefort plan leaves unnamed pieces).
+  // Name and join the selected segment (the left ramus, unnamed in this plan).
   int unnamed = -1;
   for (size_t i = 0; i < p.result->segments.size(); ++i)
     if (p.result->segments[i].name == "segment-" + std::to_string(p.result->segments[i].label)) {
@@ -597,10 +613,9 @@ TEST(UiPlanTools, ATemplateButtonAddsItsCutsAsOrdinaryOperations) {
   EXPECT_EQ(session.plan().state().applied, 5u) << "each cut undoes on its own";
 }
 
-TEST(UiPlanTools, ASplitAfterTheLeFortICutsNamesTheMaxillaAndTheSkullFromTheirLandmarks) {
-  OG_REQUIRE_SAMPLE(sample);
-  og::app::HeadlessUi ui;
-  og::app::Session session;
+namespace {
+// The window's way to segments on the sample: the Le Fort I landmarks, the template, a split.
+void template_and_split(og::app::HeadlessUi& ui, og::app::Session& session, const std::string& sample) {
   session.open_case(sample);
   settle(ui, session);
   session.plan_apply(pa::Load{std::string(OG_SOURCE_DIR) + "/tests/app/data/lefort1_landmarks.ogplan"});
@@ -609,6 +624,14 @@ TEST(UiPlanTools, ASplitAfterTheLeFortICutsNamesTheMaxillaAndTheSkullFromTheirLa
   settle(ui, session);
   session.plan_apply(pa::Split{});
   settle(ui, session);
+}
+}  // namespace
+
+TEST(UiPlanTools, ASplitAfterTheLeFortICutsNamesTheMaxillaAndTheSkullFromTheirLandmarks) {
+  OG_REQUIRE_SAMPLE(sample);
+  og::app::HeadlessUi ui;
+  og::app::Session session;
+  template_and_split(ui, session, sample);
   const og::app::PlanState& p = session.plan().state();
   ASSERT_TRUE(p.result) << p.message;
   const og::plan::Landmark* u1 = p.result->landmarks.find("U1");
@@ -625,6 +648,46 @@ TEST(UiPlanTools, ASplitAfterTheLeFortICutsNamesTheMaxillaAndTheSkullFromTheirLa
   session.plan_apply(pa::Undo{});
   settle(ui, session);
   EXPECT_NE(session.plan().state().result->landmarks.find("U1")->segment, "maxilla");
+}
+
+// The CT's head holder, found with the threshold the template's cuts bring, is offered in the
+// Osteotomy and Segments steps; key O (or the button) leaves it out, as a plan operation.
+TEST(UiPlanTools, TheHeadHolderIsSuggestedOnceTheBoneIsThresholdedAndKeyOLeavesItOut) {
+  OG_REQUIRE_SAMPLE(sample);
+  og::app::HeadlessUi ui;
+  og::app::Session session;
+  template_and_split(ui, session, sample);
+  og::app::PlanState& p = session.plan().state();
+  ASSERT_TRUE(p.result) << p.message;
+  ASSERT_EQ(p.result->holder_found.size(), 2u);
+  const size_t with_holder = p.result->segments.size();
+  EXPECT_FALSE(og::app::holder_removed(p));
+  // The Segments step says what was found, for a look (and a golden).
+  p.step = og::app::PlanStep::Segments;
+  for (int f = 0; f < 3; ++f) ui.frame(session, 1280, 800);
+  const fs::path out_dir = fs::path(OG_BINARY_DIR) / "snapshots";
+  fs::create_directories(out_dir);
+  const std::string shot = (out_dir / "plan_step4_holder.png").string();
+  og::write_png(ui.capture(), shot);
+  check_golden("plan_step4_holder", shot, out_dir);
+  // Key O.
+  ImGui::GetIO().KeysDown['O'] = true;
+  ui.frame(session, 1280, 800);
+  ImGui::GetIO().KeysDown['O'] = false;
+  settle(ui, session);
+  ASSERT_NE(last_op<og::plan::OpHolderRemove>(p), nullptr) << p.message;
+  EXPECT_TRUE(og::app::holder_removed(p));
+  EXPECT_EQ(p.result->left_out.size(), 2u);
+  EXPECT_EQ(p.result->segments.size(), with_holder - 2) << "the two holder plates were segments";
+  for (const auto& seg : p.result->segments)
+    for (const auto& part : p.result->left_out) EXPECT_GT((seg.centroid_mm - part.centroid_mm).norm(), 20.0) << seg.name;
+  // A second press says so and adds nothing; Undo brings the holder back.
+  const size_t ops = p.ops.size();
+  session.plan_apply(pa::RemoveHolder{});
+  EXPECT_EQ(p.ops.size(), ops);
+  session.plan_apply(pa::Undo{});
+  settle(ui, session);
+  EXPECT_EQ(p.result->segments.size(), with_holder);
 }
 
 TEST(UiPlanMoves, NudgesAddUpIntoOneTranslateTypedMovesAndRotationsArePlanOperations) {

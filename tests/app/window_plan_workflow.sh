@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The Plan workflow in the real window (GLFW on Xvfb), by keys and clicks, as a surgeon does it on
 # the sample: import landmarks from a file, step to Osteotomy, preview and apply the Le Fort I
-# template at its default kerf, split, choose the maxilla and raise it 3 mm (Alt+Up), look at the
+# template at its default kerf, split, leave out the head holder, choose the maxilla and raise it 3 mm (Alt+Up), look at the
 # Check step, export (Ctrl+E). Passes when the export holds the case and U1 lies on a segment of
 # its own (the maxilla freed from the skull). Screenshots of every step go to OUT_DIR.
 #   window_plan_workflow.sh ORTHOGUIDE_BINARY OUT_DIR
@@ -41,6 +41,8 @@ shot 2_template_previewed
 click 176 748; sleep 4                         # Apply Le Fort I
 key ctrl+Next; click 189 479; sleep 10         # step 4, Split into segments
 shot 3_split
+click 177 715; sleep 6                         # Leave out the holder (its two plates were segments)
+shot 3_holder_left_out
 key ctrl+Next; click 189 332; click 111 459    # step 5, the segment with U1 (second largest)
 for _ in 1 2 3; do key alt+Up; done; sleep 5   # raised 3 mm
 shot 4_moved
@@ -61,6 +63,8 @@ on = {l["name"]: l.get("segment") for l in case["landmarks"]}
 assert on["U1"] and on["U1"] != on["N"], f"U1 and N on one segment: the maxilla was not freed ({on})"
 assert on["U6-L"] == on["U1"] == on["U6-R"], f"the maxilla's landmarks on different segments ({on})"
 assert on["U1"] == "maxilla" and on["N"] == "skull", f"the split did not name the maxilla and the skull ({on})"
+assert len(case["left_out"]) == 2, f"the head holder was not left out ({case['left_out']})"
+assert sorted(s["name"] for s in case["segments"]) == ["maxilla", "skull"], [s["name"] for s in case["segments"]]
 seg = next(s for s in case["segments"] if s["name"] == on["U1"])
 assert 15000 < seg["volume_mm3"] < 60000, f"the freed maxilla is {seg['volume_mm3']} mm3"
 plan = open(os.path.join(d, "plan.ogplan")).read().splitlines()

@@ -331,6 +331,73 @@ def make_oblique_dicom(out):
     make_enhanced_ct(os.path.join(out, "enhanced_ct.dcm"), stored, ipps, iop, [0.6, 0.8], slope=2.0, intercept=-30.0)
 
 
+# One object, three acquisitions: axial, sagittal and coronal series of the same analytic scene in
+# LPS (four 3 mm balls of 1000 HU in air), each on its own grid, with a few voxels tagged by unique
+# values whose LPS centre pydicom's geometry fixes. A reader must map every series' voxels to the
+# same LPS points.
+REFORMAT_MARKERS_LPS = [(-10.0, 5.0, 12.0), (14.0, -8.0, 3.0), (2.0, 16.0, -9.0), (-6.0, -12.0, -4.0)]
+REFORMAT_SERIES = {
+    # row cosine (along a row: increasing column), column cosine (increasing row), [row spacing,
+    # column spacing] (DICOM PixelSpacing order), slice gap, slices written in reverse position order?
+    "axial": ((1, 0, 0), (0, 1, 0), (0.8, 0.8), 1.5, False),
+    "sagittal": ((0, 1, 0), (0, 0, -1), (0.9, 0.7), 1.2, True),
+    "coronal": ((1, 0, 0), (0, 0, -1), (1.0, 0.6), 1.3, True),
+}
+
+
+def make_reformat_dicom(out):
+    half = 24.0  # the scene spans [-24, 24] mm on every LPS axis
+    expected = {"markers_lps": [list(m) for m in REFORMAT_MARKERS_LPS], "marker_radius_mm": 3.0, "series": {}}
+    for n, (name, (row_cos, col_cos, (row_sp, col_sp), gap, reverse)) in enumerate(REFORMAT_SERIES.items()):
+        row_cos, col_cos = np.array(row_cos, float), np.array(col_cos, float)
+        normal = np.cross(row_cos, col_cos)
+        cols, rows, nz = int(2 * half / col_sp) + 1, int(2 * half / row_sp) + 1, int(2 * half / gap) + 1
+        # The first voxel at the scene's corner along each of the series' axes.
+        corner = -half * (row_cos + col_cos + normal)
+        ipps = [corner + k * gap * normal for k in range(nz)]
+        c, r = np.meshgrid(np.arange(cols), np.arange(rows))  # [rows, cols]
+        slices, tags = [], []
+        rng = random.Random(100 + n)
+        for k in range(nz):
+            p = ipps[k][None, None, :] + c[..., None] * col_sp * row_cos + r[..., None] * row_sp * col_cos
+            hu = np.full((rows, cols), -1000, np.int32)
+            for m in REFORMAT_MARKERS_LPS:
+                hu[np.linalg.norm(p - np.array(m), axis=-1) <= 3.0] = 1000
+            # Two tagged voxels in every fourth slice, in the air far from the balls.
+            if k % 4 == 0:
+                for t in range(2):
+                    while True:
+                        rr, cc = rng.randrange(rows), rng.randrange(cols)
+                        q = p[rr, cc]
+                        if all(np.linalg.norm(q - np.array(m)) > 6.0 for m in REFORMAT_MARKERS_LPS):
+                            break
+                    value = 1500 + len(tags)
+                    hu[rr, cc] = value
+                    tags.append({"lps": [float(v) for v in q], "hu": value})
+            slices.append((hu + 1024).astype(np.uint16))
+        folder = os.path.join(out, "reformat_dicom", name)
+        order = list(reversed(range(nz))) if reverse else list(range(nz))
+        iop = [float(v) for v in list(row_cos) + list(col_cos)]
+        write_series(folder, [slices[k] for k in order], ipps=[[float(v) for v in ipps[k]] for k in order], iop=iop,
+                     pixel_spacing=[row_sp, col_sp], description=f"Reformat {name}", key=f"reformat-{name}",
+                     slice_thickness=gap, patient=("Reformat^Test", "OG-REFORMAT"))
+        # Read back with pydicom: each tagged voxel's centre from the file's own IPP and IOP.
+        by_value = {}
+        for fn in sorted(os.listdir(folder)):
+            d = pydicom.dcmread(os.path.join(folder, fn))
+            ipp = np.array([float(v) for v in d.ImagePositionPatient])
+            o = np.array([float(v) for v in d.ImageOrientationPatient])
+            sp = [float(v) for v in d.PixelSpacing]
+            hu = d.pixel_array.astype(np.int32) + int(float(d.RescaleIntercept))
+            for rr, cc in zip(*np.nonzero(hu >= 1500)):
+                by_value[int(hu[rr, cc])] = ipp + cc * sp[1] * o[:3] + rr * sp[0] * o[3:]
+        for t in tags:
+            assert np.allclose(by_value[t["hu"]], t["lps"], atol=1e-4), f"{name}: tag {t['hu']} is not where it was put"
+        expected["series"][name] = {"folder": folder, "tags": tags, "dims": [cols, rows, nz],
+                                    "spacing": [col_sp, row_sp, gap]}
+    write_json(os.path.join(out, "reformat_dicom_expected.json"), expected)
+
+
 def make_enhanced_ct(path, stored, ipps, iop, pixel_spacing, slope, intercept):
     """The oblique series as one Enhanced CT multi-frame file, frames in reverse position order."""
     from pydicom.sequence import Sequence
@@ -749,7 +816,8 @@ def main():
     stamp = h.hexdigest()
     stamp_path = os.path.join(out, ".make_test_data.stamp")
     outputs = ["sample_dicom", "sample_dicom_expected.json", "sample_dicom_expected.raw", "oblique_dicom",
-               "oblique_dicom_expected.json", "enhanced_ct.dcm", "ct_small_expected.json", "nifti", "bad"]
+               "oblique_dicom_expected.json", "enhanced_ct.dcm", "ct_small_expected.json", "nifti", "bad",
+               "reformat_dicom", "reformat_dicom_expected.json"]
     if os.path.exists(stamp_path) and open(stamp_path).read().strip() == stamp and all(
             os.path.exists(os.path.join(out, o)) for o in outputs):
         print(f"make_test_data: {out} is up to date")
@@ -767,6 +835,7 @@ def main():
     matrix, spacing = read_inv3(src)
     sample_geo = make_sample_dicom(out, matrix, spacing)
     make_oblique_dicom(out)
+    make_reformat_dicom(out)
     make_ct_small(out)
     make_nifti(out, matrix, sample_geo)
     make_bad(out)

@@ -71,6 +71,12 @@ inline constexpr size_t kMaxLabelVoxels = 400'000'000;
 /// a negative or non-finite spacing, or a grid of more than kMaxLabelVoxels voxels.
 LabelVolume bone_mask(const Volume& ct, float lo_hu, float hi_hu, double iso_spacing_mm = 0, int threads = 0);
 
+/// The CT value bone_mask thresholds at label voxel (i, j, k): the CT voxel itself when `labels`
+/// is on the CT's own grid (same dims and spacing), else the CT's trilinear interpolation at the
+/// voxel's centre (the resampled grid shares the CT's origin and direction). The indices must be
+/// inside `labels`.
+float ct_value_at_label_voxel(const Volume& ct, const LabelVolume& labels, int i, int j, int k);
+
 /// A bounded cutting plane (saw cut) in the CT frame. The plane passes through point_mm with the
 /// given normal (any length > 0; normalised on use). Exactly one bound must be set:
 ///  * radius_mm > 0: the disc of that radius about point_mm in the plane, or

@@ -10,6 +10,7 @@
 #include "engine/mesh.h"
 #include "engine/progress.h"
 #include "engine/volume.h"
+#include "planning/holder.h"
 #include "planning/landmarks.h"
 #include "planning/osteotomy.h"
 #include "planning/plan_script.h"
@@ -61,7 +62,12 @@ struct CaseResult {
   std::shared_ptr<LabelVolume> labels;   ///< null until a `threshold`
   LandmarkSet landmarks;                 ///< with segments assigned
   std::vector<CaseSegment> segments;     ///< in label order, then imported ones
-  std::vector<Segment> fragments;        ///< small pieces the last split merged or dropped
+  std::vector<Segment> fragments;        ///< small pieces the last split merged (label: into which) or dropped (0)
+  /// The parts `holder remove` left out of the bone (holder.h), in the order removed.
+  std::vector<BonePart> left_out;
+  /// What holder.h's rule finds in the bone of the last `threshold` (before anything is removed):
+  /// the window suggests `holder remove` when this is not empty and the plan has none.
+  std::vector<BonePart> holder_found;
   std::vector<std::string> report;       ///< one line per operation: what it did
   AnatomicalFrame frame = ct_anatomical_frame();  ///< the frame moves are given in
   LandmarkSet initial_landmarks;         ///< landmarks where the CT has them (before any move)

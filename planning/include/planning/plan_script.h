@@ -47,7 +47,11 @@ struct OpCutCurve {                                             ///< cut curve <
   bool closed = false;
   double kerf_mm = 1.0;
 };
-struct OpSplit { double min_fragment_mm3 = 50; bool merge = true; };  ///< split [min-fragment <mm3>] [merge|drop]
+/// holder remove [at x y z]: leaves out of the bone the parts that are no anatomy (a head holder, a
+/// table): without `at`, every part holder.h's rule finds; with `at`, the part holding the bone
+/// nearest that point (CT mm). Before the split, like a cut.
+struct OpHolderRemove { std::optional<Eigen::Vector3d> at_mm; };
+struct OpSplit { double min_fragment_mm3 = 500; bool merge = true; };  ///< split [min-fragment <mm3>] [merge|drop]
 struct OpName {                                                 ///< name <segment> at x y z | at-landmark <name> | largest
   std::string segment;
   enum class By { Point, Landmark, Largest } by = By::Point;
@@ -128,7 +132,7 @@ const char* template_word(OpTemplate::Kind kind);
 
 using Op = std::variant<OpLoad, OpThreshold, OpLandmark, OpCutPlane, OpCutCurve, OpSplit, OpName, OpImport, OpJoin,
                         OpTemplate, OpLandmarkRemove, OpLandmarkRename, OpColor, OpLandmarksImport, OpMove,
-                        OpPlanTable, OpCollide, OpFrame>;
+                        OpPlanTable, OpCollide, OpFrame, OpHolderRemove>;
 
 struct Operation {
   Op op;
