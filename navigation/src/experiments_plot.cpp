@@ -98,4 +98,62 @@ void write_strip_plot(const std::string& path, const std::string& title, const s
   write_png(cv.image(), path);
 }
 
+/// Grouped bars: one group per name, one bar per series with its value above it; y from 0 mm.
+void write_bar_chart(const std::string& path, const std::string& title, const std::vector<std::string>& group_names,
+                     const std::vector<std::vector<double>>& values_mm, const std::vector<std::pair<std::string, Rgba>>& series) {
+  const int W = 1500, H = 720, L = 90, R = 20, T = 80, B = 150;
+  Canvas cv(W, H);
+  const Font font;
+  double top = 0;
+  for (const auto& g : values_mm)
+    for (double v : g) top = std::max(top, v);
+  const double step = plot::nice_step(std::max(top, 0.1), 6);
+  const double ymax = std::max(step, std::ceil(top * 1.12 / step) * step);
+  const auto ypx = [&](double v) { return T + (ymax - v) / ymax * (H - T - B); };
+  for (double t = 0; t <= ymax + 1e-9; t += step) {
+    cv.hline_centred(L, W - R, ypx(t), kGrid);
+    font.draw(cv, plot::tick_label(t, step), L - 10, ypx(t) + 6, 16, kInk, 1.0);
+  }
+  font.draw(cv, title, W / 2.0, 34, 24, kInk, 0.5);
+  font.draw(cv, "mean 3D error (mm)", 12, T - 14, 17, kInk);
+  const double gw = static_cast<double>(W - L - R) / static_cast<double>(std::max<size_t>(1, group_names.size()));
+  for (size_t g = 0; g < group_names.size(); ++g) {
+    const double gx = L + gw * static_cast<double>(g);
+    const size_t n = g < values_mm.size() ? values_mm[g].size() : 0;
+    const double bw = gw * 0.8 / static_cast<double>(std::max<size_t>(1, series.size()));
+    for (size_t k = 0; k < n && k < series.size(); ++k) {
+      const double v = values_mm[g][k];
+      if (!std::isfinite(v)) continue;
+      const double x0 = gx + gw * 0.1 + bw * static_cast<double>(k);
+      cv.fill_rect(static_cast<int>(x0 + 2), static_cast<int>(ypx(v)), static_cast<int>(x0 + bw - 2), static_cast<int>(ypx(0)),
+                   series[k].second);
+      font.draw(cv, two_decimals(v), x0 + bw / 2, ypx(v) - 6, 14, kInk, 0.5);
+    }
+    // Group label on up to two lines, split at the comma or the middle space.
+    const std::string& name = group_names[g];
+    std::string a = name, b;
+    if (font.width(name, 16) > gw - 8) {
+      auto cut = name.find(", ");
+      if (cut == std::string::npos) cut = name.find(' ', name.size() / 2);
+      if (cut == std::string::npos) cut = name.rfind(' ');
+      if (cut != std::string::npos) {
+        a = name.substr(0, cut);
+        b = name.substr(name[cut] == ',' ? cut + 2 : cut + 1);
+      }
+    }
+    font.draw(cv, a, gx + gw / 2, H - B + 26, 16, kInk, 0.5);
+    if (!b.empty()) font.draw(cv, b, gx + gw / 2, H - B + 46, 16, kInk, 0.5);
+  }
+  cv.fill_rect(L - 1, T, L + 1, H - B + 1, kInk);
+  cv.hline_centred(L, W - R, H - B, kInk, 2);
+  double lx = L + 10;
+  const double ly = H - 50;
+  for (const auto& [label, colour] : series) {
+    cv.fill_rect(static_cast<int>(lx), static_cast<int>(ly - 12), static_cast<int>(lx + 12), static_cast<int>(ly), colour);
+    font.draw(cv, label, lx + 18, ly, 16, kInk);
+    lx += font.width(label, 16) + 48;
+  }
+  write_png(cv.image(), path);
+}
+
 }  // namespace og::nav
