@@ -135,7 +135,7 @@ og::nhp::HeadPose parse_pose(const std::string& text) {
 }
 
 int cmd_nhp_simulate(int argc, char** argv) {
-  const auto a = og::cli::parse(argc, argv, 3, {}, {"volume", "markers", "pose", "out", "seed", "distance-mm", "noise", "diameter-mm"});
+  const auto a = og::cli::parse(argc, argv, 3, {}, {"volume", "markers", "pose", "out", "seed", "distance-mm", "noise", "diameter-mm", "slice-mm"});
   if (!a.positional.empty()) throw UsageError("unexpected argument '" + a.positional[0] + "'");
   const auto out = a.value("out");
   if (!out || out->empty()) throw UsageError("needs --out DIR");
@@ -151,6 +151,9 @@ int cmd_nhp_simulate(int argc, char** argv) {
   if (auto d = a.number("distance-mm", 300, 5000)) o.distance_mm = *d;
   if (auto nz = a.number("noise", 0, 50)) o.noise_sigma = *nz;
   if (auto p = a.value("pose")) o.pose = parse_pose(*p);
+  // The CT's slice thickness: the volume's own (the sample's 1.5 mm) unless asked for thicker
+  // clinical slices (2-3 mm), which the markers are then burnt into.
+  if (auto sl = a.number("slice-mm", 0.5, 10)) o.ct_slice_mm = *sl;
   const std::string volume_path = og::volume_path_of(a.value("volume").value_or("sample"));
   const og::Volume ct = og::read_volume(volume_path);
   const og::nhp::SimulationResult r = og::nhp::simulate_photo(ct, o);
@@ -286,7 +289,8 @@ int cmd_nhp(int argc, char** argv) {
   throw UsageError(
       "usage: orthoguide nhp solve --photo P --volume V [--focal-mm F --sensor-mm W | --f-px F | --camera C.json] [--json]\n"
       "                            [--save-ct OUT.nii.gz [--spacing-mm S]]\n"
-      "       orthoguide nhp simulate [--volume V] [--markers N] [--diameter-mm D] [--pose roll,pitch,yaw] [--seed S] --out DIR\n"
+      "       orthoguide nhp simulate [--volume V] [--markers N] [--diameter-mm D] [--slice-mm S] [--pose roll,pitch,yaw] [--seed S]\n"
+      "                               --out DIR\n"
       "       orthoguide nhp evaluate --dir DIR [--volume V] [--out DIR]\n"
       "       orthoguide nhp calibrate --images DIR --board COLSxROWS --square-mm S --out camera.json");
 }

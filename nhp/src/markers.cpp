@@ -3,10 +3,13 @@
 #include "nhp/markers.h"
 
 #include <Eigen/Cholesky>
+#include <Eigen/QR>
 #include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <numbers>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
@@ -148,7 +151,7 @@ std::vector<PhotoMarker> detect_photo_markers(const og::Image& photo, const Phot
   return out;
 }
 
-std::vector<CtMarker> detect_ct_markers(const og::Volume& ct, const CtMarkerParams& p) {
+std::vector<CtMarker> detect_ct_markers(const og::Volume& ct, const CtMarkerParams& p, std::vector<RejectedCtMarker>* rejected) {
   ct.validate();
   require(std::isfinite(p.threshold_hu), "detect_ct_markers: threshold_hu must be finite");
   require(std::isfinite(p.min_diameter_mm) && p.min_diameter_mm > 0, "detect_ct_markers: min_diameter_mm must be > 0");
@@ -162,7 +165,6 @@ std::vector<CtMarker> detect_ct_markers(const og::Volume& ct, const CtMarkerPara
   const double voxel_mm3 = ct.spacing_mm.prod();
   const double min_vol = 0.5 * kPi / 6 * std::pow(p.min_diameter_mm, 3);
   const double max_vol = 1.5 * kPi / 6 * std::pow(p.max_diameter_mm, 3);
-  const double grid_var = ct.spacing_mm.squaredNorm() / 36.0;  // mean over axes of spacing^2 / 12
   const double min_spacing = ct.spacing_mm.minCoeff();
   const int pad = 2 + int(std::ceil((p.skin_distance_mm + 0.5 * p.max_diameter_mm) / min_spacing));
 
@@ -210,18 +212,24 @@ std::vector<CtMarker> detect_ct_markers(const og::Volume& ct, const CtMarkerPara
     if (lo[0] == 0 || lo[1] == 0 || lo[2] == 0 || hi[0] == nx - 1 || hi[1] == ny - 1 || hi[2] == nz - 1) continue;
     const double cnt = double(comp.size());
     mean /= cnt;
-    const Eigen::Matrix3d cov = second / cnt - mean * mean.transpose();
+    // The voxels' own extent (a uniform over each voxel: spacing^2 / 12 along each of its axes)
+    // taken out, per axis: thick slices are not round at all otherwise.
+    const Eigen::Matrix3d grid_cov = ct.direction * (ct.spacing_mm.array().square() / 12.0).matrix().asDiagonal() * ct.direction.transpose();
+    const Eigen::Matrix3d cov = second / cnt - mean * mean.transpose() - grid_cov;
     const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(cov);
-    const Eigen::Vector3d lam = (es.eigenvalues().array() - grid_var).max(1e-12).matrix();
+    const Eigen::Vector3d lam = es.eigenvalues().array().max(1e-12).matrix();
     double roundness = std::sqrt(lam.minCoeff() / lam.maxCoeff());
-    // A uniform ball of radius R has variance R^2/5 along every axis.
-    const double r_moment = std::sqrt(5.0 * std::cbrt(lam.prod()));
-    double fill = vol / (4.0 / 3.0 * kPi * r_moment * r_moment * r_moment);
-    // A marker a few voxels across (3 mm in 1.5 mm slices) has no measurable shape: its voxels are
-    // the partial-volume pattern of the grid, not of the sphere. Below kShapeVoxels the size and
-    // the skin decide alone (and the score says the shape was not measured).
+    // A marker a few voxels across (3 mm in 1.5 mm slices, 4 mm in 3 mm slices) has no measurable
+    // shape: its voxels are the partial-volume pattern of the grid, not of the sphere. Below
+    // kShapeVoxels, or under 3 voxels along an axis, the size and the skin decide alone (and the
+    // score says the shape was not measured), and the radius is the volume's.
     constexpr size_t kShapeVoxels = 27;
-    if (comp.size() >= kShapeVoxels) {
+    const bool thin = hi[0] - lo[0] < 2 || hi[1] - lo[1] < 2 || hi[2] - lo[2] < 2;
+    const bool shaped = comp.size() >= kShapeVoxels && !thin;
+    // A uniform ball of radius R has variance R^2/5 along every axis.
+    const double r_moment = shaped ? std::sqrt(5.0 * std::cbrt(lam.prod())) : std::cbrt(3.0 * vol / (4.0 * kPi));
+    double fill = vol / (4.0 / 3.0 * kPi * r_moment * r_moment * r_moment);
+    if (shaped) {
       if (roundness < p.min_roundness) continue;
       if (fill < p.min_fill || fill > 1.0 / p.min_fill) continue;
     } else {
@@ -284,7 +292,25 @@ std::vector<CtMarker> detect_ct_markers(const og::Volume& ct, const CtMarkerPara
         }
     if (p.require_skin && air_n == 0) continue;
     CtMarker m;
-    m.centre_ct_mm = centre;
+    m.centre_ct_mm = m.centroid_ct_mm = centre;
+    if (p.sphere_diameter_mm >= 0) {
+      const CtSphereFit fit = fit_ct_marker(ct, centre, p.sphere_diameter_mm, 1.0, p.max_residual_fraction);
+      const bool size_ok = p.sphere_diameter_mm > 0 ||
+                           (2 * fit.radius_mm >= 0.8 * p.min_diameter_mm && 2 * fit.radius_mm <= 1.2 * p.max_diameter_mm);
+      if (!fit.ok() || !size_ok) {
+        if (rejected) {
+          char why[160];
+          std::snprintf(why, sizeof why, "fitted diameter %.2f mm outside %.1f..%.1f mm", 2 * fit.radius_mm, p.min_diameter_mm,
+                        p.max_diameter_mm);
+          rejected->push_back({centre, fit.ok() ? std::string(why) : fit.problem});
+        }
+        continue;
+      }
+      m.centre_ct_mm = fit.centre_ct_mm;
+      m.fit_residual_fraction = fit.residual_fraction;
+      m.diameter_mm = 2 * fit.radius_mm;
+      m.centre_sd_mm = fit.centre_sd_mm;
+    }
     if (air_n > 0) {
       const Eigen::Vector3d dir = air_sum / double(air_n) - centre;
       if (dir.norm() > 1e-9) m.outward_ct = dir.normalized();
@@ -295,6 +321,240 @@ std::vector<CtMarker> detect_ct_markers(const og::Volume& ct, const CtMarkerPara
   }
   std::stable_sort(out.begin(), out.end(), [](const CtMarker& a, const CtMarker& b) { return a.score > b.score; });
   return out;
+}
+
+// ---------------------------------------------------------------------------------------------
+// The sphere fit (markers.h, CtSphereFit)
+
+CtSphereFit fit_ct_marker(const og::Volume& ct, const Eigen::Vector3d& start, double diameter_mm, double max_move_mm,
+                          double max_residual_fraction) {
+  ct.validate();
+  require(start.allFinite() && std::isfinite(diameter_mm) && diameter_mm >= 0 && std::isfinite(max_move_mm) &&
+              max_move_mm > 0 && std::isfinite(max_residual_fraction),
+          "fit_ct_marker: the start, diameter, move and residual limits must be finite (diameter >= 0)");
+  const bool fit_radius = diameter_mm == 0;
+  const Eigen::Matrix4d T = ct.T_ct_ijk();
+  const Eigen::Matrix3d A = T.topLeftCorner<3, 3>();
+  const Eigen::Vector3d o = T.topRightCorner<3, 1>();
+  const Eigen::Matrix3d ijk_from_ct = ct.spacing_mm.cwiseInverse().asDiagonal() * ct.direction.transpose();
+  const double s_max = ct.spacing_mm.maxCoeff();
+  const double shell = 1.5 * s_max;  // beyond radius + this, the marker adds nothing to a voxel
+  // Sub-samples of a voxel, about 0.25 mm apart along each of its axes (3 to 16 per axis: a 3 mm
+  // slice gets 12), and the smooth edge: half the widest sub-sample spacing, so that the sum of the
+  // sub-samples' edges is smooth in the centre.
+  std::array<int, 3> ns{};
+  double widest = 0;
+  for (int a = 0; a < 3; ++a) {
+    ns[size_t(a)] = std::clamp(int(std::ceil(ct.spacing_mm[a] / 0.25)), 3, 16);
+    widest = std::max(widest, ct.spacing_mm[a] / ns[size_t(a)]);
+  }
+  const double tau = 0.5 * widest;
+  std::vector<Eigen::Vector3d> sub;
+  for (int a = 0; a < ns[2]; ++a)
+    for (int b = 0; b < ns[1]; ++b)
+      for (int c = 0; c < ns[0]; ++c)
+        sub.push_back(A * Eigen::Vector3d((c + 0.5) / ns[0] - 0.5, (b + 0.5) / ns[1] - 0.5, (a + 0.5) / ns[2] - 0.5));
+
+  CtSphereFit r;
+  Eigen::Vector3d c = start;
+  // The start radius: given, else from the voxels over half way between the background and the
+  // peak (a sphere's half-value surface is its own).
+  double R = 0.5 * diameter_mm;
+  // The region: every voxel centre within the largest radius considered + the shell + half a voxel diagonal.
+  const double r_max = fit_radius ? 4.0 : R;
+  const double reach = r_max + shell + 0.5 * ct.spacing_mm.norm() + max_move_mm;
+  std::vector<std::array<int, 3>> vox;
+  {
+    const Eigen::Vector3d g = ijk_from_ct * (start - ct.origin_mm);
+    const Eigen::Vector3d ext = ct.spacing_mm.cwiseInverse() * reach;
+    std::array<int, 3> lo{}, hi{};
+    for (int a = 0; a < 3; ++a) {
+      lo[size_t(a)] = std::max(0, int(std::floor(g[a] - std::abs(ext[a]) - 1)));
+      hi[size_t(a)] = std::min(ct.dims[size_t(a)] - 1, int(std::ceil(g[a] + std::abs(ext[a]) + 1)));
+    }
+    for (int k = lo[2]; k <= hi[2]; ++k)
+      for (int j = lo[1]; j <= hi[1]; ++j)
+        for (int i = lo[0]; i <= hi[0]; ++i)
+          if ((A * Eigen::Vector3d(i, j, k) + o - start).norm() <= reach) vox.push_back({i, j, k});
+  }
+  if (vox.size() < 8) {
+    r.problem = "too close to the scan's edge to fit";
+    return r;
+  }
+  double H = -1e9, B0 = 1e9;
+  for (const auto& v : vox) {
+    const double x = ct.at(v[0], v[1], v[2]);
+    H = std::max(H, x);
+    B0 = std::min(B0, x);
+  }
+  if (fit_radius) {
+    double above = 0;
+    for (const auto& v : vox)
+      if (double(ct.at(v[0], v[1], v[2])) > 0.5 * (H + std::max(B0, -1000.0))) above += 1;
+    R = std::cbrt(3.0 * above * ct.spacing_mm.prod() / (4.0 * kPi));
+  }
+
+  // The background: air and the skin (or whatever lies beside the marker) as a blurred half-space,
+  // B(x) = b0 + (b1 - b0) Phi(w . (x - start) + e), started from the voxels beyond the partial-
+  // volume shell: air (< -500 HU) on one side, the rest (up to 300 HU) on the other. Only one kind
+  // there: a constant background.
+  Eigen::Vector3d sum_air = Eigen::Vector3d::Zero(), sum_other = Eigen::Vector3d::Zero();
+  double n_air = 0, n_other = 0, v_air = 0, v_other = 0;
+  for (const auto& v : vox) {
+    const Eigen::Vector3d x = A * Eigen::Vector3d(v[0], v[1], v[2]) + o;
+    if ((x - start).norm() < R + shell) continue;
+    const double val = ct.at(v[0], v[1], v[2]);
+    if (val < -500) sum_air += x, n_air += 1, v_air += val;
+    else if (val <= 300) sum_other += x, n_other += 1, v_other += val;
+  }
+  const bool two_level = n_air >= 4 && n_other >= 4;
+  // Parameters: cx cy cz H [R] b0 [b1 wx wy wz e].
+  const int base = fit_radius ? 5 : 4;
+  const int np = base + (two_level ? 6 : 1);
+  Eigen::VectorXd th = Eigen::VectorXd::Zero(np);
+  th.head<3>() = c;
+  th(3) = H;
+  if (fit_radius) th(4) = R;
+  if (two_level) {
+    const Eigen::Vector3d ma = sum_air / n_air, mo = sum_other / n_other;
+    const Eigen::Vector3d nrm = (mo - ma).normalized();
+    th(base) = v_air / n_air;
+    th(base + 1) = v_other / n_other;
+    th.segment<3>(base + 2) = nrm / s_max;
+    th(base + 5) = -nrm.dot(0.5 * (ma + mo) - start) / s_max;
+  } else {
+    th(base) = n_air + n_other > 0 ? (v_air + v_other) / (n_air + n_other) : B0;
+  }
+  auto phi = [](double u) { return 0.5 * std::erfc(-u / std::sqrt(2.0)); };
+  auto dphi = [](double u) { return std::exp(-0.5 * u * u) / std::sqrt(2.0 * kPi); };
+  struct Eval {
+    double cost = 0, touched_sq = 0, touched_bg = 0;
+    int touched = 0;
+    Eigen::MatrixXd JtJ;
+    Eigen::VectorXd Jtr;
+  };
+  auto evaluate = [&](const Eigen::VectorXd& t, bool jac) {
+    Eval e;
+    e.JtJ = Eigen::MatrixXd::Zero(np, np);
+    e.Jtr = Eigen::VectorXd::Zero(np);
+    const Eigen::Vector3d cc = t.head<3>();
+    const double HH = t(3), RR = fit_radius ? t(4) : R;
+    Eigen::VectorXd J(np);
+    for (const auto& v : vox) {
+      const Eigen::Vector3d x = A * Eigen::Vector3d(v[0], v[1], v[2]) + o;
+      const Eigen::Vector3d d = x - cc;
+      const double dist = d.norm();
+      const double val = ct.at(v[0], v[1], v[2]);
+      double Bv = t(base), z = 0, P = 0;
+      if (two_level) {
+        z = t.segment<3>(base + 2).dot(x - start) + t(base + 5);
+        P = phi(z);
+        Bv = t(base) + (t(base + 1) - t(base)) * P;
+      }
+      double f = 0;
+      Eigen::Vector3d df_dc = Eigen::Vector3d::Zero();
+      double df_dR = 0;
+      if (dist < RR + 0.5 * ct.spacing_mm.norm() + 4 * tau) {
+        for (const Eigen::Vector3d& sd : sub) {
+          const Eigen::Vector3d pc = d + sd;  // sub-sample minus centre
+          const double l = pc.norm();
+          const double u = (RR - l) / tau;
+          f += phi(u);
+          if (jac) {
+            const double g = dphi(u) / tau;
+            if (l > 1e-12) df_dc += g * pc / l;  // d/dc of -(|p - c|) is +(p - c)/|p - c|
+            df_dR += g;
+          }
+        }
+        f /= double(sub.size());
+        df_dc /= double(sub.size());
+        df_dR /= double(sub.size());
+      }
+      const double model = (1 - f) * Bv + f * HH;
+      const double res = val - model;
+      e.cost += res * res;
+      if (f > 0.02) {
+        e.touched_sq += res * res;
+        e.touched_bg += Bv;
+        ++e.touched;
+      }
+      if (!jac) continue;
+      J.setZero();
+      J.head<3>() = (HH - Bv) * df_dc;
+      J(3) = f;
+      if (fit_radius) J(4) = (HH - Bv) * df_dR;
+      if (two_level) {
+        const double g = (1 - f) * (t(base + 1) - t(base)) * dphi(z);
+        J(base) = (1 - f) * (1 - P);
+        J(base + 1) = (1 - f) * P;
+        J.segment<3>(base + 2) = g * (x - start);
+        J(base + 5) = g;
+      } else {
+        J(base) = 1 - f;
+      }
+      e.JtJ += J * J.transpose();
+      e.Jtr += J * res;
+    }
+    return e;
+  };
+
+  double lambda = 1e-3;
+  Eval cur = evaluate(th, true);
+  bool converged = false;
+  for (r.iterations = 1; r.iterations <= 60; ++r.iterations) {
+    Eigen::MatrixXd M = cur.JtJ;
+    for (int a = 0; a < np; ++a) M(a, a) = M(a, a) * (1 + lambda) + 1e-9;
+    const Eigen::VectorXd step = M.ldlt().solve(cur.Jtr);
+    if (!step.allFinite()) break;
+    Eigen::VectorXd t2 = th + step;
+    if (fit_radius) t2(4) = std::clamp(t2(4), 0.3, 4.0);
+    const Eval next = evaluate(t2, true);
+    if (next.cost < cur.cost) {
+      th = t2;
+      cur = next;
+      lambda = std::max(lambda * 0.3, 1e-7);
+      if (step.head<3>().norm() < 1e-5 && (!fit_radius || std::abs(step(4)) < 1e-5)) {
+        converged = true;
+        break;
+      }
+    } else {
+      lambda *= 10;
+      if (lambda > 1e6) {
+        converged = step.head<3>().norm() < 1e-3;
+        break;
+      }
+    }
+  }
+  c = th.head<3>();
+  H = th(3);
+  if (fit_radius) R = th(4);
+  {
+    const double dof = std::max(1.0, double(vox.size()) - np);
+    const Eigen::MatrixXd cov = (cur.cost / dof) * cur.JtJ.completeOrthogonalDecomposition().pseudoInverse();
+    r.centre_sd_mm = std::sqrt(std::max(0.0, cov.topLeftCorner<3, 3>().trace() / 3.0));
+  }
+  r.centre_ct_mm = c;
+  r.radius_mm = R;
+  r.marker_hu = H;
+  r.voxels = cur.touched;
+  r.residual_hu = cur.touched ? std::sqrt(cur.touched_sq / cur.touched) : 0;
+  const double contrast = cur.touched ? H - cur.touched_bg / cur.touched : 0;
+  r.residual_fraction = contrast > 0 ? r.residual_hu / contrast : 1.0;
+  char b[200];
+  if (!converged) {
+    r.problem = "the sphere fit did not converge";
+  } else if ((c - start).norm() > max_move_mm) {
+    std::snprintf(b, sizeof b, "the sphere fit moved %.2f mm from the centroid (limit %.2f mm)", (c - start).norm(), max_move_mm);
+    r.problem = b;
+  } else if (!(contrast > 100)) {
+    std::snprintf(b, sizeof b, "the sphere stands %.0f HU above its surroundings (needs 100)", contrast);
+    r.problem = b;
+  } else if (r.residual_fraction > max_residual_fraction) {
+    std::snprintf(b, sizeof b, "the sphere fit's residual is %.0f %% of the contrast (limit %.0f %%)", 100 * r.residual_fraction,
+                  100 * max_residual_fraction);
+    r.problem = b;
+  }
+  return r;
 }
 
 }  // namespace og::nhp

@@ -282,6 +282,35 @@ void burn_markers(Volume& ct, const std::vector<Eigen::Vector3d>& centres_ct_mm,
   }
 }
 
+Volume thick_slices(const Volume& ct, double slice_mm) {
+  ct.validate();
+  if (!std::isfinite(slice_mm) || slice_mm < 0.1) throw ArgumentError("thick_slices: slice_mm must be at least 0.1 mm");
+  Volume out = ct;
+  const double dz = ct.spacing_mm.z();
+  const int nz = int(std::floor(double(ct.dims[2] - 1) * dz / slice_mm + 1e-9)) + 1;
+  out.dims[2] = nz;
+  out.spacing_mm.z() = slice_mm;
+  const size_t plane = size_t(ct.dims[0]) * size_t(ct.dims[1]);
+  out.voxels.assign(plane * size_t(nz), 0);
+  std::vector<double> acc(plane);
+  constexpr int kSamples = 8;
+  for (int k = 0; k < nz; ++k) {
+    std::fill(acc.begin(), acc.end(), 0.0);
+    for (int s = 0; s < kSamples; ++s) {
+      const double z_mm = k * slice_mm + ((s + 0.5) / kSamples - 0.5) * slice_mm;
+      const double zk = std::clamp(z_mm / dz, 0.0, double(ct.dims[2] - 1));
+      const int k0 = std::min(int(std::floor(zk)), ct.dims[2] - 1), k1 = std::min(k0 + 1, ct.dims[2] - 1);
+      const double w = zk - k0;
+      const int16_t* a = ct.voxels.data() + size_t(k0) * plane;
+      const int16_t* b = ct.voxels.data() + size_t(k1) * plane;
+      for (size_t v = 0; v < plane; ++v) acc[v] += (1 - w) * a[v] + w * b[v];
+    }
+    int16_t* dst = out.voxels.data() + size_t(k) * plane;
+    for (size_t v = 0; v < plane; ++v) dst[v] = int16_t(std::lround(std::clamp(acc[v] / kSamples, -32768.0, 32767.0)));
+  }
+  return out;
+}
+
 std::string simulation_truth_json(const SimulationOptions& o, const SimulationResult& r) {
   nlohmann::json j;
   const CameraModel& k = o.camera;
@@ -308,6 +337,7 @@ std::string simulation_truth_json(const SimulationOptions& o, const SimulationRe
   j["marker_diameter_mm"] = o.markers.diameter_mm;
   j["max_centre_bias_px"] = r.max_centre_bias_px;
   j["noise_sigma"] = o.noise_sigma;
+  j["ct_slice_mm"] = o.ct_slice_mm;
   j["skin_iso_hu"] = o.skin_iso_hu;
   return j.dump(2);
 }
@@ -318,7 +348,7 @@ void write_simulation(const std::string& folder, const Volume& ct, const Simulat
   std::filesystem::create_directories(folder, ec);
   if (ec) throw IoError(folder, std::string("cannot create the folder: ").append(ec.message()));
   write_png(result.photo, folder + "/photo.png");
-  Volume burnt = ct;
+  Volume burnt = options.ct_slice_mm > 0 ? thick_slices(ct, options.ct_slice_mm) : ct;
   burn_markers(burnt, result.markers_ct_mm, options.markers.diameter_mm);
   write_nifti(burnt, folder + "/ct_markers.nii.gz");
   write_file_atomic(folder + "/truth.json", simulation_truth_json(options, result));

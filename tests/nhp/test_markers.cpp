@@ -13,6 +13,7 @@
 
 #include "engine/error.h"
 #include "nhp/markers.h"
+#include "nhp/simulate.h"
 
 namespace og::nhp {
 namespace {
@@ -201,11 +202,128 @@ TEST(CtMarkers, FindsSpheresOnSkinRejectsTeethAndBone) {
     EXPECT_GT(bm->outward_ct.dot(s.normals[t]), 0.8);
     EXPECT_GT(bm->score, 0.5);
   }
-  std::printf("CT centroid worst error %.4f mm\n", worst);
-  // Without the skin test the 3 mm cube inside the head is accepted: the skin test rejects it.
+  std::printf("CT sphere-fit worst error %.4f mm\n", worst);
+  // The weighted centroids alone (no fit), for comparison.
+  CtMarkerParams centroid;
+  centroid.sphere_diameter_mm = -1;
+  double worst_centroid = 0;
+  for (const auto& c : s.centres) {
+    double best = 1e9;
+    for (const auto& m : detect_ct_markers(s.v, centroid)) best = std::min(best, (m.centre_ct_mm - c).norm());
+    worst_centroid = std::max(worst_centroid, best);
+  }
+  std::printf("CT centroid worst error %.4f mm\n", worst_centroid);
+  // Without the skin test the 3 mm cube inside the head passes the size and shape filters: the
+  // sphere fit rejects it (a cube is no sphere), and without the fit the skin test must.
   CtMarkerParams p;
   p.require_skin = false;
+  std::vector<RejectedCtMarker> rejected;
+  EXPECT_EQ(detect_ct_markers(s.v, p, &rejected).size(), s.centres.size());
+  ASSERT_EQ(rejected.size(), 1u);
+  EXPECT_NE(rejected[0].reason.find("sphere fit"), std::string::npos) << rejected[0].reason;
+  p.sphere_diameter_mm = -1;
   EXPECT_EQ(detect_ct_markers(s.v, p).size(), s.centres.size() + 1);
+}
+
+// A 4 mm ceramic sphere (2500 HU) in the sample's voxels (0.957 x 0.957 x 1.5 mm), its partial
+// volume made by burn_markers with 12^3 sub-samples (nhp/simulate.h, not the code under test), at
+// known sub-voxel offsets; around it air, the skin it sits on (a half-space of 0 HU tangent to it),
+// or bone (a 2 mm plate of 1200 HU 1.5 mm off its surface).
+struct SphereCase {
+  og::Volume ct;
+  Eigen::Vector3d centre;
+};
+SphereCase sphere_case(const Eigen::Vector3d& offset_vox, int surroundings, double spacing_z = 1.5) {
+  SphereCase c;
+  og::Volume& v = c.ct;
+  v.dims = {24, 24, spacing_z > 2 ? 10 : 16};
+  v.spacing_mm = Eigen::Vector3d(0.957, 0.957, spacing_z);
+  v.voxels.assign(v.voxel_count(), int16_t(-1000));
+  c.centre = v.position_mm(11 + offset_vox.x(), 12 + offset_vox.y(), v.dims[2] / 2 + offset_vox.z());
+  const Eigen::Vector3d n = Eigen::Vector3d(0.3, 1.0, 0.2).normalized();  // outward from the skin
+  for (int k = 0; k < v.dims[2]; ++k)
+    for (int j = 0; j < v.dims[1]; ++j)
+      for (int i = 0; i < v.dims[0]; ++i) {
+        const double h = n.dot(v.position_mm(i, j, k) - c.centre);  // the skin plane at h = -2
+        int16_t& x = v.voxels[v.index(i, j, k)];
+        if (surroundings == 1 && h < -2.0) x = 0;
+        if (surroundings == 2 && h < -3.5 && h > -5.5) x = 1200;
+      }
+  burn_markers(v, {c.centre}, 4.0, 2500, 12);
+  return c;
+}
+
+TEST(CtMarkers, ASphereFitLocatesABlurredSphereToTwoHundredthsOfAMillimetre) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-0.5, 0.5);
+  for (int surroundings = 0; surroundings < 3; ++surroundings) {
+    double worst_fit = 0, worst_centroid = 0, worst_free = 0, worst_d = 0;
+    int rejected = 0;
+    for (int t = 0; t < 8; ++t) {
+      const Eigen::Vector3d off(u(rng), u(rng), u(rng));
+      const SphereCase c = sphere_case(off, surroundings);
+      CtMarkerParams centroid;
+      centroid.sphere_diameter_mm = -1;
+      centroid.require_skin = false;
+      const auto m = detect_ct_markers(c.ct, centroid);
+      if (surroundings == 2 && m.empty()) {  // joined to the bone at the threshold: not a marker
+        ++rejected;
+        continue;
+      }
+      ASSERT_EQ(m.size(), 1u) << surroundings << " " << t;
+      worst_centroid = std::max(worst_centroid, (m[0].centre_ct_mm - c.centre).norm());
+      const CtSphereFit known = fit_ct_marker(c.ct, m[0].centre_ct_mm, 4.0);
+      const CtSphereFit free = fit_ct_marker(c.ct, m[0].centre_ct_mm, 0.0);
+      if (!known.ok()) {
+        ++rejected;
+        continue;
+      }
+      worst_fit = std::max(worst_fit, (known.centre_ct_mm - c.centre).norm());
+      // The SD the fit reports is small where the model holds, and not smaller than the error
+      // where bone beside the marker strains it.
+      if (surroundings < 2) {
+        EXPECT_LT(known.centre_sd_mm, 0.02) << surroundings;
+      } else {
+        EXPECT_GT(known.centre_sd_mm, (known.centre_ct_mm - c.centre).norm() / 3);
+      }
+      if (free.ok()) {
+        worst_free = std::max(worst_free, (free.centre_ct_mm - c.centre).norm());
+        worst_d = std::max(worst_d, std::abs(2 * free.radius_mm - 4.0));
+      }
+      if (surroundings < 2) {
+        EXPECT_NEAR(known.marker_hu, 2500, 60) << surroundings;
+      }
+    }
+    std::printf("surroundings %d: sphere fit worst %.4f mm (diameter fitted: %.4f mm, diameter off %.3f mm), centroid %.4f mm, "
+                "%d of 8 rejected\n",
+                surroundings, worst_fit, worst_free, worst_d, worst_centroid, rejected);
+    if (surroundings == 0) {
+      EXPECT_EQ(rejected, 0);
+      EXPECT_LT(worst_fit, 0.02);
+      EXPECT_LT(worst_free, 0.02);
+    } else {
+      EXPECT_LT(worst_fit, 0.05) << "next to skin or bone: within 0.05 mm, or rejected";
+    }
+  }
+}
+
+TEST(CtMarkers, APoorSphereFitSaysWhy) {
+  // A cube of 2500 HU is no sphere.
+  og::Volume v;
+  v.dims = {20, 20, 12};
+  v.spacing_mm = Eigen::Vector3d(0.957, 0.957, 1.5);
+  v.voxels.assign(v.voxel_count(), int16_t(-1000));
+  for (int k = 4; k < 8; ++k)
+    for (int j = 8; j < 12; ++j)
+      for (int i = 8; i < 12; ++i) v.voxels[v.index(i, j, k)] = 2500;
+  const CtSphereFit f = fit_ct_marker(v, v.position_mm(9.5, 9.5, 5.5), 3.0);
+  EXPECT_FALSE(f.ok());
+  EXPECT_NE(f.problem.find("residual"), std::string::npos) << f.problem;
+  // Nothing there.
+  og::Volume air = v;
+  air.voxels.assign(air.voxel_count(), int16_t(-1000));
+  EXPECT_FALSE(fit_ct_marker(air, air.position_mm(9.5, 9.5, 5.5), 3.0).ok());
+  EXPECT_THROW(fit_ct_marker(v, Eigen::Vector3d(NAN, 0, 0), 3.0), og::ArgumentError);
 }
 
 // ---------------------------------------------------------------------------------------------

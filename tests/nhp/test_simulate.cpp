@@ -308,3 +308,33 @@ TEST(SimulatePhoto, SampleCase) {
 
 }  // namespace
 }  // namespace og::nhp
+
+// Thick slices of a CT whose value is a known function of z: each new slice is the mean over its
+// own thickness (a box profile), in closed form for a ramp and for a step.
+TEST(SimulateThickSlices, EachSliceIsTheMeanOverItsThickness) {
+  og::Volume ct;
+  ct.dims = {3, 2, 41};
+  ct.spacing_mm = Eigen::Vector3d(0.9, 0.9, 0.75);
+  ct.origin_mm = Eigen::Vector3d(5, 6, 7);
+  ct.voxels.resize(ct.voxel_count());
+  for (int k = 0; k < 41; ++k)
+    for (int j = 0; j < 2; ++j)
+      for (int i = 0; i < 3; ++i) ct.voxels[ct.index(i, j, k)] = int16_t(10 * k);  // 10 HU per slice = 13.33 HU/mm
+  const og::Volume thick = og::nhp::thick_slices(ct, 3.0);
+  EXPECT_EQ(thick.dims[2], 11);  // 30 mm of slice centres, 3 mm apart
+  EXPECT_EQ(thick.dims[0], 3);
+  EXPECT_DOUBLE_EQ(thick.spacing_mm.z(), 3.0);
+  EXPECT_EQ(thick.origin_mm, ct.origin_mm);
+  // A ramp's mean over a slice is its value at the slice's centre (away from the ends).
+  for (int k = 1; k < 10; ++k) EXPECT_NEAR(thick.at(1, 1, k), 10.0 * (3.0 * k / 0.75), 0.5) << k;
+  // A step between thin slices 19 and 20 (linear between z = 14.25 and 15 mm): the thick slice over
+  // 13.5..16.5 mm holds (1.5 mm x 1000 + 0.75 mm x 500) / 3 mm = 625 HU.
+  for (int k = 0; k < 41; ++k)
+    for (int j = 0; j < 2; ++j)
+      for (int i = 0; i < 3; ++i) ct.voxels[ct.index(i, j, k)] = int16_t(k < 20 ? 0 : 1000);
+  const og::Volume step = og::nhp::thick_slices(ct, 3.0);
+  EXPECT_NEAR(step.at(0, 0, 5), 625.0, 0.5);
+  EXPECT_EQ(step.at(0, 0, 3), 0);
+  EXPECT_EQ(step.at(0, 0, 7), 1000);
+  EXPECT_THROW(og::nhp::thick_slices(ct, 0.0), og::ArgumentError);
+}

@@ -6,6 +6,7 @@
 // (0.5, 0.5). The CT frame is DICOM LPS (engine/volume.h).
 #include <Eigen/Core>
 #include <cstddef>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -45,6 +46,36 @@ std::vector<PhotoMarker> detect_photo_markers(const og::Image& photo, const Phot
 // ---------------------------------------------------------------------------------------------
 // CT markers
 
+/// A sphere of known (or fitted) diameter located in the CT by least squares on the voxels around
+/// it (fit_ct_marker). The model is the scanner's partial volume: a voxel's value is
+///   v = (1 - f) * B + f * H,
+/// f the fraction of the voxel's box inside the sphere (anisotropic voxels; n^3 sub-samples with a
+/// smooth edge of the sub-sample's width, so that f is differentiable in the centre), H the
+/// marker's value, B the value the voxel would have without the marker: the CT sampled (trilinear)
+/// where the ray from the centre through the voxel leaves the partial-volume shell (radius +
+/// 1.5 of the largest spacing), so that skin, air or bone beside the marker are its background.
+/// Gauss-Newton (Levenberg-Marquardt damped) on the centre, H and, when the diameter is not given,
+/// the radius.
+struct CtSphereFit {
+  Eigen::Vector3d centre_ct_mm{0, 0, 0};
+  double radius_mm = 0;
+  double marker_hu = 0;         ///< H
+  double residual_hu = 0;       ///< RMS of v - model over the voxels the sphere touches
+  double residual_fraction = 0; ///< residual_hu / (H - mean background)
+  double centre_sd_mm = 0;      ///< per-axis RMS SD of the centre: sigma^2 (J^T J)^-1, sigma^2 from the residuals
+  int iterations = 0;
+  int voxels = 0;               ///< voxels the sphere touches
+  std::string problem;          ///< why the fit is not used ("" = good)
+  bool ok() const { return problem.empty(); }
+};
+
+/// Fits a sphere near `start_ct_mm` (diameter_mm > 0: known; 0: fitted too). Poor fits carry their
+/// reason in `problem`: no convergence, a centre more than max_move_mm from the start, a residual
+/// over max_residual_fraction of the contrast, a fitted diameter off the given range, too little
+/// contrast. Throws og::ArgumentError on an invalid volume or non-finite arguments.
+CtSphereFit fit_ct_marker(const og::Volume& ct, const Eigen::Vector3d& start_ct_mm, double diameter_mm = 0,
+                          double max_move_mm = 1.0, double max_residual_fraction = 0.15);
+
 /// Parameters of the CT detector (small dense spheres on the skin).
 struct CtMarkerParams {
   double threshold_hu = 1200.0;          ///< marker voxels are >= this (ceramic, partial volume included)
@@ -56,11 +87,19 @@ struct CtMarkerParams {
   bool require_skin = true;              ///< keep only components with air within skin_distance_mm
   double air_hu = -200.0;                ///< "air" voxels are below this
   double skin_distance_mm = 2.0;         ///< how far beyond the sphere to look for air
+  /// The markers' diameter when known (the thesis's ceramic spheres: one size per case), else 0:
+  /// the sphere fit (fit_ct_marker) then fits the radius too. < 0: no fit (the weighted centroid).
+  double sphere_diameter_mm = 0;
+  double max_residual_fraction = 0.15;   ///< fits worse than this (of the contrast) are rejected
 };
 
 /// One marker found in the CT.
 struct CtMarker {
-  Eigen::Vector3d centre_ct_mm{0, 0, 0};   ///< intensity-weighted centroid, CT frame (LPS)
+  Eigen::Vector3d centre_ct_mm{0, 0, 0};   ///< the sphere fit's centre (else the weighted centroid), CT frame (LPS)
+  Eigen::Vector3d centroid_ct_mm{0, 0, 0}; ///< intensity-weighted centroid (the fit's start)
+  double fit_residual_fraction = -1;       ///< the fit's residual / contrast (-1: not fitted)
+  double diameter_mm = 0;                  ///< the fit's diameter (0: not fitted)
+  double centre_sd_mm = 0;                 ///< the fit's centre SD per axis (0: not fitted)
   Eigen::Vector3d outward_ct{0, 0, 0};     ///< unit vector toward the nearby air (0 when unknown)
   double volume_mm3 = 0;                   ///< thresholded component volume
   double score = 0;                        ///< 0..1: roundness * fill
@@ -72,7 +111,14 @@ struct CtMarker {
 /// component grown by two voxels (weights max(0, HU - weight_floor_hu)), mapped through
 /// Volume::T_ct_ijk(); outward_ct points to the mean of the air voxels nearby. Sorted by score.
 /// Throws og::ArgumentError on an invalid volume or parameters.
-std::vector<CtMarker> detect_ct_markers(const og::Volume& ct, const CtMarkerParams& params = {});
+/// With a fit (params.sphere_diameter_mm >= 0), each candidate's centre is its sphere fit; a
+/// candidate whose fit is poor is left out and, with `rejected`, listed there with its reason.
+struct RejectedCtMarker {
+  Eigen::Vector3d centroid_ct_mm{0, 0, 0};
+  std::string reason;
+};
+std::vector<CtMarker> detect_ct_markers(const og::Volume& ct, const CtMarkerParams& params = {},
+                                        std::vector<RejectedCtMarker>* rejected = nullptr);
 
 // ---------------------------------------------------------------------------------------------
 // Correspondence (correspondence.cpp)

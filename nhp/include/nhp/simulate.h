@@ -49,6 +49,9 @@ struct SimulationOptions {
   double noise_sigma = 3.0;         ///< Gaussian image noise, grey levels (0..255) per channel
   uint32_t noise_seed = 7;
   float skin_iso_hu = -500.0f;      ///< skin/air iso-value
+  /// Slice thickness of the CT the markers are burnt into (write_simulation), mm: 0 = the CT's own
+  /// spacing; thicker = thick_slices() of the CT (a clinical 2-3 mm CT), then the markers.
+  double ct_slice_mm = 0;
 };
 
 struct SimulationResult {
@@ -95,6 +98,12 @@ SimulationResult simulate_photo(const Volume& ct, const SimulationOptions& optio
 /// sub-samples per voxel) as value = round((1 - f) * old + f * hu).
 void burn_markers(Volume& ct, const std::vector<Eigen::Vector3d>& centres_ct_mm, double diameter_mm,
                   int16_t hu = 2500, int supersample = 4);
+
+/// The CT as thicker slices would have scanned it: the slices (the k axis) `slice_mm` apart,
+/// each the mean of the CT's values (linear between its slices) over its own thickness
+/// (slice_mm, a box slice profile; 8 samples), in-plane unchanged; same origin and direction.
+/// Throws og::ArgumentError when slice_mm is not finite or under 0.1 mm.
+Volume thick_slices(const Volume& ct, double slice_mm);
 
 /// The truth as JSON text: camera, pose (angles, R_rel, R_cam_ct, t), markers (CT mm, px, ellipse
 /// centre px, visible), the centre bias.
