@@ -91,6 +91,18 @@ int cmd_nhp_solve(int argc, char** argv) {
     j["refined"]["rms_px"] = s.refined.rms_px;
     j["refined"]["sd_deg"] = {s.refined.sd_roll_pitch_yaw_deg.x(), s.refined.sd_roll_pitch_yaw_deg.y(),
                               s.refined.sd_roll_pitch_yaw_deg.z()};
+    // Of which: the CT markers' position noise (their sphere fits: a bias of this case, the same in
+    // every photograph) and the photograph's.
+    j["refined"]["sd_ct_markers_deg"] = {s.refined.sd_object_part_deg.x(), s.refined.sd_object_part_deg.y(),
+                                         s.refined.sd_object_part_deg.z()};
+    j["refined"]["sd_photo_deg"] = {s.refined.sd_image_part_deg.x(), s.refined.sd_image_part_deg.y(), s.refined.sd_image_part_deg.z()};
+    j["refined"]["photo_sd_px"] = s.refined.image_sd_px;
+    j["ct_marker_fits"] = nlohmann::json::array();
+    for (const auto& m : s.ct_markers)
+      j["ct_marker_fits"].push_back({{"centre_ct_mm", {m.centre_ct_mm.x(), m.centre_ct_mm.y(), m.centre_ct_mm.z()}},
+                                     {"centroid_ct_mm", {m.centroid_ct_mm.x(), m.centroid_ct_mm.y(), m.centroid_ct_mm.z()}},
+                                     {"diameter_mm", m.diameter_mm}, {"residual_fraction", m.fit_residual_fraction},
+                                     {"centre_sd_mm", m.centre_sd_mm}});
     j["R_nhp_ct"] = nlohmann::json::array();
     for (int r = 0; r < 3; ++r) j["R_nhp_ct"].push_back({s.R_nhp_ct(r, 0), s.R_nhp_ct(r, 1), s.R_nhp_ct(r, 2)});
     j["message"] = s.message;
@@ -106,11 +118,20 @@ int cmd_nhp_solve(int argc, char** argv) {
             << s.correspondence.pairs.size() << " paired" << (s.correspondence.ambiguous ? " (AMBIGUOUS)" : "") << "\n";
   std::cout << line("POSIT", s.posit_angles) << "   (" << s.posit.iterations << " iterations)\n";
   std::cout << line("refined", s.angles) << "\n";
-  char b[200];
+  char b[400];
   std::snprintf(b, sizeof b, "SD        roll %7.3f  pitch %7.3f  yaw %7.3f deg;  reprojection RMS %.2f px (POSIT %.2f px)\n",
                 s.refined.sd_roll_pitch_yaw_deg.x(), s.refined.sd_roll_pitch_yaw_deg.y(), s.refined.sd_roll_pitch_yaw_deg.z(),
                 s.refined.rms_px, s.posit_rms_px);
   std::cout << b;
+  if (s.refined.sd_object_part_deg.norm() > 0) {
+    std::snprintf(b, sizeof b,
+                  "  of which CT markers %.3f / %.3f / %.3f deg (their sphere fits' SDs; the same in every photograph of this\n"
+                  "  case), photograph %.3f / %.3f / %.3f deg (the %.2f px of image noise the residuals leave)\n",
+                  s.refined.sd_object_part_deg.x(), s.refined.sd_object_part_deg.y(), s.refined.sd_object_part_deg.z(),
+                  s.refined.sd_image_part_deg.x(), s.refined.sd_image_part_deg.y(), s.refined.sd_image_part_deg.z(),
+                  s.refined.image_sd_px);
+    std::cout << b;
+  }
   for (size_t i = 0; i < s.correspondence.pairs.size(); ++i) {
     const auto& p = s.correspondence.pairs[i];
     std::snprintf(b, sizeof b, "  CT marker %2d <-> photo marker %2d: residual %.2f px\n", p.ct, p.photo, s.refined.residuals_px[i]);

@@ -180,6 +180,9 @@ void solve_step(const NhpState& n, const NhpPanelView& view, Out& out) {
     ImGui::SetWindowFontScale(1.0f);
     ImGui::Text("SD %.2f / %.2f / %.2f\xc2\xb0", sol.refined.sd_roll_pitch_yaw_deg.x(), sol.refined.sd_roll_pitch_yaw_deg.y(),
                 sol.refined.sd_roll_pitch_yaw_deg.z());
+    if (sol.refined.sd_object_part_deg.norm() > 0)
+      ImGui::TextDisabled("of which CT markers %.2f / %.2f / %.2f\xc2\xb0", sol.refined.sd_object_part_deg.x(),
+                          sol.refined.sd_object_part_deg.y(), sol.refined.sd_object_part_deg.z());
     ImGui::TextWrapped("reprojection RMS %.2f px (POSIT %.2f px, %d iterations)", sol.refined.rms_px, sol.posit_rms_px,
                        sol.posit.iterations);
     for (size_t i = 0; i < sol.correspondence.pairs.size() && i < 16; ++i)

@@ -1,6 +1,8 @@
 // POSIT (DeMenthon & Davis 1995), the IPPE fallback for coplanar objects, and the LM refinement.
 #include "nhp/posit.h"
 
+#include <optional>
+
 #include "nhp/nhp_frame.h"
 
 #include "engine/frames.h"
@@ -15,6 +17,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <optional>
 
 namespace og::nhp {
 namespace {
@@ -255,6 +258,53 @@ RefinedPose refine_pose(const std::vector<Eigen::Vector3d>& object_points_mm,
   const double sigma2 = cost / double(2 * n - 6);
   const Eigen::Matrix<double, 6, 6> H = J.transpose() * J;
   result.covariance = sigma2 * H.completeOrthogonalDecomposition().pseudoInverse();
+  result.image_sd_px = std::sqrt(sigma2);
+  // Object noise: S_i = s^2 I + sd_i^2 P_i P_i^T, P_i = d(projection)/d(object point) = the
+  // translation columns of J (d residual / d t) times R.
+  std::vector<Eigen::Matrix2d> obj_cov;
+  std::optional<Eigen::Matrix<double, 6, 6>> cov_object, cov_image;
+  if (!options.object_sd_mm.empty()) {
+    if (options.object_sd_mm.size() != n) throw ArgumentError("refine_pose: one object SD per point is needed");
+    for (std::size_t i = 0; i < n; ++i) {
+      const double sd = options.object_sd_mm[i];
+      if (!(std::isfinite(sd) && sd >= 0)) throw ArgumentError("refine_pose: object SDs must be finite and >= 0");
+      const Eigen::Matrix<double, 2, 3> P = J.block<2, 3>(2 * Eigen::Index(i), 3) * R;
+      obj_cov.push_back(sd * sd * P * P.transpose());
+    }
+    const auto chi2 = [&](double s2) {
+      double c = 0;
+      for (std::size_t i = 0; i < n; ++i) {
+        const Eigen::Vector2d ri = r.segment<2>(2 * Eigen::Index(i));
+        c += ri.dot((s2 * Eigen::Matrix2d::Identity() + obj_cov[i] + 1e-18 * Eigen::Matrix2d::Identity()).ldlt().solve(ri));
+      }
+      return c;
+    };
+    const double target = double(2 * n - 6);
+    double lo = 0, hi = std::max(sigma2, 1e-12);
+    while (chi2(hi) > target) hi *= 2;
+    double s2 = 0;
+    if (chi2(1e-18) > target) {
+      for (int it = 0; it < 60; ++it) {
+        const double mid = 0.5 * (lo + hi);
+        (chi2(mid) > target ? lo : hi) = mid;
+      }
+      s2 = hi;
+    }
+    result.image_sd_px = std::sqrt(s2);
+    Eigen::Matrix<double, 6, 6> N = Eigen::Matrix<double, 6, 6>::Zero(), N_obj = N, N_img = N;
+    std::vector<Eigen::Matrix2d> W(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      W[i] = (s2 * Eigen::Matrix2d::Identity() + obj_cov[i]).completeOrthogonalDecomposition().pseudoInverse();
+      const Eigen::Matrix<double, 2, 6> Ji = J.block<2, 6>(2 * Eigen::Index(i), 0);
+      N += Ji.transpose() * W[i] * Ji;
+      N_obj += Ji.transpose() * W[i] * obj_cov[i] * W[i] * Ji;
+      N_img += Ji.transpose() * W[i] * (s2 * Eigen::Matrix2d::Identity()) * W[i] * Ji;
+    }
+    result.covariance = N.completeOrthogonalDecomposition().pseudoInverse();
+    const Eigen::Matrix<double, 6, 6> C = result.covariance;
+    cov_object = C * N_obj * C;
+    cov_image = C * N_img * C;
+  }
 
   // Propagate through the angle decomposition (numeric Jacobian w.r.t. w; t does not enter).
   Eigen::Matrix<double, 3, 3> G;
@@ -268,8 +318,15 @@ RefinedPose refine_pose(const std::vector<Eigen::Vector3d>& object_points_mm,
     const Eigen::Vector3d diff = angles(d) - angles(-d);
     for (int m = 0; m < 3; ++m) G(m, k) = std::remainder(diff[m], 360.0) / (2 * h);
   }
-  const Eigen::Matrix3d cov_angles = G * result.covariance.topLeftCorner<3, 3>() * G.transpose();
-  result.sd_roll_pitch_yaw_deg = cov_angles.diagonal().cwiseMax(0).cwiseSqrt();
+  const auto sd_of = [&](const Eigen::Matrix<double, 6, 6>& cov) -> Eigen::Vector3d {
+    const Eigen::Matrix3d cov_angles = G * cov.topLeftCorner<3, 3>() * G.transpose();
+    return cov_angles.diagonal().cwiseMax(0).cwiseSqrt();
+  };
+  result.sd_roll_pitch_yaw_deg = sd_of(result.covariance);
+  if (cov_object) {
+    result.sd_object_part_deg = sd_of(*cov_object);
+    result.sd_image_part_deg = sd_of(*cov_image);
+  }
   return result;
 }
 

@@ -21,6 +21,18 @@ double rms_of(const std::vector<Eigen::Vector3d>& obj, const std::vector<Eigen::
   return std::sqrt(sse / double(obj.size()));
 }
 
+/// The CT markers' own position SDs (their sphere fits), in the order of the pairs, for the
+/// refinement's covariance; none (empty) when a paired marker was not fitted.
+RefineOptions object_noise(const NhpSolution& s) {
+  RefineOptions o;
+  for (const MarkerPair& p : s.correspondence.pairs) {
+    const CtMarker& m = s.ct_markers[size_t(p.ct)];
+    if (m.fit_residual_fraction < 0) return RefineOptions{};
+    o.object_sd_mm.push_back(m.centre_sd_mm);
+  }
+  return o;
+}
+
 }  // namespace
 
 Image read_photo(const std::string& path) {
@@ -94,7 +106,7 @@ NhpSolution solve_nhp(std::vector<PhotoMarker> photo_markers, std::vector<CtMark
   s.posit = posit(obj, img, camera);
   s.posit_rms_px = rms_of(obj, img, camera, s.posit.pose);
   s.posit_angles = nhp_angles(s.posit.pose.R_cam_obj);
-  s.refined = refine_pose(obj, img, camera, s.posit.pose);
+  s.refined = refine_pose(obj, img, camera, s.posit.pose, object_noise(s));
   // One marker far off the others' fit (a marker the scan cut, a smudge taken for a marker) is
   // dropped, one at a time, while at least 5 pairs remain: residual > max(1 px, 4 x the median).
   std::string dropped;
@@ -115,7 +127,7 @@ NhpSolution solve_nhp(std::vector<PhotoMarker> photo_markers, std::vector<CtMark
     s.posit = posit(obj, img, camera);
     s.posit_rms_px = rms_of(obj, img, camera, s.posit.pose);
     s.posit_angles = nhp_angles(s.posit.pose.R_cam_obj);
-    s.refined = refine_pose(obj, img, camera, s.posit.pose);
+    s.refined = refine_pose(obj, img, camera, s.posit.pose, object_noise(s));
   }
   s.angles = nhp_angles(s.refined.pose.R_cam_obj);
   s.R_nhp_ct = R_nhp_ct(s.refined.pose.R_cam_obj);

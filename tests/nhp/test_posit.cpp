@@ -270,5 +270,56 @@ TEST(NhpFrame, PureRollOfTheHeadFromAPhoto) {
   EXPECT_NEAR(a.yaw_deg, -6, 1e-6);
 }
 
+// Each "case" has its own CT marker errors (0.1 mm per axis, as a sphere fit's SD says) and each
+// photograph 0.1 px of image noise: the SD refine_pose reports with the markers' SDs is the spread
+// of the solved angles over cases, and its object part is most of it.
+TEST(NhpPosit, TheReportedSdPropagatesTheCtMarkersNoiseToo) {
+  const CameraModel camera = thesis_camera();
+  const Pose truth = photo_pose(Rz(4) * Rx(-5) * Ry(3));
+  const auto object = face_markers_ct();
+  const auto exact = project_all(camera, truth, object);
+  std::mt19937 rng(777);
+  std::normal_distribution<double> px(0.0, 0.1), mm(0.0, 0.1);
+  const int trials = 300;
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero(), sum_sq = Eigen::Vector3d::Zero(), sum_sd = Eigen::Vector3d::Zero(),
+                  sum_sd_plain = Eigen::Vector3d::Zero(), sum_obj = Eigen::Vector3d::Zero(), sum_img = Eigen::Vector3d::Zero();
+  for (int t = 0; t < trials; ++t) {
+    std::vector<Eigen::Vector3d> ct = object;
+    for (auto& p : ct) p += Eigen::Vector3d(mm(rng), mm(rng), mm(rng));
+    std::vector<Eigen::Vector2d> image = exact;
+    for (auto& uv : image) uv += Eigen::Vector2d(px(rng), px(rng));
+    const PositResult p = posit(ct, image, camera);
+    RefineOptions o;
+    o.object_sd_mm.assign(ct.size(), 0.1);
+    const RefinedPose r = refine_pose(ct, image, camera, p.pose, o);
+    const RefinedPose plain = refine_pose(ct, image, camera, p.pose);
+    const HeadAngles a = nhp_angles(r.pose.R_cam_obj);
+    const Eigen::Vector3d v(a.roll_deg, a.pitch_deg, a.yaw_deg);
+    sum += v;
+    sum_sq += v.cwiseProduct(v);
+    sum_sd += r.sd_roll_pitch_yaw_deg;
+    sum_sd_plain += plain.sd_roll_pitch_yaw_deg;
+    sum_obj += r.sd_object_part_deg;
+    sum_img += r.sd_image_part_deg;
+  }
+  const Eigen::Vector3d mean = sum / trials;
+  const Eigen::Vector3d empirical = ((sum_sq / trials - mean.cwiseProduct(mean)) * trials / (trials - 1)).cwiseSqrt();
+  const Eigen::Vector3d reported = sum_sd / trials, plain = sum_sd_plain / trials;
+  std::printf("over %d cases: empirical SD %.4f %.4f %.4f deg; reported %.4f %.4f %.4f (object part %.4f %.4f %.4f, image "
+              "part %.4f %.4f %.4f); residual-only %.4f %.4f %.4f\n",
+              trials, empirical[0], empirical[1], empirical[2], reported[0], reported[1], reported[2], sum_obj[0] / trials,
+              sum_obj[1] / trials, sum_obj[2] / trials, sum_img[0] / trials, sum_img[1] / trials, sum_img[2] / trials,
+              plain[0], plain[1], plain[2]);
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_LT(reported[k], 1.3 * empirical[k]) << k;
+    EXPECT_GT(reported[k], empirical[k] / 1.3) << k;
+    EXPECT_GT(sum_obj[k], sum_img[k]) << k;
+  }
+  // Object SDs of the wrong count are an error.
+  RefineOptions bad;
+  bad.object_sd_mm = {0.1};
+  EXPECT_THROW(refine_pose(object, exact, camera, truth, bad), og::ArgumentError);
+}
+
 }  // namespace
 }  // namespace og::nhp

@@ -54,6 +54,10 @@ PositResult posit(const std::vector<Eigen::Vector3d>& object_points_mm,
 struct RefineOptions {
   int max_iterations = 100;      ///< LM iterations at most
   double step_tolerance = 1e-12; ///< stop when the parameter step (rad, mm) is below this
+  /// Per object point: the SD (mm, per axis) of its position, e.g. a CT marker's sphere-fit SD;
+  /// empty = exact object points. With it the covariance weighs each point by both its image
+  /// noise and its position noise seen through the projection (RefinedPose::covariance).
+  std::vector<double> object_sd_mm;
 };
 
 /// Result of refine_pose().
@@ -62,12 +66,21 @@ struct RefinedPose {
   int iterations = 0;
   double rms_px = 0;                  ///< sqrt(sum of squared residuals / n)
   std::vector<double> residuals_px;   ///< per marker: |projected - observed|
-  /// Covariance sigma^2 (J^T J)^-1 of (w, t): w (rad) a small rotation in the camera frame,
-  /// R = exp([w]x) * pose.R_cam_obj, t (mm) = t_cam_obj_mm; sigma^2 = SSE / (2n - 6).
+  /// Covariance of (w, t): w (rad) a small rotation in the camera frame, R = exp([w]x) *
+  /// pose.R_cam_obj, t (mm) = t_cam_obj_mm. Without object SDs: sigma^2 (J^T J)^-1, sigma^2 =
+  /// SSE / (2n - 6). With them: (sum J_i^T S_i^-1 J_i)^-1, S_i = s^2 I + sd_i^2 P_i P_i^T (P_i the
+  /// projection's derivative by the object point), the image variance s^2 chosen so that the
+  /// residuals' chi-square is 2n - 6 (0 when the object noise alone explains them).
   Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Zero();
   /// SD (deg) of roll, pitch, yaw of nhp_angles(pose.R_cam_obj) (the object frame taken as the CT
   /// frame, see nhp_frame.h), propagated from the covariance through the decomposition.
   Eigen::Vector3d sd_roll_pitch_yaw_deg = Eigen::Vector3d::Zero();
+  /// The parts of that SD from the object points' noise alone (the same in every photograph of a
+  /// case: a bias of the case) and from the image noise alone (zero without object SDs: all of it
+  /// is then sd_roll_pitch_yaw_deg).
+  Eigen::Vector3d sd_object_part_deg = Eigen::Vector3d::Zero();
+  Eigen::Vector3d sd_image_part_deg = Eigen::Vector3d::Zero();
+  double image_sd_px = 0;  ///< s: the image noise the residuals leave (with object SDs), per axis
 };
 
 /// Levenberg-Marquardt on the 6 pose parameters minimising the reprojection error in pixels
