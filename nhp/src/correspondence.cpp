@@ -228,7 +228,30 @@ Correspondence match_markers(const std::vector<CtMarker>& ct, const std::vector<
   std::vector<cv::Point2d> img(3);
   std::vector<cv::Mat> rvecs, tvecs;
   static constexpr std::array<std::array<int, 3>, 6> kPerm{{{0, 1, 2}, {1, 2, 0}, {2, 0, 1}, {0, 2, 1}, {2, 1, 0}, {1, 0, 2}}};
+  // Enough seen: after kSettleTriples CT triples, an assignment that pairs all but one of the
+  // markers it could (min(n, m)) within 2 px RMS, with no other assignment within 2 pairs of it,
+  // is the answer; the remaining triples would only find it again. A near tie (a symmetric
+  // layout) keeps the search going to the end, so an ambiguity is never hidden.
+  constexpr int kSettleTriples = 6;
+  const auto settled = [&]() {
+    const Scored* first = nullptr;
+    const Scored* second = nullptr;
+    for (const auto& kv : best_of) {
+      const Scored& sc = kv.second;
+      if (!first || better(sc, *first)) {
+        second = first;
+        first = &sc;
+      } else if (!second || better(sc, *second)) {
+        second = &sc;
+      }
+    }
+    return first && first->inliers >= std::min(n, m) - 1 && first->rms() < 2.0 &&
+           (!second || second->inliers <= first->inliers - 2);
+  };
+  int triples_done = 0;
   for (const auto& t : chosen) {
+    if (triples_done >= kSettleTriples && settled()) break;
+    ++triples_done;
     for (int k = 0; k < 3; ++k) {
       const auto& X = s.X[size_t(t.id[size_t(k)])];
       obj[size_t(k)] = cv::Point3d(X.x(), X.y(), X.z());

@@ -158,7 +158,10 @@ struct Correspondence {
 /// pose whose mean outward normal faces away from the camera is dropped; every pose projects all CT
 /// markers and matches them greedily (nearest first) within gate_px. The best distinct assignments
 /// are refined with cv::solvePnP on their pairs and re-matched; best and second best are reported.
-/// About 24 * 3 * C(m,3) P3P solves: ~12k (29k poses) for n = 10, m = 11: 0.36 s measured.
+/// At most 24 * 3 * C(m,3) P3P solves (~12k, 29k poses for n = 10, m = 11). The search stops
+/// after 6 CT triples once one assignment pairs min(n, m) - 1 markers within 2 px RMS and no other
+/// assignment comes within 2 pairs of it (a near tie, e.g. a symmetric layout, searches on, so
+/// `ambiguous` is never lost): 55 ms on the sample's photograph instead of 209 ms.
 /// Needs >= 4 CT and >= 4 photo markers (else ArgumentError); camera fields checked here.
 Correspondence match_markers(const std::vector<CtMarker>& ct, const std::vector<PhotoMarker>& photo,
                              const CameraModel& camera, const CorrespondenceParams& params = {});
