@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <string>
 
+#include "planning/holder.h"
 #include "planning/landmarks.h"
 #include "ui_plan.h"
 #include "ui_widgets.h"
@@ -285,7 +286,7 @@ void holder_section(const PlanState& p, const PlanPanelView& v, Out& out) {
   }
   section("Head holder");
   std::string text = std::to_string(found.size()) + (found.size() == 1 ? " part looks" : " parts look") +
-                     " like a head holder or table, not bone: at the scan's edge, densest 1% under 1000 HU.";
+                     " like a head holder or table, not bone: at the scan's edge, " + plan::describe_value_test() + ".";
   for (const auto& b : found) {
     char line[160];
     std::snprintf(line, sizeof line, "\n  %.1f cm\xc2\xb3 at (%.0f, %.0f, %.0f) mm, %.0f HU", b.volume_mm3 / 1000.0,

@@ -91,7 +91,6 @@ class Tracker {
         for (int k = 0; k < 10; ++k, ++n)
           sq += distortion(centre_tracker_mm + kCube_mm * (Vector3d(i, j, k) / 10.0 - Vector3d::Constant(0.45))).squaredNorm();
     scale_ = nm.systematic_rms_mm / std::sqrt(sq / n);
-    distorted_ = true;
   }
 
   /// The systematic error at a point (tracker frame, mm).
@@ -105,7 +104,7 @@ class Tracker {
   /// The tool pose the camera reports in one frame: the rigid fit of its markers as seen.
   Isometry3d observe(const Isometry3d& T_tracker_tool, Rng& rng) const {
     const double f = per_frame_rms_mm();
-    if (f == 0 && !distorted_) return T_tracker_tool;
+    if (f == 0 && scale_ == 0) return T_tracker_tool;
     std::vector<Vector3d> seen;
     for (const auto& m : array_geometry()) {
       const Vector3d x = T_tracker_tool * m;
@@ -126,8 +125,7 @@ class Tracker {
   };
   NoiseModel nm_;
   std::array<Bump, 4> bumps_{};
-  double scale_ = 0;
-  bool distorted_ = false;
+  double scale_ = 0;  ///< 0: no systematic field
 };
 
 /// A point touched with the probe (tracker frame): the tip of the tracked probe averaged over the
@@ -333,13 +331,15 @@ bool any_noise(const NoiseModel& nm) {
 
 const char* tracker_model_name(TrackerModel m) noexcept { return m == TrackerModel::WorstCase ? "worst-case" : "realistic"; }
 
-NoiseModel NoiseModel::none() {
-  NoiseModel n;
+NoiseModel NoiseModel::silenced() const {
+  NoiseModel n = *this;
   n.jitter_rms_mm = n.systematic_rms_mm = n.tracker_marker_rms_mm = 0;
   n.registration_fle_mm = n.probe_pointing_rms_mm = n.ct_voxel_mm = 0;
   n.hand_translation_sd_mm = n.hand_rotation_sd_deg = 0;
   return n;
 }
+
+NoiseModel NoiseModel::none() { return NoiseModel{}.silenced(); }
 
 NoiseModel NoiseModel::worst_case() {
   NoiseModel n;
@@ -548,16 +548,11 @@ ClinicalExperiment run_clinical_condition(const ExperimentOptions& o) {
 std::vector<BudgetRow> error_budget(const ExperimentOptions& o) {
   check(o);
   const NoiseModel& n = o.noise;
-  const NoiseModel none = NoiseModel::none();
+  const NoiseModel quiet = n.silenced();
   char b[160];
   std::vector<std::pair<BudgetRow, NoiseModel>> runs;
   auto add = [&](const char* source, const std::string& parameter, auto set) {
-    NoiseModel m = none;
-    m.tracker = n.tracker;
-    m.hold_window_s = n.hold_window_s;
-    m.frame_rate_hz = n.frame_rate_hz;
-    m.guide_threshold_mm = n.guide_threshold_mm;
-    m.max_attempts = n.max_attempts;
+    NoiseModel m = quiet;
     set(m);
     BudgetRow r;
     r.source = source;

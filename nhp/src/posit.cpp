@@ -261,9 +261,9 @@ RefinedPose refine_pose(const std::vector<Eigen::Vector3d>& object_points_mm,
   result.image_sd_px = std::sqrt(sigma2);
   // Object noise: S_i = s^2 I + sd_i^2 P_i P_i^T, P_i = d(projection)/d(object point) = the
   // translation columns of J (d residual / d t) times R.
-  std::vector<Eigen::Matrix2d> obj_cov;
   std::optional<Eigen::Matrix<double, 6, 6>> cov_object, cov_image;
   if (!options.object_sd_mm.empty()) {
+    std::vector<Eigen::Matrix2d> obj_cov;
     if (options.object_sd_mm.size() != n) throw ArgumentError("refine_pose: one object SD per point is needed");
     for (std::size_t i = 0; i < n; ++i) {
       const double sd = options.object_sd_mm[i];
@@ -292,13 +292,12 @@ RefinedPose refine_pose(const std::vector<Eigen::Vector3d>& object_points_mm,
     }
     result.image_sd_px = std::sqrt(s2);
     Eigen::Matrix<double, 6, 6> N = Eigen::Matrix<double, 6, 6>::Zero(), N_obj = N, N_img = N;
-    std::vector<Eigen::Matrix2d> W(n);
     for (std::size_t i = 0; i < n; ++i) {
-      W[i] = (s2 * Eigen::Matrix2d::Identity() + obj_cov[i]).completeOrthogonalDecomposition().pseudoInverse();
+      const Eigen::Matrix2d W = (s2 * Eigen::Matrix2d::Identity() + obj_cov[i]).completeOrthogonalDecomposition().pseudoInverse();
       const Eigen::Matrix<double, 2, 6> Ji = J.block<2, 6>(2 * Eigen::Index(i), 0);
-      N += Ji.transpose() * W[i] * Ji;
-      N_obj += Ji.transpose() * W[i] * obj_cov[i] * W[i] * Ji;
-      N_img += Ji.transpose() * W[i] * (s2 * Eigen::Matrix2d::Identity()) * W[i] * Ji;
+      N += Ji.transpose() * W * Ji;
+      N_obj += Ji.transpose() * W * obj_cov[i] * W * Ji;
+      N_img += s2 * Ji.transpose() * W * W * Ji;
     }
     result.covariance = N.completeOrthogonalDecomposition().pseudoInverse();
     const Eigen::Matrix<double, 6, 6> C = result.covariance;

@@ -11,7 +11,8 @@ namespace og::plan {
 namespace {
 
 // The bone's parts of at least min_volume_mm3 as labels 1..n of a copy (largest first; smaller
-// parts cleared), with their figures. Values only for the parts `wants_values` asks for.
+// parts cleared), with their sizes, boxes and whether they reach the scan's edge (fill_values adds
+// the values).
 struct Parts {
   LabelVolume labels;
   std::vector<BonePart> parts;
@@ -161,6 +162,12 @@ BonePart remove_part_at(LabelVolume& bone, const Volume& ct, const Eigen::Vector
   const BonePart* chosen = &p.parts[l - 1u];
   fill_values(p, ct, HolderRule{}.densest_fraction, [&](const BonePart& b) { return &b == chosen; });
   return clear_parts(bone, p, [&](const BonePart& b) { return &b == chosen; }).front();
+}
+
+std::string describe_value_test(const HolderRule& rule) {
+  char s[96];
+  std::snprintf(s, sizeof s, "densest %.0f%% under %.0f HU", 100 * rule.densest_fraction, double(rule.max_hu));
+  return s;
 }
 
 std::string describe(const BonePart& b) {

@@ -315,8 +315,12 @@ struct Replayer {
       fail(op, std::string("holder remove: ").append(e.what()));
     }
     if (gone.empty()) {
-      r.report.push_back("holder remove: no part of the bone looks like a holder (none of 1 cm3 or more at the scan's edge "
-                         "with its densest 1% under 1000 HU); nothing removed");
+      char none[256];
+      std::snprintf(none, sizeof none,
+                    "holder remove: no part of the bone looks like a holder (none of %.0f cm3 or more at the scan's edge "
+                    "with its %s); nothing removed",
+                    HolderRule{}.min_volume_mm3 / 1000.0, describe_value_test().c_str());
+      r.report.push_back(none);
       return;
     }
     std::string line = "holder remove: " + std::to_string(gone.size()) + (gone.size() == 1 ? " part" : " parts") +

@@ -67,12 +67,7 @@ std::pair<double, double> measured_and_predicted(ExperimentOptions o) {
 
 TEST(Experiments, WorstCaseTrackerNoiseOnlyMatchesPrediction) {
   ExperimentOptions o;
-  o.noise = NoiseModel::worst_case();
-  const NoiseModel none = NoiseModel::none();
-  o.noise.registration_fle_mm = none.registration_fle_mm;
-  o.noise.probe_pointing_rms_mm = none.probe_pointing_rms_mm;
-  o.noise.ct_voxel_mm = none.ct_voxel_mm;
-  o.noise.hand_translation_sd_mm = o.noise.hand_rotation_sd_deg = 0;
+  o.noise = NoiseModel::worst_case().silenced();
   o.noise.tracker_marker_rms_mm = 0.25;
   o.measurements = 40;
   const auto [measured, predicted] = measured_and_predicted(o);

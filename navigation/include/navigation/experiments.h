@@ -75,8 +75,11 @@ struct NoiseModel {
   double hold_window_s = 0.5;           ///< averaging of captures, probe points, measurements (0 = one frame)
   double frame_rate_hz = 60;            ///< the camera's frame rate
 
-  /// No noise at all (every error is then 0); the tracker model and the hold window are kept.
+  /// No noise at all (every error is then 0): NoiseModel{}.silenced().
   static NoiseModel none();
+  /// This model with every source of error at zero; the tracker model, the readings (hold window,
+  /// frame rate) and the surgeon's rule (threshold, attempts) are kept.
+  NoiseModel silenced() const;
   /// The earlier model: worst-case tracker, single-frame readings, the same other figures.
   static NoiseModel worst_case();
   /// Frames in one hold: floor(window * rate) + 1 (1 for a window of 0).

@@ -59,6 +59,9 @@ std::vector<BonePart> remove_holder_parts(LabelVolume& bone, const Volume& ct, c
 /// largest one (the skull: never a holder).
 BonePart remove_part_at(LabelVolume& bone, const Volume& ct, const Eigen::Vector3d& p_ct_mm, int threads = 0);
 
+/// "densest 1% under 1000 HU": the rule's value test in words (its figures, not copies of them).
+std::string describe_value_test(const HolderRule& rule = {});
+
 /// "29.5 cm3 at (39.0, -40.2, 64.1) mm, densest 1% 556 HU, at the scan's edge": a part in words.
 std::string describe(const BonePart& part);
 
