@@ -34,8 +34,13 @@ nlohmann::json angles_json(const og::nhp::HeadAngles& a) {
   return {{"roll_deg", a.roll_deg}, {"pitch_deg", a.pitch_deg}, {"yaw_deg", a.yaw_deg}};
 }
 
+// --marker-diameter-mm D: the CT markers' diameter when known (the spheres of one size a clinic
+// buys); without it each sphere fit measures its own.
+double marker_diameter(const og::cli::Args& a) { return a.number("marker-diameter-mm", 1, 20).value_or(0.0); }
+
 int cmd_nhp_solve(int argc, char** argv) {
-  const auto a = og::cli::parse(argc, argv, 3, {"json"}, {"photo", "volume", "focal-mm", "sensor-mm", "f-px", "camera", "save-ct", "spacing-mm"});
+  const auto a = og::cli::parse(argc, argv, 3, {"json"},
+                                {"photo", "volume", "focal-mm", "sensor-mm", "f-px", "camera", "save-ct", "spacing-mm", "marker-diameter-mm"});
   if (!a.positional.empty()) throw UsageError("unexpected argument '" + a.positional[0] + "'");
   const auto photo_path = a.value("photo"), volume_path = a.value("volume");
   if (!photo_path) throw UsageError("needs --photo P (the photograph with the markers)");
@@ -43,6 +48,8 @@ int cmd_nhp_solve(int argc, char** argv) {
   const auto f_px = a.number("f-px", 1, 1e7), focal = a.number("focal-mm", 1, 2000), sensor = a.number("sensor-mm", 1, 200);
   if (f_px && (focal || sensor)) throw UsageError("give either --f-px or --focal-mm with --sensor-mm, not both");
   const auto camera_file = a.value("camera");
+  og::nhp::NhpSolveOptions options;
+  options.ct.sphere_diameter_mm = marker_diameter(a);
   if (camera_file && (f_px || focal || sensor)) throw UsageError("--camera (a calibration) replaces --f-px, --focal-mm and --sensor-mm");
   const og::Image photo = og::nhp::read_photo(*photo_path);
   const og::Volume ct = og::read_volume(og::volume_path_of(*volume_path));
@@ -58,7 +65,7 @@ int cmd_nhp_solve(int argc, char** argv) {
     } else {
       cam = og::nhp::camera_for_photo(*photo_path, photo.width, photo.height, f_px, focal, sensor);
     }
-    s = og::nhp::solve_nhp(photo, ct, cam, {});
+    s = og::nhp::solve_nhp(photo, ct, cam, options);
   } catch (const og::ArgumentError& e) {
     throw og::IoError(*photo_path, e.what());
   }
@@ -103,6 +110,13 @@ int cmd_nhp_solve(int argc, char** argv) {
                                      {"centroid_ct_mm", {m.centroid_ct_mm.x(), m.centroid_ct_mm.y(), m.centroid_ct_mm.z()}},
                                      {"diameter_mm", m.diameter_mm}, {"residual_fraction", m.fit_residual_fraction},
                                      {"centre_sd_mm", m.centre_sd_mm}});
+    j["photo_marker_fits"] = nlohmann::json::array();
+    for (const auto& m : s.photo_markers)
+      j["photo_marker_fits"].push_back({{"centre_px", {m.centre_px.x(), m.centre_px.y()}},
+                                        {"centroid_px", {m.centroid_px.x(), m.centroid_px.y()}},
+                                        {"semi_axes_px", {m.semi_axes_px.x(), m.semi_axes_px.y()}},
+                                        {"contrast_gray", m.contrast_gray}, {"residual_fraction", m.fit_residual_fraction},
+                                        {"centre_sd_px", m.centre_sd_px}, {"score", m.score}});
     j["R_nhp_ct"] = nlohmann::json::array();
     for (int r = 0; r < 3; ++r) j["R_nhp_ct"].push_back({s.R_nhp_ct(r, 0), s.R_nhp_ct(r, 1), s.R_nhp_ct(r, 2)});
     j["message"] = s.message;
@@ -193,7 +207,7 @@ int cmd_nhp_simulate(int argc, char** argv) {
 // photograph: solved against the CT beside it (or --volume), its error is the solved head angles
 // minus the truth's. Folders group into series by the name before the last '-' (e.g. "obs1-07").
 int cmd_nhp_evaluate(int argc, char** argv) {
-  const auto a = og::cli::parse(argc, argv, 3, {"json"}, {"dir", "volume", "out"});
+  const auto a = og::cli::parse(argc, argv, 3, {"json"}, {"dir", "volume", "out", "marker-diameter-mm"});
   if (!a.positional.empty()) throw UsageError("unexpected argument '" + a.positional[0] + "'");
   const auto dir = a.value("dir");
   if (!dir) throw UsageError("needs --dir DIR (folders written by 'orthoguide nhp simulate')");
@@ -204,8 +218,17 @@ int cmd_nhp_evaluate(int argc, char** argv) {
     if (e.is_directory() && fs::exists(e.path() / "photo.png") && fs::exists(e.path() / "truth.json")) photos.push_back(e.path());
   std::sort(photos.begin(), photos.end());
   if (photos.size() < 2) throw og::IoError(*dir, "needs at least two photographs (sub-folders with photo.png and truth.json)");
-  std::optional<og::Volume> shared;
-  if (auto v = a.value("volume")) shared = og::read_volume(og::volume_path_of(*v));
+  og::nhp::NhpSolveOptions options;
+  options.ct.sphere_diameter_mm = marker_diameter(a);
+  // One CT for every photograph (--volume): its markers are found once, as for a case.
+  std::optional<std::vector<og::nhp::CtMarker>> shared;
+  if (auto v = a.value("volume")) {
+    try {
+      shared = og::nhp::detect_ct_markers(og::read_volume(og::volume_path_of(*v)), options.ct);
+    } catch (const og::ArgumentError& e) {
+      throw og::IoError(*v, e.what());
+    }
+  }
   std::map<std::string, og::nhp::ErrorSeries> series;
   std::vector<std::string> order;
   for (const auto& p : photos) {
@@ -222,10 +245,11 @@ int cmd_nhp_evaluate(int argc, char** argv) {
     } catch (const std::exception& e) {
       throw og::IoError((p / "truth.json").string(), std::string("camera: ").append(e.what()));
     }
-    const og::Volume ct = shared ? *shared : og::read_volume((p / "ct_markers.nii.gz").string());
     og::nhp::NhpSolution s;
     try {
-      s = og::nhp::solve_nhp(og::nhp::read_photo((p / "photo.png").string()), ct, cam);
+      const og::Image photo = og::nhp::read_photo((p / "photo.png").string());
+      s = shared ? og::nhp::solve_nhp(og::nhp::detect_photo_markers(photo, options.photo), *shared, cam, options)
+                 : og::nhp::solve_nhp(photo, og::read_volume((p / "ct_markers.nii.gz").string()), cam, options);
     } catch (const og::ArgumentError& e) {
       throw og::IoError((p / "photo.png").string(), e.what());
     }
@@ -309,10 +333,10 @@ int cmd_nhp(int argc, char** argv) {
   if (sub == "calibrate") return cmd_nhp_calibrate(argc, argv);
   throw UsageError(
       "usage: orthoguide nhp solve --photo P --volume V [--focal-mm F --sensor-mm W | --f-px F | --camera C.json] [--json]\n"
-      "                            [--save-ct OUT.nii.gz [--spacing-mm S]]\n"
+      "                            [--marker-diameter-mm D] [--save-ct OUT.nii.gz [--spacing-mm S]]\n"
       "       orthoguide nhp simulate [--volume V] [--markers N] [--diameter-mm D] [--slice-mm S] [--pose roll,pitch,yaw] [--seed S]\n"
       "                               --out DIR\n"
-      "       orthoguide nhp evaluate --dir DIR [--volume V] [--out DIR]\n"
+      "       orthoguide nhp evaluate --dir DIR [--volume V] [--marker-diameter-mm D] [--out DIR]\n"
       "       orthoguide nhp calibrate --images DIR --board COLSxROWS --square-mm S --out camera.json");
 }
 

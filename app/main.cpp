@@ -54,9 +54,9 @@ usage:
                      [--smooth N] [--no-pad] [--threads N] [--series UID] [--json]
   orthoguide plan run <script.ogplan> --out DIR [--volume V] [--no-surfaces] [--json]
   orthoguide nhp solve --photo P --volume V [--focal-mm F --sensor-mm W | --f-px F | --camera C.json] [--json]
-                     [--save-ct OUT.nii.gz [--spacing-mm S]]
+                     [--marker-diameter-mm D] [--save-ct OUT.nii.gz [--spacing-mm S]]
   orthoguide nhp simulate [--volume V] [--markers N] [--pose roll,pitch,yaw] [--seed S] --out DIR
-  orthoguide nhp evaluate --dir DIR [--volume V] [--out DIR]
+  orthoguide nhp evaluate --dir DIR [--volume V] [--marker-diameter-mm D] [--out DIR]
   orthoguide nhp calibrate --images DIR --board COLSxROWS --square-mm S --out camera.json
   orthoguide register --ct FID_CT.csv (--tracker FID_TRK.csv | --body BODY.json) [--exclude NAME] [--targets T.csv]
                      [--json] [--out REG.json]

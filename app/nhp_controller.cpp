@@ -75,6 +75,14 @@ NhpEffect NhpController::apply(const NhpAction& action, const NhpContext& contex
                  [&](const a::LoadPhoto& l) { load_photo(l.path.empty() ? n_.photo_path : l.path); },
                  [&](const a::LoadCalibration&) { load_calibration(n_.camera_file); },
                  [&](const a::Detect&) { detect(context.volume); },
+                 [&](const a::SetMarkerDiameter& d) {
+                   // 0 (measure), or a diameter the CT detector accepts; anything else is refused.
+                   if (d.diameter_mm == 0.0f || (d.diameter_mm >= 1.0f && d.diameter_mm <= 20.0f)) {
+                     n_.marker_diameter_mm = d.diameter_mm;
+                   } else {
+                     n_.message = "The marker diameter must be 1 to 20 mm, or 0 to measure it.";
+                   }
+                 },
                  [&](const a::ToggleTool& t) { n_.tool = n_.tool == t.tool ? NhpState::Tool::None : t.tool; },
                  [&](const a::ClickPhoto& c) { click_photo(c.p_px); },
                  [&](const a::DeleteSelected&) { delete_selected(); },
@@ -184,11 +192,13 @@ void NhpController::detect(const std::shared_ptr<const Volume>& volume) {
     return;
   }
   auto photo = n_.photo;
-  jobs_("Finding the markers", [this, photo, volume](Progress& progress) -> std::function<void()> {
+  nhp::CtMarkerParams ct_params;
+  ct_params.sphere_diameter_mm = n_.marker_diameter_mm;
+  jobs_("Finding the markers", [this, photo, volume, ct_params](Progress& progress) -> std::function<void()> {
     try {
       auto pm = nhp::detect_photo_markers(*photo);
       progress.set(0.5f);
-      auto cm = nhp::detect_ct_markers(*volume);
+      auto cm = nhp::detect_ct_markers(*volume, ct_params);
       return [this, pm, cm, photo] {
         if (n_.photo != photo) return;  // another photograph was loaded meanwhile
         n_.photo_markers = pm;

@@ -42,6 +42,9 @@ struct NhpState {
   /// nullopt with camera_problem saying why (no photo, a calibration for another size, ...).
   std::optional<nhp::CameraModel> camera;
   std::string camera_problem;
+  /// The CT markers' diameter when known (one size per box of spheres): the sphere fits use it;
+  /// 0 = each fit measures its own.
+  float marker_diameter_mm = 0.0f;
   std::vector<nhp::PhotoMarker> photo_markers;  ///< detected, then edited by the user
   std::vector<nhp::CtMarker> ct_markers;        ///< detected in the CT
   std::optional<nhp::NhpSolution> solution;     ///< the last solve
@@ -71,6 +74,10 @@ struct LoadPhoto {
 /// Reads the typed calibration file (an empty field drops the calibration).
 struct LoadCalibration {};
 struct Detect {};
+/// The CT markers' known diameter in mm (0: measured by each fit); the next Detect uses it.
+struct SetMarkerDiameter {
+  float diameter_mm = 0.0f;
+};
 /// Switches a photo tool on, or off when it is the active one.
 struct ToggleTool {
   NhpState::Tool tool = NhpState::Tool::None;
@@ -109,7 +116,7 @@ using NhpAction =
                  nhp_action::Detect, nhp_action::ToggleTool, nhp_action::ClickPhoto, nhp_action::DeleteSelected,
                  nhp_action::DeleteCtMarker, nhp_action::AddCtMarkerAtCursor, nhp_action::PairSelected,
                  nhp_action::UseManualPairs, nhp_action::ClearPairs, nhp_action::Solve, nhp_action::ShowPhoto,
-                 nhp_action::ShowSkull, nhp_action::ApplyToCase, nhp_action::SetStep>;
+                 nhp_action::ShowSkull, nhp_action::ApplyToCase, nhp_action::SetStep, nhp_action::SetMarkerDiameter>;
 
 /// Which steps are done, from the state alone: Photo (a photograph and a camera for it), Markers (4
 /// or more in the photograph and in the CT), Solve (a solution), Apply (`case_in_nhp`: the plan's

@@ -110,6 +110,13 @@ void markers_step(const NhpState& n, const NhpPanelView& view, Out& out) {
   const float s = view.scale, bh = 52 * s;
   const bool idle = !view.busy;
   section("Markers");
+  // The CT spheres' diameter, when the box says it: the fits then place the centres better.
+  float diameter = n.marker_diameter_mm;
+  disabled_wrapped("The CT spheres' diameter, mm (0: each fit measures it)");
+  ImGui::SetNextItemWidth(button_width(1));
+  if (ImGui::InputFloat("##marker_diameter", &diameter, 0, 0, "%.2f", ImGuiInputTextFlags_EnterReturnsTrue) ||
+      (ImGui::IsItemDeactivatedAfterEdit() && diameter != n.marker_diameter_mm))
+    out.push_back(a::SetMarkerDiameter{diameter});
   if (!idle || !n.photo) ImGui::BeginDisabled();
   if (ImGui::Button("Detect markers [D]", ImVec2(button_width(1), bh))) out.push_back(a::Detect{});
   const float w3 = button_width(3);
@@ -123,13 +130,17 @@ void markers_step(const NhpState& n, const NhpPanelView& view, Out& out) {
   if (!has_sel) ImGui::EndDisabled();
   if (!idle || !n.photo) ImGui::EndDisabled();
   ImGui::Text("%zu in the photograph, %zu in the CT", n.photo_markers.size(), n.ct_markers.size());
-  if (!n.ct_markers.empty()) ImGui::TextDisabled("CT markers: x y z (mm), volume (mm\xc2\xb3)");
+  if (!n.ct_markers.empty()) ImGui::TextDisabled("CT: x y z (mm), fit \xc3\x98 (mm), misfit");
   for (size_t i = 0; i < n.ct_markers.size() && i < 24; ++i) {
     const auto& m = n.ct_markers[i];
     ImGui::PushID(int(i));
     if (ImGui::SmallButton("x")) out.push_back(a::DeleteCtMarker{int(i)});
     ImGui::SameLine();
-    ImGui::TextDisabled("CT %zu  %.1f %.1f %.1f  %.0f", i + 1, m.centre_ct_mm.x(), m.centre_ct_mm.y(), m.centre_ct_mm.z(), m.volume_mm3);
+    if (m.diameter_mm > 0)
+      ImGui::TextDisabled("CT %zu %.1f %.1f %.1f \xc3\x98%.2f %.0f%%", i + 1, m.centre_ct_mm.x(), m.centre_ct_mm.y(), m.centre_ct_mm.z(),
+                          m.diameter_mm, 100.0 * m.fit_residual_fraction);
+    else  // placed by hand, or not fitted
+      ImGui::TextDisabled("CT %zu %.1f %.1f %.1f (not fitted)", i + 1, m.centre_ct_mm.x(), m.centre_ct_mm.y(), m.centre_ct_mm.z());
     ImGui::PopID();
   }
   if (!idle || !view.have_cursor) ImGui::BeginDisabled();

@@ -55,10 +55,12 @@ if(VTK_FOUND AND TARGET VTK::FiltersModeling)
 endif()
 
 # NHP per photograph: marker detection (photo, CT), matching, the whole solve, on a simulated
-# photograph of the sample through the thesis's camera.
+# photograph of the sample through the thesis's camera, on one core (OpenCV's threads set to 1).
 if(TARGET og_nhp)
+  find_package(OpenCV 4 REQUIRED COMPONENTS core)
   add_executable(og_bench_nhp bench_nhp.cpp)
-  target_link_libraries(og_bench_nhp PRIVATE og_nhp og_engine og_warnings benchmark::benchmark)
+  target_include_directories(og_bench_nhp SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+  target_link_libraries(og_bench_nhp PRIVATE og_nhp og_engine og_warnings benchmark::benchmark opencv_core)
 endif()
 
 # Tracker-sample ring: SPSC throughput and push->pop latency, against a mutex + deque queue.

@@ -1,12 +1,16 @@
 // NHP per photograph on the sample: a simulated photograph through the thesis's camera (3216 x
 // 2136 px, 10 ceramic markers of 4 mm, head at roll 4, pitch -6, yaw 5 deg), the CT with the
 // markers burnt in. Times each stage and the whole solve (photo markers + matching + POSIT +
-// refinement, the CT markers found once per case).
-//   build/bench/og_bench_nhp [--benchmark_repetitions=3 --benchmark_report_aggregates_only=true]
+// refinement, the CT markers found once per case). On one core: OpenCV's own threads are set to 1
+// (`--threads N` to give it N).
+//   build/bench/og_bench_nhp [--threads N] [--benchmark_repetitions=3 --benchmark_report_aggregates_only=true]
 #include <benchmark/benchmark.h>
 
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
 #include <memory>
+#include <opencv2/core/utility.hpp>
 
 #include "bench_main.h"
 #include "engine/paths.h"
@@ -82,6 +86,20 @@ struct Reporter : benchmark::ConsoleReporter {
 }  // namespace
 
 int main(int argc, char** argv) {
+  int threads = 1;
+  for (int i = 1; i + 1 < argc; ++i)
+    if (std::strcmp(argv[i], "--threads") == 0) {
+      threads = std::atoi(argv[i + 1]);
+      if (threads < 1) {
+        std::fprintf(stderr, "og_bench_nhp: --threads needs a positive number, got '%s'\n", argv[i + 1]);
+        return 1;
+      }
+      for (int k = i; k + 2 <= argc; ++k) argv[k] = argv[k + 2];
+      argc -= 2;
+      break;
+    }
+  cv::setNumThreads(threads);
+  std::printf("og_bench_nhp: OpenCV threads %d\n", cv::getNumThreads());
   Reporter reporter;
   return og::bench::run_on_sample("og_bench_nhp", argc, argv, reporter);
 }

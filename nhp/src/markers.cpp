@@ -26,24 +26,142 @@ void require(bool ok, const char* what) {
   if (!ok) throw og::ArgumentError(std::string(what));
 }
 
-/// "Whiteness" image (float, about 0..255) of an RGBA8 og::Image: min(R, G, B) - (max - min) / 2.
-/// Ceramic markers are white and neutral; skin is saturated. The shaded side of a sphere can be
-/// darker than the skin in plain grey, but it stays neutral, so on this image the whole sphere
-/// stands out from the skin and its silhouette, not its highlight, gives the centre.
-cv::Mat to_gray(const og::Image& photo) {
+/// "Whiteness" of an RGB pixel: min(R, G, B) - (max - min) / 2. Ceramic markers are white and
+/// neutral; skin is saturated. The shaded side of a sphere can be darker than the skin in plain
+/// grey, but it stays neutral, so on this image the whole sphere stands out from the skin and its
+/// silhouette, not its highlight, gives the centre.
+inline float whiteness(const uint8_t* px) {
+  const int lo = std::min({px[0], px[1], px[2]}), hi = std::max({px[0], px[1], px[2]});
+  return float(lo) - 0.5f * float(hi - lo);
+}
+
+void check_photo(const og::Image& photo) {
   require(!photo.empty(), "detect_photo_markers: empty photo");
   require(photo.rgba.size() == size_t(photo.width) * size_t(photo.height) * 4,
           "detect_photo_markers: photo.rgba size does not match width * height * 4");
-  cv::Mat out(photo.height, photo.width, CV_32F);
+}
+
+/// The whiteness image in 8 bits (clamped at 0: saturated colours are not white), for the top-hat
+/// and the components only: 8-bit morphology runs 16 pixels a vector. The centres are computed
+/// on the exact float whiteness (PhotoWindow).
+cv::Mat whiteness_u8(const og::Image& photo) {
+  cv::Mat out(photo.height, photo.width, CV_8U);
   const uint8_t* px = photo.rgba.data();
   for (int y = 0; y < photo.height; ++y) {
-    float* row = out.ptr<float>(y);
+    uint8_t* row = out.ptr<uint8_t>(y);
     for (int x = 0; x < photo.width; ++x, px += 4) {
       const int lo = std::min({px[0], px[1], px[2]}), hi = std::max({px[0], px[1], px[2]});
-      row[x] = float(lo) - 0.5f * float(hi - lo);
+      const int v = (3 * lo - hi) / 2;
+      row[x] = uint8_t(std::max(0, v));
     }
   }
   return out;
+}
+
+/// The float whiteness of a window of the photo (pixel indices x0..x0+w-1, y0..y0+h-1).
+struct PhotoWindow {
+  int x0 = 0, y0 = 0, w = 0, h = 0;
+  std::vector<float> v;
+  PhotoWindow(const og::Image& photo, int xa, int ya, int xb, int yb) : x0(xa), y0(ya), w(xb - xa + 1), h(yb - ya + 1) {
+    v.resize(size_t(w) * size_t(h));
+    for (int y = 0; y < h; ++y) {
+      const uint8_t* px = photo.rgba.data() + (size_t(y0 + y) * size_t(photo.width) + size_t(x0)) * 4;
+      for (int x = 0; x < w; ++x, px += 4) v[size_t(y) * size_t(w) + size_t(x)] = whiteness(px);
+    }
+  }
+  float at(int x, int y) const { return v[size_t(y - y0) * size_t(w) + size_t(x - x0)]; }
+};
+
+/// Least-squares fit of the imaged disc (the ellipse a sphere projects to) to a marker's
+/// silhouette s(x, y) = clamp(c / (0.35 peak), 0, 1), c the whiteness over the background plane:
+///   s_model = 1 / (1 + exp(-k (1 - rho))),  rho^2 = p dx^2 + 2 q dx dy + r dy^2,
+/// dx, dy from the centre (cx, cy); k is the edge's sharpness (radius / blur). Gauss-Newton
+/// (Levenberg-Marquardt damped) on (cx, cy, p, q, r, k) over the pixels within 4 px of the edge,
+/// where the centre is decided; the residual is the RMS of s - s_model over the disc and that band.
+struct EllipseFit {
+  double cx = 0, cy = 0;         ///< pixel-index coordinates (centre of pixel (x, y) is (x, y))
+  double p = 0, q = 0, r = 0, k = 0;
+  double residual = 1;           ///< RMS of the silhouette's misfit (fraction of the contrast)
+  double centre_sd_px = 0;       ///< per-axis RMS SD of the centre, sigma^2 (J^T J)^-1
+  double semi_major_px = 0, semi_minor_px = 0;
+  bool converged = false;
+};
+
+EllipseFit fit_silhouette(const PhotoWindow& win, const std::vector<float>& sil, double cx, double cy, double radius_px) {
+  EllipseFit f;
+  Eigen::Matrix<double, 6, 1> x;
+  x << cx, cy, 1.0 / (radius_px * radius_px), 0.0, 1.0 / (radius_px * radius_px), radius_px / 0.7;
+  const auto residuals = [&](const Eigen::Matrix<double, 6, 1>& par, Eigen::Matrix<double, 6, 6>* jtj, Eigen::Matrix<double, 6, 1>* jtr,
+                             double* band_ss, int* band_n, double* all_ss, int* all_n) {
+    const double band_rho = 4.0 / radius_px;
+    double ss = 0, ssa = 0;
+    int n = 0, na = 0;
+    for (int yy = 0; yy < win.h; ++yy)
+      for (int xx = 0; xx < win.w; ++xx) {
+        const double dx = win.x0 + xx - par(0), dy = win.y0 + yy - par(1);
+        const double Q = par(2) * dx * dx + 2 * par(3) * dx * dy + par(4) * dy * dy;
+        if (!(Q > 1e-12)) continue;
+        const double rho = std::sqrt(Q);
+        if (rho > 1 + band_rho) continue;
+        const double z = par(5) * (1 - rho);
+        const double m = 1.0 / (1.0 + std::exp(-z));
+        const double e = double(sil[size_t(yy) * size_t(win.w) + size_t(xx)]) - m;
+        ssa += e * e, ++na;
+        if (rho < 1 - band_rho) continue;
+        ss += e * e, ++n;
+        if (jtj) {
+          const double dm = m * (1 - m), dm_drho = -par(5) * dm;
+          Eigen::Matrix<double, 6, 1> J;
+          J << dm_drho * -(par(2) * dx + par(3) * dy) / rho, dm_drho * -(par(3) * dx + par(4) * dy) / rho,
+              dm_drho * dx * dx / (2 * rho), dm_drho * dx * dy / rho, dm_drho * dy * dy / (2 * rho), (1 - rho) * dm;
+          *jtj += J * J.transpose();
+          *jtr += J * e;
+        }
+      }
+    if (band_ss) *band_ss = ss, *band_n = n;
+    if (all_ss) *all_ss = ssa, *all_n = na;
+  };
+  double lambda = 1e-3;
+  Eigen::Matrix<double, 6, 6> jtj;
+  Eigen::Matrix<double, 6, 1> jtr;
+  double ss = 0, ssa = 0;
+  int n = 0, na = 0;
+  for (int it = 0; it < 30; ++it) {
+    jtj.setZero(), jtr.setZero();
+    residuals(x, &jtj, &jtr, &ss, &n, nullptr, nullptr);
+    if (n < 12) return f;
+    Eigen::Matrix<double, 6, 6> A = jtj;
+    A.diagonal() *= 1 + lambda;
+    const Eigen::Matrix<double, 6, 1> step = A.ldlt().solve(jtr);
+    if (!step.allFinite()) return f;
+    Eigen::Matrix<double, 6, 1> trial = x + step;
+    double ss_t = 0;
+    int n_t = 0;
+    const bool valid = trial(2) > 0 && trial(4) > 0 && trial(2) * trial(4) > trial(3) * trial(3) && trial(5) > 0;
+    if (valid) residuals(trial, nullptr, nullptr, &ss_t, &n_t, nullptr, nullptr);
+    if (valid && n_t >= 12 && ss_t / n_t <= ss / n) {
+      x = trial, lambda = std::max(1e-7, lambda / 3);
+      if (step.head<2>().norm() < 1e-5) {
+        f.converged = true;
+        break;
+      }
+    } else {
+      lambda *= 8;
+      if (lambda > 1e6) break;
+    }
+  }
+  jtj.setZero(), jtr.setZero();
+  residuals(x, &jtj, &jtr, &ss, &n, &ssa, &na);
+  f.cx = x(0), f.cy = x(1), f.p = x(2), f.q = x(3), f.r = x(4), f.k = x(5);
+  f.residual = na > 0 ? std::sqrt(ssa / na) : 1;
+  const Eigen::Matrix<double, 6, 6> cov = (ss / std::max(1, n - 6)) * jtj.ldlt().solve(Eigen::Matrix<double, 6, 6>::Identity());
+  f.centre_sd_px = std::sqrt(std::max(0.0, 0.5 * (cov(0, 0) + cov(1, 1))));
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es((Eigen::Matrix2d() << x(2), x(3), x(3), x(4)).finished());
+  f.semi_major_px = 1 / std::sqrt(std::max(1e-12, es.eigenvalues()(0)));
+  f.semi_minor_px = 1 / std::sqrt(std::max(1e-12, es.eigenvalues()(1)));
+  // Converged also when the damping ran out at the minimum (no step lowers the misfit).
+  if (!f.converged) f.converged = std::isfinite(f.cx) && std::isfinite(f.cy) && jtr.norm() < 1e-3 * std::max(1.0, ss);
+  return f;
 }
 
 }  // namespace
@@ -54,18 +172,22 @@ std::vector<PhotoMarker> detect_photo_markers(const og::Image& photo, const Phot
           "detect_photo_markers: max_radius_px must be >= min_radius_px");
   require(std::isfinite(p.min_contrast_gray) && p.min_contrast_gray > 0,
           "detect_photo_markers: min_contrast_gray must be > 0");
-  const cv::Mat gray = to_gray(photo);
+  require(std::isfinite(p.max_residual_fraction) && p.max_residual_fraction > 0,
+          "detect_photo_markers: max_residual_fraction must be > 0");
+  check_photo(photo);
+  const cv::Mat gray = whiteness_u8(photo);
 
-  // White top-hat: the opening with a disc wider than any marker removes the markers (and keeps
-  // large bright areas, which therefore vanish from the top-hat).
+  // White top-hat: the opening with a square wider than any marker removes the markers (and keeps
+  // large bright areas, which therefore vanish from the top-hat). A square is separable, so its
+  // cost grows slowly with its size.
   const int k = 2 * int(std::ceil(p.max_radius_px)) + 3;
   cv::Mat tophat;
-  // A square (separable, fast at any size: 3216 x 2136 px in tens of ms) wider than the marker's
-  // diameter removes it as surely as a disc would.
   cv::morphologyEx(gray, tophat, cv::MORPH_TOPHAT, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(k, k)));
   cv::Mat binary = tophat > p.min_contrast_gray;
   cv::Mat labels, stats, centroids;
-  const int n = cv::connectedComponentsWithStats(binary, labels, stats, centroids, 8, CV_32S);
+  // Spaghetti labelling (Bolelli et al. 2019): a third of the default's time on a photograph whose
+  // skin texture leaves about 10^5 tiny components.
+  const int n = cv::connectedComponentsWithStats(binary, labels, stats, centroids, 8, CV_32S, cv::CCL_BOLELLI);
 
   const double min_area = 0.5 * kPi * p.min_radius_px * p.min_radius_px;
   const double max_area = 1.5 * kPi * p.max_radius_px * p.max_radius_px;
@@ -95,54 +217,81 @@ std::vector<PhotoMarker> detect_photo_markers(const og::Image& photo, const Phot
     if (fill < p.min_fill || fill > 1.0 / p.min_fill) continue;
     if (r_moment > 1.5 * p.max_radius_px) continue;
 
-    // Sub-pixel centre: weighted centroid of (grey - local background plane) over a disc, iterated.
+    // The window around the blob, on the exact (float) whiteness; too close to the border for an
+    // unbiased centre, the blob is left out.
     const double rw = r_moment + 3.0;
+    const int margin = int(std::ceil(rw + 6));
+    const int xa = int(std::floor(mx)) - margin, xb = int(std::ceil(mx)) + margin;
+    const int ya = int(std::floor(my)) - margin, yb = int(std::ceil(my)) + margin;
+    if (xa < 0 || ya < 0 || xb >= photo.width || yb >= photo.height) continue;
+    const PhotoWindow win(photo, xa, ya, xb, yb);
+
+    // Start: weighted centroid of (whiteness - local background plane) over a disc, iterated.
     double cx = mx, cy = my, contrast = 0, prev_peak = 0;
+    Eigen::Vector3d plane = Eigen::Vector3d::Zero();
     bool ok = true;
     for (int it = 0; it < 5 && ok; ++it) {
-      const int xa = int(std::floor(cx - rw - 3)), xb = int(std::ceil(cx + rw + 3));
-      const int ya = int(std::floor(cy - rw - 3)), yb = int(std::ceil(cy + rw + 3));
-      if (xa < 0 || ya < 0 || xb >= gray.cols || yb >= gray.rows) {
-        ok = false;  // too close to the border for an unbiased centroid
+      const int wxa = int(std::floor(cx - rw - 3)), wxb = int(std::ceil(cx + rw + 3));
+      const int wya = int(std::floor(cy - rw - 3)), wyb = int(std::ceil(cy + rw + 3));
+      if (wxa < xa || wya < ya || wxb > xb || wyb > yb) {
+        ok = false;  // the centroid wandered off its blob
         break;
       }
-      // Local background: a plane fitted (least squares) to the grey ring just outside the disc,
-      // so that shading gradients across the marker do not pull the centroid.
+      // Local background: a plane fitted (least squares) to the ring just outside the disc, so
+      // that shading gradients across the marker do not pull the centre.
       Eigen::Matrix3d ata = Eigen::Matrix3d::Zero();
       Eigen::Vector3d atb = Eigen::Vector3d::Zero();
-      for (int y = ya; y <= yb; ++y)
-        for (int x = xa; x <= xb; ++x) {
+      for (int y = wya; y <= wyb; ++y)
+        for (int x = wxa; x <= wxb; ++x) {
           const double d = std::hypot(x - cx, y - cy);
           if (d <= rw || d > rw + 2.5) continue;
           const Eigen::Vector3d row(1.0, x - cx, y - cy);
           ata += row * row.transpose();
-          atb += row * double(gray.at<float>(y, x));
+          atb += row * double(win.at(x, y));
         }
-      const Eigen::Vector3d plane = ata.ldlt().solve(atb);
+      plane = ata.ldlt().solve(atb);
       double sw = 0, swx = 0, swy = 0, peak = 0;
-      for (int y = ya; y <= yb; ++y)
-        for (int x = xa; x <= xb; ++x) {
+      for (int y = wya; y <= wyb; ++y)
+        for (int x = wxa; x <= wxb; ++x) {
           if (std::hypot(x - cx, y - cy) > rw) continue;
           const double bg = plane(0) + plane(1) * (x - cx) + plane(2) * (y - cy);
-          const double c = double(gray.at<float>(y, x)) - bg;
+          const double c = double(win.at(x, y)) - bg;
           peak = std::max(peak, c);
           // Silhouette weight: full inside the marker (above 35 % of its peak contrast, so
           // shading across the sphere does not pull the centre), partial on the anti-aliased rim.
           const double w = prev_peak > 0 ? std::clamp(c / (0.35 * prev_peak), 0.0, 1.0) : std::max(0.0, c);
           sw += w, swx += w * x, swy += w * y;
         }
-      prev_peak = peak;
       if (sw <= 0) {
         ok = false;
         break;
       }
+      // The plane is centred on the centre it was fitted around; keep it in window coordinates.
+      plane(0) -= plane(1) * cx + plane(2) * cy;
+      prev_peak = peak;
       cx = swx / sw, cy = swy / sw, contrast = peak;
     }
     if (!ok || contrast < p.min_contrast_gray) continue;
+
+    // The imaged disc fitted to the silhouette (fit_silhouette), on the last background plane.
+    std::vector<float> sil(win.v.size());
+    for (int y = 0; y < win.h; ++y)
+      for (int x = 0; x < win.w; ++x) {
+        const double bg = plane(0) + plane(1) * (win.x0 + x) + plane(2) * (win.y0 + y);
+        const double c = double(win.v[size_t(y) * size_t(win.w) + size_t(x)]) - bg;
+        sil[size_t(y) * size_t(win.w) + size_t(x)] = float(std::clamp(c / (0.35 * contrast), 0.0, 1.0));
+      }
+    const EllipseFit fit = fit_silhouette(win, sil, cx, cy, r_moment);
+    if (!fit.converged || (Eigen::Vector2d(fit.cx, fit.cy) - Eigen::Vector2d(cx, cy)).norm() > 0.5 * r_moment) continue;
+    if (fit.residual > p.max_residual_fraction) continue;
     PhotoMarker m;
-    m.centre_px = {cx + 0.5, cy + 0.5};  // pixel index -> camera.h convention (centres at +0.5)
-    m.radius_px = r_moment;
+    m.centre_px = {fit.cx + 0.5, fit.cy + 0.5};  // pixel index -> camera.h convention (centres at +0.5)
+    m.centroid_px = {cx + 0.5, cy + 0.5};
+    m.radius_px = std::sqrt(fit.semi_major_px * fit.semi_minor_px);
+    m.semi_axes_px = {fit.semi_major_px, fit.semi_minor_px};
     m.contrast_gray = contrast;
+    m.fit_residual_fraction = fit.residual;
+    m.centre_sd_px = fit.centre_sd_px;
     const double fill_score = std::min(fill, 1.0 / fill);
     m.score = std::clamp(roundness * fill_score * contrast / (contrast + p.min_contrast_gray), 0.0, 1.0);
     out.push_back(m);

@@ -255,7 +255,12 @@ void burn_markers(Volume& ct, const std::vector<Eigen::Vector3d>& centres_ct_mm,
   const Eigen::Matrix3d ijk_from_ct = ct.spacing_mm.cwiseInverse().asDiagonal() * ct.direction.transpose();
   const Eigen::Matrix3d ct_from_ijk = ct.direction * ct.spacing_mm.asDiagonal();
   const double reach = r / ct.spacing_mm.minCoeff() + 1.0;  // index half-extent, any orientation
-  const int s = supersample;
+  // Sub-samples at most 0.05 mm apart along each axis (and at least `supersample` a voxel): the
+  // fraction must be finer than what the detector resolves, or the truth carries the simulator's
+  // own error (4 sub-samples across a 3 mm slice place a sphere to about 0.05 mm in z).
+  std::array<int, 3> n{};
+  for (int a = 0; a < 3; ++a) n[size_t(a)] = std::max(supersample, int(std::ceil(ct.spacing_mm[a] / 0.05)));
+  const double half_diagonal_mm = 0.5 * ct.spacing_mm.norm();
   for (const Eigen::Vector3d& c : centres_ct_mm) {
     const Eigen::Vector3d g = ijk_from_ct * (c - ct.origin_mm);
     std::array<int, 3> lo{}, hi{};
@@ -266,16 +271,23 @@ void burn_markers(Volume& ct, const std::vector<Eigen::Vector3d>& centres_ct_mm,
     for (int k = lo[2]; k <= hi[2]; ++k)
       for (int j = lo[1]; j <= hi[1]; ++j)
         for (int i = lo[0]; i <= hi[0]; ++i) {
-          int inside = 0;
-          for (int sk = 0; sk < s; ++sk)
-            for (int sj = 0; sj < s; ++sj)
-              for (int si = 0; si < s; ++si) {
-                const Eigen::Vector3d off((si + 0.5) / s - 0.5, (sj + 0.5) / s - 0.5, (sk + 0.5) / s - 0.5);
-                const Eigen::Vector3d p = ct.origin_mm + ct_from_ijk * (Eigen::Vector3d(i, j, k) + off);
-                if ((p - c).squaredNorm() <= r2) ++inside;
-              }
+          const double d = (ct.origin_mm + ct_from_ijk * Eigen::Vector3d(i, j, k) - c).norm();
+          if (d - half_diagonal_mm > r) continue;  // the whole voxel outside
+          long inside = 0;
+          const long total = long(n[0]) * n[1] * n[2];
+          if (d + half_diagonal_mm <= r) {
+            inside = total;  // the whole voxel inside
+          } else {
+            for (int sk = 0; sk < n[2]; ++sk)
+              for (int sj = 0; sj < n[1]; ++sj)
+                for (int si = 0; si < n[0]; ++si) {
+                  const Eigen::Vector3d off((si + 0.5) / n[0] - 0.5, (sj + 0.5) / n[1] - 0.5, (sk + 0.5) / n[2] - 0.5);
+                  const Eigen::Vector3d p = ct.origin_mm + ct_from_ijk * (Eigen::Vector3d(i, j, k) + off);
+                  if ((p - c).squaredNorm() <= r2) ++inside;
+                }
+          }
           if (inside == 0) continue;
-          const double f = double(inside) / double(s * s * s);
+          const double f = double(inside) / double(total);
           int16_t& v = ct.voxels[ct.index(i, j, k)];
           v = int16_t(std::lround(std::clamp((1.0 - f) * v + f * hu, -32768.0, 32767.0)));
         }

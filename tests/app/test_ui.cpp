@@ -811,6 +811,20 @@ TEST(UiNhp, LoadDetectSolveAndApplyPutTheCaseInItsNaturalHeadPosition) {
   EXPECT_NEAR(n.solution->angles.pitch_deg, so.pose.pitch_deg, 0.3);
   EXPECT_NEAR(n.solution->angles.yaw_deg, so.pose.yaw_deg, 0.3);
   const auto automatic = *n.solution;
+  for (const auto& m : n.ct_markers) EXPECT_GT(std::abs(m.diameter_mm - 4.0), 1e-9) << "the fit measures each diameter";
+  // The markers' known diameter: every sphere fit uses it; a nonsense one is refused.
+  session.nhp_apply(act::SetMarkerDiameter{0.2f});
+  EXPECT_EQ(n.marker_diameter_mm, 0.0f);
+  EXPECT_NE(n.message.find("1 to 20 mm"), std::string::npos) << n.message;
+  session.nhp_apply(act::SetMarkerDiameter{4.0f});
+  session.nhp_apply(act::Detect{});
+  settle(ui, session);
+  ASSERT_GE(n.ct_markers.size(), 8u);
+  for (const auto& m : n.ct_markers) EXPECT_DOUBLE_EQ(m.diameter_mm, 4.0);
+  session.nhp_apply(act::Solve{});
+  settle(ui, session);
+  ASSERT_TRUE(n.solution) << n.message;
+  EXPECT_NEAR(n.solution->angles.pitch_deg, so.pose.pitch_deg, 0.3);
   // A CT marker added at the cursor and deleted again leaves the list as it was.
   const size_t ct_count = n.ct_markers.size();
   session.state().view.cursor_mm = Eigen::Vector3f(120, -190, 60);

@@ -18,13 +18,16 @@
 namespace og::nhp {
 namespace {
 
-/// A grey photo: smooth texture plus Gaussian noise (sigma 2 grey levels).
-std::vector<double> background(int w, int h, std::mt19937& rng) {
+constexpr double kPiTest = 3.14159265358979323846;
+
+/// A grey photo: smooth texture (its amplitude scaled by `texture`) plus Gaussian noise (sigma 2
+/// grey levels).
+std::vector<double> background(int w, int h, std::mt19937& rng, double texture = 1.0) {
   std::normal_distribution<double> noise(0.0, 2.0);
   std::vector<double> g(size_t(w) * size_t(h));
   for (int y = 0; y < h; ++y)
     for (int x = 0; x < w; ++x)
-      g[size_t(y) * size_t(w) + size_t(x)] = 90 + 20 * std::sin(x / 37.0) * std::cos(y / 53.0) + 8 * std::sin((x + y) / 11.0) + noise(rng);
+      g[size_t(y) * size_t(w) + size_t(x)] = 90 + texture * (20 * std::sin(x / 37.0) * std::cos(y / 53.0) + 8 * std::sin((x + y) / 11.0)) + noise(rng);
   return g;
 }
 
@@ -88,6 +91,95 @@ TEST(PhotoMarkers, SubPixelCentresOfDiscs) {
   std::printf("photo centre RMS error %.4f px over %zu discs\n", rms, truth.size());
   EXPECT_LT(rms, 0.1);
   for (size_t i = 1; i < found.size(); ++i) EXPECT_GE(found[i - 1].score, found[i].score);
+}
+
+/// Adds a shaded ellipse (semi-axes a >= b, major axis at angle th), 8x8 supersampled: the image
+/// of a sphere off the optical axis.
+void add_ellipse(std::vector<double>& g, int w, int h, double cx, double cy, double a, double b, double th, double amp) {
+  const double c = std::cos(th), s = std::sin(th);
+  for (int y = std::max(0, int(cy - a - 2)); y < std::min(h, int(cy + a + 3)); ++y)
+    for (int x = std::max(0, int(cx - a - 2)); x < std::min(w, int(cx + a + 3)); ++x) {
+      double acc = 0;
+      for (int sy = 0; sy < 8; ++sy)
+        for (int sx = 0; sx < 8; ++sx) {
+          const double dx = x + (sx + 0.5) / 8 - cx, dy = y + (sy + 0.5) / 8 - cy;
+          const double u = (c * dx + s * dy) / a, v = (-s * dx + c * dy) / b;
+          const double rho2 = u * u + v * v;
+          if (rho2 < 1) acc += amp * (0.7 + 0.3 * std::sqrt(1 - rho2));
+        }
+      g[size_t(y) * size_t(w) + size_t(x)] += acc / 64;
+    }
+}
+
+// The centre is the fitted ellipse's, not the blob's centroid: elongated, rotated, shaded images
+// at sub-pixel offsets, their semi-axes recovered, their misfit small and reported.
+TEST(PhotoMarkers, EllipseFitLocatesOffAxisImages) {
+  std::mt19937 rng(19);
+  const int w = 1000, h = 700;
+  // Half the texture: the top-hat sized for 40 px markers keeps the full texture's 11 px ridges,
+  // which would join the larger images' blobs (skin is smoother at that scale).
+  auto g = background(w, h, rng, 0.5);
+  std::uniform_real_distribution<double> frac(0.0, 1.0), rad(14.0, 30.0), ratio(1.0, 1.25), ang(0.0, kPiTest);
+  struct Truth {
+    Eigen::Vector2d c;
+    double a, b;
+  };
+  std::vector<Truth> truth;
+  for (int row = 0; row < 3; ++row)
+    for (int col = 0; col < 5; ++col) {
+      const double b = rad(rng), a = b * ratio(rng);
+      const Truth t{{110 + 190 * col + frac(rng), 120 + 220 * row + frac(rng)}, a, b};
+      add_ellipse(g, w, h, t.c.x(), t.c.y(), t.a, t.b, ang(rng), 110);
+      truth.push_back(t);
+    }
+  const auto found = detect_photo_markers(to_image(g, w, h));
+  ASSERT_EQ(found.size(), truth.size());
+  double sse = 0, sse_centroid = 0, worst_residual = 0;
+  for (const auto& t : truth) {
+    const auto it = std::min_element(found.begin(), found.end(), [&](const PhotoMarker& x, const PhotoMarker& y) {
+      return (x.centre_px - t.c).norm() < (y.centre_px - t.c).norm();
+    });
+    const double e = (it->centre_px - t.c).norm();
+    ASSERT_LT(e, 0.3);
+    sse += e * e;
+    sse_centroid += (it->centroid_px - t.c).squaredNorm();
+    // The silhouette's edge lies where the rim's contrast crosses a sixth of the peak: within a
+    // pixel of the true outline.
+    EXPECT_NEAR(it->semi_axes_px.x(), t.a, 1.0);
+    EXPECT_NEAR(it->semi_axes_px.y(), t.b, 1.0);
+    EXPECT_GT(it->fit_residual_fraction, 0.0);
+    EXPECT_GT(it->centre_sd_px, 0.0);
+    EXPECT_LT(it->centre_sd_px, 0.05);
+    worst_residual = std::max(worst_residual, it->fit_residual_fraction);
+  }
+  const double rms = std::sqrt(sse / double(truth.size())), rms_centroid = std::sqrt(sse_centroid / double(truth.size()));
+  std::printf("ellipse fit: centre RMS %.4f px (the centroid: %.4f px), worst residual %.3f, over %zu images\n", rms, rms_centroid,
+              worst_residual, truth.size());
+  EXPECT_LT(rms, 0.05);
+  EXPECT_LT(worst_residual, 0.1);
+}
+
+// A blob that passes the moment tests but is not a disc (a square: roundness 1, fill 0.95) misfits
+// the ellipse at its corners and is left out.
+TEST(PhotoMarkers, RejectsBlobsTheDiscDoesNotFit) {
+  std::mt19937 rng(23);
+  const int w = 500, h = 300;
+  auto g = background(w, h, rng);
+  add_disc(g, w, h, 120.4, 150.6, 20.0, 110);
+  for (int y = 130; y < 170; ++y)
+    for (int x = 340; x < 380; ++x) g[size_t(y) * size_t(w) + size_t(x)] += 110;
+  const auto found = detect_photo_markers(to_image(g, w, h));
+  ASSERT_EQ(found.size(), 1u);
+  EXPECT_LT((found[0].centre_px - Eigen::Vector2d(120.4, 150.6)).norm(), 0.1);
+  PhotoMarkerParams lax;  // with the residual test off, the square is taken for a marker
+  lax.max_residual_fraction = 10;
+  const auto all = detect_photo_markers(to_image(g, w, h), lax);
+  ASSERT_EQ(all.size(), 2u);
+  for (const auto& m : all)
+    if (m.centre_px.x() > 300) {
+      std::printf("square: residual %.3f (the disc: %.3f)\n", m.fit_residual_fraction, found[0].fit_residual_fraction);
+      EXPECT_GT(m.fit_residual_fraction, PhotoMarkerParams{}.max_residual_fraction);
+    }
 }
 
 TEST(PhotoMarkers, RejectsStreakAndLargeBrightArea) {

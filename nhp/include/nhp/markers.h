@@ -26,20 +26,28 @@ struct PhotoMarkerParams {
   double min_contrast_gray = 25.0;    ///< threshold on the top-hat image (0..255 grey levels)
   double min_roundness = 0.75;        ///< sqrt(minor / major second moment), 1 = disc
   double min_fill = 0.6;              ///< thresholded area / area of the disc of the moment radius
+  double max_residual_fraction = 0.2; ///< blobs whose disc fit misfits their silhouette by more (RMS, of the contrast) are not markers
 };
 
 /// One marker found in the photo.
 struct PhotoMarker {
-  Eigen::Vector2d centre_px{0, 0};  ///< sub-pixel centre (camera.h pixel convention)
-  double radius_px = 0;             ///< radius from the blob's second moments
-  double contrast_gray = 0;         ///< peak over the local background, grey levels
-  double score = 0;                 ///< 0..1: roundness * fill * contrast factor
+  Eigen::Vector2d centre_px{0, 0};    ///< sub-pixel centre: the fitted ellipse's (camera.h pixel convention)
+  Eigen::Vector2d centroid_px{0, 0};  ///< the silhouette-weighted centroid (the fit's start)
+  double radius_px = 0;               ///< geometric mean of the fitted ellipse's semi-axes
+  Eigen::Vector2d semi_axes_px{0, 0}; ///< the fitted ellipse's semi-major and semi-minor axes
+  double contrast_gray = 0;           ///< peak over the local background, grey levels
+  double fit_residual_fraction = -1;  ///< RMS misfit of the silhouette, of the contrast (-1: placed by hand)
+  double centre_sd_px = 0;            ///< the fit's centre SD per axis, sigma^2 (J^T J)^-1 (0: placed by hand)
+  double score = 0;                   ///< 0..1: roundness * fill * contrast factor
 };
 
-/// Detects the markers of an RGBA8 photo: grey, white top-hat (opening with a disc wider than the
-/// largest marker, so large bright areas vanish), threshold, 8-connected components filtered by
-/// area, roundness and fill, then an intensity-weighted centroid of grey minus a background plane
-/// (fitted on a ring around the blob) over a disc around each blob (iterated 4 times). Sorted by score, best first.
+/// Detects the markers of an RGBA8 photo: "whiteness" (min(R,G,B) - (max - min) / 2), white top-hat
+/// (opening with a square wider than the largest marker, so large bright areas vanish), threshold,
+/// 8-connected components filtered by area, roundness and fill; then per blob a silhouette-weighted
+/// centroid of whiteness minus a background plane (fitted on a ring around the blob), iterated, and
+/// from it a least-squares fit of the imaged disc (an ellipse: a sphere off the optical axis
+/// projects to one) to the silhouette, whose centre is the marker's. Blobs whose fit misfits by
+/// more than max_residual_fraction, or does not converge, are left out. Sorted by score, best first.
 /// Throws og::ArgumentError on an empty image or inconsistent parameters.
 std::vector<PhotoMarker> detect_photo_markers(const og::Image& photo, const PhotoMarkerParams& params = {});
 

@@ -94,8 +94,9 @@ Image render_pinhole(const CameraModel& camera, const Eigen::Matrix3d& R_cam_ct,
 /// The whole simulation: skin iso-surface, marker placement, pose, render, noise, truth.
 SimulationResult simulate_photo(const Volume& ct, const SimulationOptions& options = {});
 
-/// Burns spheres into `ct`: each voxel gets the fraction f of its volume inside a sphere (4^3
-/// sub-samples per voxel) as value = round((1 - f) * old + f * hu).
+/// Burns spheres into `ct`: each voxel gets the fraction f of its volume inside a sphere as
+/// value = round((1 - f) * old + f * hu); f from sub-samples at most 0.05 mm apart along each axis
+/// (at least `supersample` per axis), so that the truth is finer than any detector's answer.
 void burn_markers(Volume& ct, const std::vector<Eigen::Vector3d>& centres_ct_mm, double diameter_mm,
                   int16_t hu = 2500, int supersample = 4);
 
