@@ -5,10 +5,26 @@
 //
 // Both sides run on the unpadded volume (the padded one closes the surface at the border, which
 // VTK does not do) so the triangle counts can be compared; the counters print triangles per run.
-// A summary after the benchmarks prints the ratios VTK / OrthoGuide for the same configuration.
+// Each side runs two ways (`reuse`):
+//   0  a fresh output per run: OrthoGuide's extract_isosurface, and a new vtkFlyingEdges3D per run;
+//   1  the output reused: one og::IsoSurfaceExtractor and one og::Mesh, and one vtkFlyingEdges3D
+//      with Modified() + Update() per run, as VTK's own pipelines re-execute a filter.
+// The first pays for allocating and first-touching the output each run (about 1.6 ms per MB on
+// this VM) when the allocator hands freed memory back to the system. glibc does that by default
+// for large blocks; `--keep-freed-memory` (mallopt: no mmap for blocks under 32 MiB, no trimming)
+// keeps it in the process, as in a long-running program that has warmed up, for both sides
+// alike. The counter `faults` is the minor page faults per run. A summary after the benchmarks
+// prints both ways, and the ratio VTK / OrthoGuide of each side's best.
+//
+//   build/bench/og_bench_surface --keep-freed-memory   (each anchor at its best)
 #include <benchmark/benchmark.h>
 
+#include <malloc.h>
+#include <sys/resource.h>
+
+#include <algorithm>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <map>
 #include <string>
@@ -35,6 +51,14 @@ const og::Volume& sample() {
   return v;
 }
 
+long minor_faults() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return u.ru_minflt;
+}
+
+bool g_keep_freed = false;
+
 std::map<std::string, double>& mean_ms() {
   static std::map<std::string, double> m;
   return m;
@@ -47,15 +71,26 @@ void BM_OrthoGuide(benchmark::State& state) {
   opt.pad_border = false;
   opt.threads = int(state.range(0));
   opt.compute_normals = state.range(1) != 0;
+  const bool reuse = state.range(2) != 0;
   size_t tris = 0;
+  og::IsoSurfaceExtractor extractor;
+  og::Mesh kept;
+  const long faults0 = minor_faults();
   for (auto _ : state) {
-    og::Mesh m = og::extract_isosurface(v, opt);
-    tris = m.triangle_count();
-    benchmark::DoNotOptimize(m.triangles.data());
+    if (reuse) {
+      extractor.extract(v, opt, kept);
+      tris = kept.triangle_count();
+      benchmark::DoNotOptimize(kept.triangles.data());
+    } else {
+      og::Mesh m = og::extract_isosurface(v, opt);
+      tris = m.triangle_count();
+      benchmark::DoNotOptimize(m.triangles.data());
+    }
   }
   state.counters["triangles"] = double(tris);
+  state.counters["faults"] = benchmark::Counter(double(minor_faults() - faults0), benchmark::Counter::kAvgIterations);
 }
-BENCHMARK(BM_OrthoGuide)->ArgNames({"threads", "normals"})->Args({1, 1})->Args({2, 1})->Args({1, 0})->Args({2, 0})
+BENCHMARK(BM_OrthoGuide)->ArgNames({"threads", "normals", "reuse"})->ArgsProduct({{1, 2}, {1, 0}, {0, 1}})
     ->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(1.0);
 
 #ifdef OG_HAVE_VTK
@@ -78,20 +113,34 @@ vtkImageData* vtk_sample() {
 void BM_VtkFlyingEdges3D(benchmark::State& state) {
   vtkSMPTools::Initialize(int(state.range(0)));
   vtkImageData* img = vtk_sample();
-  size_t tris = 0;
-  for (auto _ : state) {
-    vtkNew<vtkFlyingEdges3D> fe;
+  const bool reuse = state.range(2) != 0;
+  auto configure = [&](vtkFlyingEdges3D* fe) {
     fe->SetInputData(img);
     fe->SetValue(0, og::kIsoBoneHU);
     fe->SetComputeNormals(state.range(1) != 0);
     fe->SetComputeGradients(false);
     fe->SetComputeScalars(false);
-    fe->Update();
-    tris = size_t(fe->GetOutput()->GetNumberOfPolys());
+  };
+  vtkNew<vtkFlyingEdges3D> kept;
+  configure(kept);
+  size_t tris = 0;
+  const long faults0 = minor_faults();
+  for (auto _ : state) {
+    if (reuse) {
+      kept->Modified();  // re-executes on the next Update(), into the same output
+      kept->Update();
+      tris = size_t(kept->GetOutput()->GetNumberOfPolys());
+    } else {
+      vtkNew<vtkFlyingEdges3D> fe;
+      configure(fe);
+      fe->Update();
+      tris = size_t(fe->GetOutput()->GetNumberOfPolys());
+    }
   }
   state.counters["triangles"] = double(tris);
+  state.counters["faults"] = benchmark::Counter(double(minor_faults() - faults0), benchmark::Counter::kAvgIterations);
 }
-BENCHMARK(BM_VtkFlyingEdges3D)->ArgNames({"threads", "normals"})->Args({1, 1})->Args({2, 1})->Args({1, 0})->Args({2, 0})
+BENCHMARK(BM_VtkFlyingEdges3D)->ArgNames({"threads", "normals", "reuse"})->ArgsProduct({{1, 2}, {1, 0}, {0, 1}})
     ->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(1.0);
 #endif
 
@@ -111,15 +160,24 @@ class SummaryReporter : public benchmark::ConsoleReporter {
     }
   }
   void Summary() const {
-    std::printf("\nsummary (sample %s, 226 HU, unpadded):\n", og::sample_case_path().c_str());
+    std::printf("\nsummary (sample %s, 226 HU, unpadded; fresh = a new output per run, reused = the output kept; allocator: %s):\n",
+                og::sample_case_path().c_str(), g_keep_freed ? "freed memory kept (--keep-freed-memory)" : "glibc default");
+    auto get = [&](const std::string& n) { return mean_ms().count(n) ? mean_ms().at(n) : 0.0; };
     for (const char* cfg : {"threads:1/normals:1", "threads:2/normals:1", "threads:1/normals:0", "threads:2/normals:0"}) {
       const std::string og_name = std::string("BM_OrthoGuide/") + cfg, vtk_name = std::string("BM_VtkFlyingEdges3D/") + cfg;
-      if (!mean_ms().count(og_name)) continue;
-      std::printf("  %-22s OrthoGuide %7.2f ms, %zu triangles", cfg, mean_ms()[og_name], size_t(tris_.at(og_name)));
-      if (mean_ms().count(vtk_name))
-        std::printf(" | VTK %7.2f ms, %zu triangles | VTK/OrthoGuide %.2fx, triangle count %+.3f%%", mean_ms()[vtk_name],
-                    size_t(tris_.at(vtk_name)), mean_ms()[vtk_name] / mean_ms()[og_name],
-                    100.0 * (tris_.at(og_name) - tris_.at(vtk_name)) / tris_.at(vtk_name));
+      const double og_fresh = get(og_name + "/reuse:0"), og_reused = get(og_name + "/reuse:1");
+      if (og_fresh <= 0 || og_reused <= 0) continue;
+      const double og_best = std::min(og_fresh, og_reused);
+      std::printf("  %-20s OrthoGuide fresh %6.2f, reused %6.2f ms, %zu triangles", cfg, og_fresh, og_reused,
+                  size_t(tris_.at(og_name + "/reuse:1")));
+      const double vtk_fresh = get(vtk_name + "/reuse:0"), vtk_reused = get(vtk_name + "/reuse:1");
+      if (vtk_fresh > 0 && vtk_reused > 0) {
+        const double vtk_best = std::min(vtk_fresh, vtk_reused);
+        std::printf(" | VTK fresh %6.2f, reused %6.2f ms, %zu triangles | best/best VTK/OrthoGuide %.2fx (fresh/fresh %.2fx), "
+                    "triangle count %+.3f%%",
+                    vtk_fresh, vtk_reused, size_t(tris_.at(vtk_name + "/reuse:1")), vtk_best / og_best, vtk_fresh / og_fresh,
+                    100.0 * (tris_.at(og_name + "/reuse:1") - tris_.at(vtk_name + "/reuse:1")) / tris_.at(vtk_name + "/reuse:1"));
+      }
       std::printf("\n");
     }
   }
@@ -131,6 +189,15 @@ class SummaryReporter : public benchmark::ConsoleReporter {
 }  // namespace
 
 int main(int argc, char** argv) {
+  for (int i = 1; i < argc; ++i)
+    if (std::strcmp(argv[i], "--keep-freed-memory") == 0) {
+      g_keep_freed = true;
+      mallopt(M_MMAP_THRESHOLD, 32 * 1024 * 1024);  // glibc's upper limit: blocks below it come from the heap
+      mallopt(M_TRIM_THRESHOLD, 1 << 30);          // and the heap is never trimmed back to the system
+      for (int k = i; k + 1 <= argc; ++k) argv[k] = argv[k + 1];
+      --argc;
+      break;
+    }
   SummaryReporter reporter;
   return og::bench::run_on_sample("og_bench_surface", argc, argv, reporter);
 }

@@ -153,18 +153,39 @@ constexpr float kMinT = 1e-3f;
 
 // Per-voxel-row counts and offsets. A voxel row (j, k) owns the edges leaving its voxels in +x,
 // +y and +z.
+}  // namespace
+
+namespace iso_detail {
 struct RowCounts {
   uint32_t x = 0, y = 0, z = 0;
 };
+}  // namespace iso_detail
+
+namespace {
+
+using iso_detail::RowCounts;
 
 inline int popcount64(uint64_t w) { return __builtin_popcountll(w); }
 inline int ctz64(uint64_t w) { return __builtin_ctzll(w); }
+
+}  // namespace
+
+struct IsoSurfaceExtractor::Scratch {
+  std::vector<uint64_t> bits;
+  std::vector<iso_detail::RowCounts> counts;
+  std::vector<uint32_t> tri_counts;
+  std::vector<uint32_t> row_base, tri_base;
+};
+
+namespace {
 
 // Grid rows are bit sets: bit i of a row is 1 where the grid point is inside (value >= iso). Each
 // row has `words` 64-bit words plus one zero word so that reading bit i + 1 is always safe.
 class Extractor {
  public:
-  Extractor(const Volume& v, const IsoSurfaceOptions& o) : vol_(v), opt_(o), table_(case_table()) {
+  Extractor(const Volume& v, const IsoSurfaceOptions& o, IsoSurfaceExtractor::Scratch& s)
+      : vol_(v), opt_(o), table_(case_table()), bits_(s.bits), counts_(s.counts), tri_counts_(s.tri_counts),
+        row_base_(s.row_base), tri_base_(s.tri_base) {
     pad_ = o.pad_border ? 1 : 0;
     nx_ = v.dims[0];
     ny_ = v.dims[1];
@@ -184,9 +205,12 @@ class Extractor {
     sz_ = ptrdiff_t(nx_) * ny_;
   }
 
-  Mesh run() {
-    Mesh mesh;
-    if (gx_ < 2 || gy_ < 2 || gz_ < 2) return mesh;
+  void run(Mesh& mesh) {
+    // Sizes only: a reused mesh keeps its capacity, and every element is written below.
+    if (gx_ < 2 || gy_ < 2 || gz_ < 2) {
+      mesh.positions_mm.clear(), mesh.normals.clear(), mesh.triangles.clear();
+      return;
+    }
     threads_ = opt_.threads <= 0 ? hardware_threads() : opt_.threads;
     total_steps_ = 3L * gz_;
     classify();
@@ -207,11 +231,11 @@ class Extractor {
     tri_base_[rows] = uint32_t(tsum);
     mesh.positions_mm.resize(vsum);
     if (opt_.compute_normals) mesh.normals.resize(vsum);
+    else mesh.normals.clear();
     mesh.triangles.resize(tsum);
     out_ = &mesh;
     emit();
     if (opt_.progress) opt_.progress->set(1.0f);
-    return mesh;
   }
 
  private:
@@ -509,10 +533,10 @@ class Extractor {
   bool flip_;
   Eigen::Matrix3d M_;
   Eigen::Matrix3f grad_to_ct_f_;
-  std::vector<uint64_t> bits_;
-  std::vector<RowCounts> counts_;
-  std::vector<uint32_t> tri_counts_;
-  std::vector<uint32_t> row_base_, tri_base_;
+  std::vector<uint64_t>& bits_;
+  std::vector<RowCounts>& counts_;
+  std::vector<uint32_t>& tri_counts_;
+  std::vector<uint32_t>&row_base_, &tri_base_;
   Mesh* out_ = nullptr;
   long total_steps_ = 1;
   std::atomic<long> done_{0};
@@ -520,11 +544,20 @@ class Extractor {
 
 }  // namespace
 
-Mesh extract_isosurface(const Volume& volume, const IsoSurfaceOptions& options) {
+IsoSurfaceExtractor::IsoSurfaceExtractor() : scratch_(std::make_unique<Scratch>()) {}
+IsoSurfaceExtractor::~IsoSurfaceExtractor() = default;
+
+void IsoSurfaceExtractor::extract(const Volume& volume, const IsoSurfaceOptions& options, Mesh& out) {
   if (!std::isfinite(options.iso)) throw ArgumentError("iso-surface threshold is not a finite number");
   volume.validate();
-  Extractor ex(volume, options);
-  return ex.run();
+  Extractor ex(volume, options, *scratch_);
+  ex.run(out);
+}
+
+Mesh extract_isosurface(const Volume& volume, const IsoSurfaceOptions& options) {
+  Mesh mesh;
+  IsoSurfaceExtractor().extract(volume, options, mesh);
+  return mesh;
 }
 
 }  // namespace og

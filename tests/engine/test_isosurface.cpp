@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <limits>
 #include <random>
 #include <set>
 
@@ -133,6 +134,42 @@ TEST(IsoSurface, OutputIsIdenticalForAnyThreadCount) {
     ASSERT_EQ(a.triangles, b.triangles);
     ASSERT_EQ(a.positions_mm, b.positions_mm);
   }
+}
+
+// The extractor that keeps its output and scratch gives, call after call, what a fresh extraction
+// gives: across thresholds that grow and shrink the surface, volumes of other sizes, normals
+// switched off and on, padding, and a surface that vanishes.
+TEST(IsoSurface, AReusedExtractorGivesWhatAFreshExtractionGives) {
+  const Eigen::Vector3d c(15, 14, 13);
+  auto big = make_volume({31, 29, 27}, {1, 1, 2}, [&](const Eigen::Vector3d& p) { return 100.0 * (11.0 - (p - c).norm()); });
+  auto small = make_volume({12, 9, 7}, {0.5, 0.7, 1.1}, [](const Eigen::Vector3d& p) { return 300.0 * std::sin(p.x()) * std::cos(p.y()) + 40 * p.z(); });
+  og::IsoSurfaceExtractor extractor;
+  og::Mesh kept;
+  struct Step {
+    const og::Volume* v;
+    float iso;
+    bool normals, pad;
+  };
+  const Step steps[] = {{&big, 0, true, true},      {&big, 500, true, true},  {&big, -300, true, false}, {&small, 0, false, true},
+                        {&small, 80, true, false},  {&big, 5000, true, true}, {&big, 0, true, true}};
+  size_t non_empty = 0;
+  for (const Step& st : steps) {
+    og::IsoSurfaceOptions opt;
+    opt.iso = st.iso;
+    opt.compute_normals = st.normals;
+    opt.pad_border = st.pad;
+    extractor.extract(*st.v, opt, kept);
+    const og::Mesh fresh = og::extract_isosurface(*st.v, opt);
+    ASSERT_EQ(kept.triangles, fresh.triangles) << "iso " << st.iso;
+    ASSERT_EQ(kept.positions_mm, fresh.positions_mm) << "iso " << st.iso;
+    ASSERT_EQ(kept.normals, fresh.normals) << "iso " << st.iso;
+    EXPECT_EQ(kept.normals.empty(), !st.normals || kept.positions_mm.empty());
+    non_empty += !fresh.empty();
+  }
+  EXPECT_EQ(non_empty, 6u) << "the iso of 5000 leaves no surface; every other step has one";
+  og::IsoSurfaceOptions bad;
+  bad.iso = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_THROW(extractor.extract(big, bad, kept), og::ArgumentError);
 }
 
 TEST(IsoSurface, VerticesLieOnTheIsoLevelOfTheirEdge) {

@@ -8,6 +8,8 @@
 // intersected edge: the mesh is indexed and welded), triangles face outward (towards lower values),
 // and normals are the negated, normalised value gradient (central differences, spacing-aware).
 // Positions are in the CT frame (LPS, mm) through Volume::T_ct_ijk().
+#include <memory>
+
 #include "engine/mesh.h"
 #include "engine/progress.h"
 #include "engine/volume.h"
@@ -26,6 +28,25 @@ struct IsoSurfaceOptions {
 
 /// Throws ArgumentError on a non-finite iso or an invalid volume.
 Mesh extract_isosurface(const Volume& volume, const IsoSurfaceOptions& options = {});
+
+/// The same extraction into `out`, reusing its buffers and this object's scratch (the inside bits,
+/// the row counts and offsets) from one call to the next: a surface re-extracted at another
+/// threshold, or of the same volume again, allocates and first-touches no memory it already had
+/// (on this VM each MB touched for the first time costs about 1.6 ms). The result is identical
+/// to extract_isosurface's. Not for concurrent calls on one object.
+class IsoSurfaceExtractor {
+ public:
+  IsoSurfaceExtractor();
+  ~IsoSurfaceExtractor();
+  IsoSurfaceExtractor(const IsoSurfaceExtractor&) = delete;
+  IsoSurfaceExtractor& operator=(const IsoSurfaceExtractor&) = delete;
+  void extract(const Volume& volume, const IsoSurfaceOptions& options, Mesh& out);
+
+  struct Scratch;
+
+ private:
+  std::unique_ptr<Scratch> scratch_;
+};
 
 /// Named thresholds for CT (HU).
 inline constexpr float kIsoBoneHU = 226.0f;  ///< InVesalius' bone threshold, the sample's own
