@@ -346,7 +346,7 @@ void Session::apply_bone(std::shared_ptr<const Mesh> m, float iso, SurfaceStats 
   if (bone_gpu_ >= 0) renderer_.release(bone_gpu_);
   if (bone_lod_gpu_ >= 0) renderer_.release(bone_lod_gpu_);
   bone_lod_gpu_ = -1;
-  bone_gpu_ = renderer_.upload(*m);
+  bone_gpu_ = renderer_.upload(*m, stats.watertight);  // watertight: back faces are culled
   if (bone_pick_ >= 0) picker_.update_mesh(bone_pick_, *m);
   else bone_pick_ = picker_.add_mesh(*m);
   if (!state_.view.camera_initialised) init_camera();
@@ -360,7 +360,7 @@ void Session::apply_bone(std::shared_ptr<const Mesh> m, float iso, SurfaceStats 
 void Session::apply_bone_lod(const std::shared_ptr<const Mesh>& full, const std::shared_ptr<const Mesh>& lod) {
   if (state_.case_data.bone != full) return;  // a newer surface replaced it meanwhile
   if (bone_lod_gpu_ >= 0) renderer_.release(bone_lod_gpu_);
-  bone_lod_gpu_ = renderer_.upload(*lod);
+  bone_lod_gpu_ = renderer_.upload(*lod, state_.case_data.bone_stats.watertight);  // simplify keeps the topology
 }
 
 void Session::init_camera() {

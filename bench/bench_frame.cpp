@@ -1,5 +1,7 @@
 // Frame time of the 3D view on the sample skull with this machine's OpenGL (llvmpipe when there
-// is no GPU), full resolution and simplified, and of a whole UI frame (ImGui included).
+// is no GPU), full resolution and simplified (the 20 % copy the window draws while the view
+// moves), each uploaded as closed (the padded iso-surface is watertight: back faces culled, as
+// the window draws it) and as open (every face drawn); and of a whole UI frame (ImGui included).
 //
 //   build/bench/og_bench_frame
 #include <benchmark/benchmark.h>
@@ -26,7 +28,7 @@ struct Fixture {
   std::unique_ptr<og::app::HeadlessUi> ui;  // owns the EGL context
   std::unique_ptr<og::gfx::Renderer> renderer;
   og::Mesh full, simplified;
-  og::gfx::MeshId full_id = -1, simplified_id = -1;
+  og::gfx::MeshId full_id = -1, simplified_id = -1, full_open_id = -1, simplified_open_id = -1;
   og::Camera camera;
 
   Fixture() {
@@ -37,8 +39,10 @@ struct Fixture {
     full = og::extract_isosurface(v, opt);
     simplified = og::simplify(full, 0.2f);
     renderer = std::make_unique<og::gfx::Renderer>();
-    full_id = renderer->upload(full);
-    simplified_id = renderer->upload(simplified);
+    full_id = renderer->upload(full, true);
+    simplified_id = renderer->upload(simplified, true);
+    full_open_id = renderer->upload(full, false);
+    simplified_open_id = renderer->upload(simplified, false);
     camera.set_view(og::StandardView::Frontal);
     camera.fit(renderer->bounds(full_id), 1280.0f / 800.0f);
   }
@@ -51,12 +55,12 @@ Fixture& fixture() {
 
 void BM_Render3D(benchmark::State& state) {
   Fixture& f = fixture();
-  const bool simplified = state.range(0) != 0;
+  const bool simplified = state.range(0) != 0, closed = state.range(1) != 0;
   og::gfx::RenderTarget target;
   target.resize(1280, 800);
   og::gfx::Scene3D scene;
   og::gfx::DrawMesh m;
-  m.mesh = simplified ? f.simplified_id : f.full_id;
+  m.mesh = simplified ? (closed ? f.simplified_id : f.simplified_open_id) : (closed ? f.full_id : f.full_open_id);
   scene.meshes.push_back(m);
   for (auto _ : state) {
     f.camera.orbit(2.0f, 0.0f);
@@ -66,7 +70,7 @@ void BM_Render3D(benchmark::State& state) {
   state.counters["triangles"] = double(simplified ? f.simplified.triangle_count() : f.full.triangle_count());
   state.counters["fps"] = benchmark::Counter(double(state.iterations()), benchmark::Counter::kIsRate);
 }
-BENCHMARK(BM_Render3D)->ArgName("simplified")->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
+BENCHMARK(BM_Render3D)->ArgNames({"simplified", "closed"})->ArgsProduct({{0, 1}, {1, 0}})->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
 
 void BM_UiFrame(benchmark::State& state) {
   Fixture& f = fixture();

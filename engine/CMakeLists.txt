@@ -12,4 +12,4 @@ target_link_libraries(og_engine
 # GL entry points through libepoxy, usable under both; what it hands GL is GLM (render/gl_types.h).
 file(GLOB OG_RENDER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/render/*.cpp)
 add_library(og_render STATIC ${OG_RENDER_SOURCES})
-target_link_libraries(og_render PUBLIC og_engine PRIVATE og_warnings PkgConfig::EPOXY glfw og_imgui glm::glm)
+target_link_libraries(og_render PUBLIC og_engine PRIVATE og_warnings PkgConfig::EPOXY glfw og_imgui glm::glm meshoptimizer::meshoptimizer)

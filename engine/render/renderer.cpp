@@ -5,7 +5,10 @@
 
 #include <Eigen/Geometry>
 #include <Eigen/LU>
+#include <meshoptimizer.h>
+
 #include <algorithm>
+#include <limits>
 #include <cmath>
 #include <map>
 #include <stdexcept>
@@ -193,6 +196,7 @@ struct GpuMesh {
   GLuint vao = 0, vbo = 0, ebo = 0;  // interleaved MeshVertex, triangle indices
   GLsizei index_count = 0;
   Box3 bounds;  // object frame
+  bool closed = false;  // watertight, counter-clockwise from outside: back faces may be culled
 };
 
 // Uniform uploads (GLM values: gl_types.h converts).
@@ -294,8 +298,17 @@ struct Renderer::Impl {
     GpuMesh g;
     glGenVertexArrays(1, &g.vao);
     glBindVertexArray(g.vao);
-    std::vector<MeshVertex> vertices(m.positions_mm.size());
-    for (size_t i = 0; i < vertices.size(); ++i) vertices[i] = {to_glm(m.positions_mm[i]), to_glm(m.normals[i])};
+    // Triangles in vertex-cache order, then vertices in the order the triangles first use them
+    // (meshoptimizer): the same triangles over the same vertices, fetched and shaded fewer times.
+    std::vector<MeshVertex> unordered(m.positions_mm.size());
+    for (size_t i = 0; i < unordered.size(); ++i) unordered[i] = {to_glm(m.positions_mm[i]), to_glm(m.normals[i])};
+    std::vector<uint32_t> indices(m.triangles.size() * 3);
+    std::vector<MeshVertex> vertices(unordered.size());
+    if (!indices.empty()) {
+      meshopt_optimizeVertexCache(indices.data(), m.triangles.front().data(), indices.size(), unordered.size());
+      vertices.resize(meshopt_optimizeVertexFetch(vertices.data(), indices.data(), indices.size(), unordered.data(), unordered.size(),
+                                                  sizeof(MeshVertex)));
+    }
     glGenBuffers(1, &g.vbo);
     glBindBuffer(GL_ARRAY_BUFFER, g.vbo);
     glBufferData(GL_ARRAY_BUFFER, GLsizeiptr(vertices.size() * sizeof(MeshVertex)), vertices.data(), GL_STATIC_DRAW);
@@ -305,7 +318,7 @@ struct Renderer::Impl {
     glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, sizeof(MeshVertex), reinterpret_cast<void*>(offsetof(MeshVertex, normal)));
     glGenBuffers(1, &g.ebo);
     glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, g.ebo);
-    glBufferData(GL_ELEMENT_ARRAY_BUFFER, GLsizeiptr(m.triangles.size() * sizeof(m.triangles[0])), m.triangles.data(), GL_STATIC_DRAW);
+    glBufferData(GL_ELEMENT_ARRAY_BUFFER, GLsizeiptr(indices.size() * sizeof(uint32_t)), indices.data(), GL_STATIC_DRAW);
     g.index_count = GLsizei(m.triangles.size() * 3);
     glBindVertexArray(0);
     if (!m.positions_mm.empty()) {
@@ -366,14 +379,15 @@ Renderer::~Renderer() {
   for (GLuint p : {d.mesh_prog, d.line_prog, d.flat_prog, d.slice_prog}) glDeleteProgram(p);
 }
 
-MeshId Renderer::upload(const Mesh& mesh) {
+MeshId Renderer::upload(const Mesh& mesh, bool closed) {
   if (mesh.normals.size() != mesh.positions_mm.size()) {
     Mesh copy = mesh;
     compute_vertex_normals(copy);
-    return upload(copy);
+    return upload(copy, closed);
   }
   const MeshId id = impl_->next_id++;
   impl_->meshes[id] = impl_->make_gpu(mesh);
+  impl_->meshes[id].closed = closed;
   return id;
 }
 
@@ -427,7 +441,8 @@ std::vector<ProjectedLabel> Renderer::render_3d(RenderTarget& target, const Scen
   for (const DrawPolyline& l : scene.polylines)
     for (const auto& p : l.points_mm) grow(p, 0);
   const Eigen::Matrix4f V = camera.view();  // view z for the transparent sort; the normal matrices
-  const glm::mat4 V_gl = to_glm(V), P_gl = to_glm(camera.projection(aspect, radius));
+  const Eigen::Matrix4f P = camera.projection(aspect, radius);
+  const glm::mat4 V_gl = to_glm(V), P_gl = to_glm(P);
 
   // Meshes: opaque first, then transparent back to front.
   std::vector<std::pair<float, const DrawMesh*>> transparent;
@@ -443,7 +458,28 @@ std::vector<ProjectedLabel> Renderer::render_3d(RenderTarget& target, const Scen
     set_mat3(d.mesh_prog, "u_normal_view", to_glm(nv));
     set_vec4(d.mesh_prog, "u_color", to_glm(m.color));
     glBindVertexArray(g.vao);
+    // Back faces of a closed, opaque mesh cannot show unless the near plane cuts into it: culled
+    // when its whole box lies beyond the near plane. Not under a mirroring transform: it turns the
+    // winding, and such a mesh is drawn (and shaded) as before, every face.
+    bool cull = false;
+    if (g.closed && m.color.w() >= 1.0f && m.T_world_object.topLeftCorner<3, 3>().determinant() > 0.0f) {
+      const bool perspective = P(3, 3) == 0.0f;
+      const float near_mm = perspective ? P(2, 3) / (P(2, 2) - 1.0f) : (P(2, 3) + 1.0f) / P(2, 2);
+      const Eigen::Matrix4f VM = V * m.T_world_object;
+      float nearest_depth_mm = std::numeric_limits<float>::max();
+      for (int c = 0; c < 8; ++c) {
+        const Eigen::Vector3f p((c & 1) ? g.bounds.max_mm.x() : g.bounds.min_mm.x(), (c & 2) ? g.bounds.max_mm.y() : g.bounds.min_mm.y(),
+                                (c & 4) ? g.bounds.max_mm.z() : g.bounds.min_mm.z());
+        nearest_depth_mm = std::min(nearest_depth_mm, -(VM * p.homogeneous()).z());
+      }
+      cull = nearest_depth_mm > near_mm + 1e-3f * std::abs(near_mm) + 1e-3f;
+    }
+    if (cull) {
+      glEnable(GL_CULL_FACE);
+      glCullFace(GL_BACK);
+    }
     glDrawElements(GL_TRIANGLES, g.index_count, GL_UNSIGNED_INT, nullptr);
+    if (cull) glDisable(GL_CULL_FACE);
     stats_.triangles += size_t(g.index_count / 3);
     ++stats_.draw_calls;
   };

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <tuple>
 
 #include "engine/gl_context.h"
 #include "engine/renderer.h"
@@ -176,4 +177,38 @@ TEST_F(RendererTest, LabelsAreProjectedWhereTheCameraPutsTheirAnchors) {
   EXPECT_GT(labels[0].position_px.x(), 100.0f) << "patient left is on the screen's right in a frontal view";
   EXPECT_LT(labels[0].position_px.y(), 50.0f) << "superior is up";
   EXPECT_FALSE(labels[1].in_front);
+}
+
+// A closed mesh culls its back faces (they cannot show from outside): the picture is the open
+// mesh's, from outside, mirrored, and from inside (where the near plane cuts into it and the
+// culling is off: the inside is seen, darker, as before).
+TEST_F(RendererTest, AClosedMeshLooksTheSameWithItsBackFacesCulled) {
+  const og::Mesh cube = box({-10, -10, -10}, {10, 10, 10});
+  const og::gfx::MeshId open = renderer_->upload(cube), closed = renderer_->upload(cube, true);
+  og::gfx::RenderTarget target;
+  target.resize(160, 120);
+  auto draw = [&](og::gfx::MeshId id, const Eigen::Matrix4f& T, const og::Camera& cam) {
+    og::gfx::Scene3D scene;
+    scene.background = {0.0f, 0.0f, 1.0f, 1.0f};
+    scene.meshes.push_back({id, T, {1.0f, 1.0f, 1.0f, 1.0f}});
+    renderer_->render_3d(target, scene, cam);
+    return target.read();
+  };
+  og::Camera outside = frontal({0, 0, 0}, 200);
+  outside.orbit(30.0f, 20.0f);
+  Eigen::Matrix4f mirror = Eigen::Matrix4f::Identity();
+  mirror(0, 0) = -1.0f;
+  mirror(0, 3) = 3.0f;
+  og::Camera inside = frontal({0, 0, 0}, 5);  // the eye inside the cube
+  for (const auto& [T, cam, what] : {std::tuple{Eigen::Matrix4f(Eigen::Matrix4f::Identity()), outside, "outside"},
+                                     std::tuple{mirror, outside, "mirrored"},
+                                     std::tuple{Eigen::Matrix4f(Eigen::Matrix4f::Identity()), inside, "inside"}}) {
+    const og::Image a = draw(open, T, cam), b = draw(closed, T, cam);
+    const og::ImageDiff diff = og::compare_images(a, b, 0);
+    EXPECT_EQ(diff.fraction_pixels_over, 0.0) << what;
+    // The cube is on screen (not the background everywhere).
+    EXPECT_NE(pixel(b, 80, 60), (std::array<int, 4>{0, 0, 255, 255})) << what;
+  }
+  renderer_->release(open);
+  renderer_->release(closed);
 }
