@@ -11,12 +11,14 @@
 //      with Modified() + Update() per run, as VTK's own pipelines re-execute a filter.
 // The first pays for allocating and first-touching the output each run (about 1.6 ms per MB on
 // this VM) when the allocator hands freed memory back to the system. glibc does that by default
-// for large blocks; `--keep-freed-memory` (mallopt: no mmap for blocks under 32 MiB, no trimming)
-// keeps it in the process, as in a long-running program that has warmed up, for both sides
-// alike. The counter `faults` is the minor page faults per run. A summary after the benchmarks
-// prints both ways, and the ratio VTK / OrthoGuide of each side's best.
+// for large blocks, and vtkFlyingEdges3D re-allocates its output at every execution, so even a
+// reused VTK filter pays the faults then. By default this benchmark keeps freed memory in the
+// process (mallopt: no mmap for blocks under 32 MiB, no trimming), as a long-running program that
+// has warmed up does, for both sides alike: each anchor at its best. `--default-malloc` leaves
+// glibc's defaults. The counter `faults` is the minor page faults per run. A summary after the
+// benchmarks prints both ways, and the ratio VTK / OrthoGuide of each side's best.
 //
-//   build/bench/og_bench_surface --keep-freed-memory   (each anchor at its best)
+//   build/bench/og_bench_surface [--default-malloc]
 #include <benchmark/benchmark.h>
 
 #include <malloc.h>
@@ -57,7 +59,7 @@ long minor_faults() {
   return u.ru_minflt;
 }
 
-bool g_keep_freed = false;
+bool g_keep_freed = true;
 
 std::map<std::string, double>& mean_ms() {
   static std::map<std::string, double> m;
@@ -161,7 +163,7 @@ class SummaryReporter : public benchmark::ConsoleReporter {
   }
   void Summary() const {
     std::printf("\nsummary (sample %s, 226 HU, unpadded; fresh = a new output per run, reused = the output kept; allocator: %s):\n",
-                og::sample_case_path().c_str(), g_keep_freed ? "freed memory kept (--keep-freed-memory)" : "glibc default");
+                og::sample_case_path().c_str(), g_keep_freed ? "freed memory kept (the default)" : "glibc default (--default-malloc)");
     auto get = [&](const std::string& n) { return mean_ms().count(n) ? mean_ms().at(n) : 0.0; };
     for (const char* cfg : {"threads:1/normals:1", "threads:2/normals:1", "threads:1/normals:0", "threads:2/normals:0"}) {
       const std::string og_name = std::string("BM_OrthoGuide/") + cfg, vtk_name = std::string("BM_VtkFlyingEdges3D/") + cfg;
@@ -190,14 +192,16 @@ class SummaryReporter : public benchmark::ConsoleReporter {
 
 int main(int argc, char** argv) {
   for (int i = 1; i < argc; ++i)
-    if (std::strcmp(argv[i], "--keep-freed-memory") == 0) {
-      g_keep_freed = true;
-      mallopt(M_MMAP_THRESHOLD, 32 * 1024 * 1024);  // glibc's upper limit: blocks below it come from the heap
-      mallopt(M_TRIM_THRESHOLD, 1 << 30);          // and the heap is never trimmed back to the system
+    if (std::strcmp(argv[i], "--default-malloc") == 0) {
+      g_keep_freed = false;
       for (int k = i; k + 1 <= argc; ++k) argv[k] = argv[k + 1];
       --argc;
       break;
     }
+  if (g_keep_freed) {
+    mallopt(M_MMAP_THRESHOLD, 32 * 1024 * 1024);  // glibc's upper limit: blocks below it come from the heap
+    mallopt(M_TRIM_THRESHOLD, 1 << 30);          // and the heap is never trimmed back to the system
+  }
   SummaryReporter reporter;
   return og::bench::run_on_sample("og_bench_surface", argc, argv, reporter);
 }
