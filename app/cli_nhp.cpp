@@ -36,7 +36,9 @@ nlohmann::json angles_json(const og::nhp::HeadAngles& a) {
 
 // --marker-diameter-mm D: the CT markers' diameter when known (the spheres of one size a clinic
 // buys); without it each sphere fit measures its own.
-double marker_diameter(const og::cli::Args& a) { return a.number("marker-diameter-mm", 1, 20).value_or(0.0); }
+double marker_diameter(const og::cli::Args& a) {
+  return a.number("marker-diameter-mm", og::nhp::kMinKnownMarkerDiameterMm, og::nhp::kMaxKnownMarkerDiameterMm).value_or(0.0);
+}
 
 int cmd_nhp_solve(int argc, char** argv) {
   const auto a = og::cli::parse(argc, argv, 3, {"json"},

@@ -77,10 +77,14 @@ NhpEffect NhpController::apply(const NhpAction& action, const NhpContext& contex
                  [&](const a::Detect&) { detect(context.volume); },
                  [&](const a::SetMarkerDiameter& d) {
                    // 0 (measure), or a diameter the CT detector accepts; anything else is refused.
-                   if (d.diameter_mm == 0.0f || (d.diameter_mm >= 1.0f && d.diameter_mm <= 20.0f)) {
+                   if (d.diameter_mm == 0.0f ||
+                       (d.diameter_mm >= nhp::kMinKnownMarkerDiameterMm && d.diameter_mm <= nhp::kMaxKnownMarkerDiameterMm)) {
                      n_.marker_diameter_mm = d.diameter_mm;
                    } else {
-                     n_.message = "The marker diameter must be 1 to 20 mm, or 0 to measure it.";
+                     char b[120];
+                     std::snprintf(b, sizeof b, "The marker diameter must be %g to %g mm, or 0 to measure it.",
+                                   nhp::kMinKnownMarkerDiameterMm, nhp::kMaxKnownMarkerDiameterMm);
+                     n_.message = b;
                    }
                  },
                  [&](const a::ToggleTool& t) { n_.tool = n_.tool == t.tool ? NhpState::Tool::None : t.tool; },

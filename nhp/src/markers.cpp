@@ -35,6 +35,11 @@ inline float whiteness(const uint8_t* px) {
   return float(lo) - 0.5f * float(hi - lo);
 }
 
+/// A marker's silhouette is full where its contrast over the background passes this fraction of
+/// its peak (so that shading across the sphere does not pull the centre), partial on the rim:
+/// the centroid's weights and the disc fit's data alike.
+constexpr double kSilhouetteFraction = 0.35;
+
 void check_photo(const og::Image& photo) {
   require(!photo.empty(), "detect_photo_markers: empty photo");
   require(photo.rgba.size() == size_t(photo.width) * size_t(photo.height) * 4,
@@ -49,11 +54,7 @@ cv::Mat whiteness_u8(const og::Image& photo) {
   const uint8_t* px = photo.rgba.data();
   for (int y = 0; y < photo.height; ++y) {
     uint8_t* row = out.ptr<uint8_t>(y);
-    for (int x = 0; x < photo.width; ++x, px += 4) {
-      const int lo = std::min({px[0], px[1], px[2]}), hi = std::max({px[0], px[1], px[2]});
-      const int v = (3 * lo - hi) / 2;
-      row[x] = uint8_t(std::max(0, v));
-    }
+    for (int x = 0; x < photo.width; ++x, px += 4) row[x] = uint8_t(std::max(0, int(whiteness(px))));  // at most 255
   }
   return out;
 }
@@ -73,14 +74,13 @@ struct PhotoWindow {
 };
 
 /// Least-squares fit of the imaged disc (the ellipse a sphere projects to) to a marker's
-/// silhouette s(x, y) = clamp(c / (0.35 peak), 0, 1), c the whiteness over the background plane:
+/// silhouette s(x, y) = clamp(c / (kSilhouetteFraction peak), 0, 1), c the whiteness over the background plane:
 ///   s_model = 1 / (1 + exp(-k (1 - rho))),  rho^2 = p dx^2 + 2 q dx dy + r dy^2,
 /// dx, dy from the centre (cx, cy); k is the edge's sharpness (radius / blur). Gauss-Newton
 /// (Levenberg-Marquardt damped) on (cx, cy, p, q, r, k) over the pixels within 4 px of the edge,
 /// where the centre is decided; the residual is the RMS of s - s_model over the disc and that band.
 struct EllipseFit {
   double cx = 0, cy = 0;         ///< pixel-index coordinates (centre of pixel (x, y) is (x, y))
-  double p = 0, q = 0, r = 0, k = 0;
   double residual = 1;           ///< RMS of the silhouette's misfit (fraction of the contrast)
   double centre_sd_px = 0;       ///< per-axis RMS SD of the centre, sigma^2 (J^T J)^-1
   double semi_major_px = 0, semi_minor_px = 0;
@@ -152,7 +152,7 @@ EllipseFit fit_silhouette(const PhotoWindow& win, const std::vector<float>& sil,
   }
   jtj.setZero(), jtr.setZero();
   residuals(x, &jtj, &jtr, &ss, &n, &ssa, &na);
-  f.cx = x(0), f.cy = x(1), f.p = x(2), f.q = x(3), f.r = x(4), f.k = x(5);
+  f.cx = x(0), f.cy = x(1);
   f.residual = na > 0 ? std::sqrt(ssa / na) : 1;
   const Eigen::Matrix<double, 6, 6> cov = (ss / std::max(1, n - 6)) * jtj.ldlt().solve(Eigen::Matrix<double, 6, 6>::Identity());
   f.centre_sd_px = std::sqrt(std::max(0.0, 0.5 * (cov(0, 0) + cov(1, 1))));
@@ -259,7 +259,7 @@ std::vector<PhotoMarker> detect_photo_markers(const og::Image& photo, const Phot
           peak = std::max(peak, c);
           // Silhouette weight: full inside the marker (above 35 % of its peak contrast, so
           // shading across the sphere does not pull the centre), partial on the anti-aliased rim.
-          const double w = prev_peak > 0 ? std::clamp(c / (0.35 * prev_peak), 0.0, 1.0) : std::max(0.0, c);
+          const double w = prev_peak > 0 ? std::clamp(c / (kSilhouetteFraction * prev_peak), 0.0, 1.0) : std::max(0.0, c);
           sw += w, swx += w * x, swy += w * y;
         }
       if (sw <= 0) {
@@ -279,7 +279,7 @@ std::vector<PhotoMarker> detect_photo_markers(const og::Image& photo, const Phot
       for (int x = 0; x < win.w; ++x) {
         const double bg = plane(0) + plane(1) * (win.x0 + x) + plane(2) * (win.y0 + y);
         const double c = double(win.v[size_t(y) * size_t(win.w) + size_t(x)]) - bg;
-        sil[size_t(y) * size_t(win.w) + size_t(x)] = float(std::clamp(c / (0.35 * contrast), 0.0, 1.0));
+        sil[size_t(y) * size_t(win.w) + size_t(x)] = float(std::clamp(c / (kSilhouetteFraction * contrast), 0.0, 1.0));
       }
     const EllipseFit fit = fit_silhouette(win, sil, cx, cy, r_moment);
     if (!fit.converged || (Eigen::Vector2d(fit.cx, fit.cy) - Eigen::Vector2d(cx, cy)).norm() > 0.5 * r_moment) continue;

@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <numbers>
 #include <numeric>
 #include <random>
 #include <vector>
@@ -17,8 +18,6 @@
 
 namespace og::nhp {
 namespace {
-
-constexpr double kPiTest = 3.14159265358979323846;
 
 /// A grey photo: smooth texture (its amplitude scaled by `texture`) plus Gaussian noise (sigma 2
 /// grey levels).
@@ -119,7 +118,7 @@ TEST(PhotoMarkers, EllipseFitLocatesOffAxisImages) {
   // Half the texture: the top-hat sized for 40 px markers keeps the full texture's 11 px ridges,
   // which would join the larger images' blobs (skin is smoother at that scale).
   auto g = background(w, h, rng, 0.5);
-  std::uniform_real_distribution<double> frac(0.0, 1.0), rad(14.0, 30.0), ratio(1.0, 1.25), ang(0.0, kPiTest);
+  std::uniform_real_distribution<double> frac(0.0, 1.0), rad(14.0, 30.0), ratio(1.0, 1.25), ang(0.0, std::numbers::pi);
   struct Truth {
     Eigen::Vector2d c;
     double a, b;

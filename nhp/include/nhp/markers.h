@@ -84,6 +84,10 @@ struct CtSphereFit {
 CtSphereFit fit_ct_marker(const og::Volume& ct, const Eigen::Vector3d& start_ct_mm, double diameter_mm = 0,
                           double max_move_mm = 1.0, double max_residual_fraction = 0.15);
 
+/// The range a known marker diameter may be given in (`nhp solve/evaluate --marker-diameter-mm`,
+/// the NHP panel's field); 0 there means "fit it".
+inline constexpr double kMinKnownMarkerDiameterMm = 1.0, kMaxKnownMarkerDiameterMm = 20.0;
+
 /// Parameters of the CT detector (small dense spheres on the skin).
 struct CtMarkerParams {
   double threshold_hu = 1200.0;          ///< marker voxels are >= this (ceramic, partial volume included)
