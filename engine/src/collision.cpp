@@ -622,6 +622,36 @@ CollisionMesh::CollisionMesh(std::shared_ptr<const Mesh> mesh) : impl_(std::make
   std::vector<uint32_t> fill(im.vtx_tri_start.begin(), im.vtx_tri_start.end() - 1);
   for (size_t i = 0; i < nt; ++i)
     for (uint32_t v : m.triangles[i]) im.vtx_tri[fill[v]++] = uint32_t(i);
+  // Connected components (triangles sharing a vertex), numbered by their lowest vertex; their
+  // vertices in ascending order, grouped by component.
+  std::vector<uint32_t> parent(nv);
+  std::iota(parent.begin(), parent.end(), 0u);
+  auto find = [&](uint32_t x) {
+    while (parent[x] != x) x = parent[x] = parent[parent[x]];
+    return x;
+  };
+  for (const auto& t : m.triangles)
+    for (int k = 1; k < 3; ++k) {
+      const uint32_t a = find(t[0]), b = find(t[size_t(k)]);
+      if (a != b) parent[std::max(a, b)] = std::min(a, b);
+    }
+  im.comp_of_vtx.resize(nv);
+  std::vector<uint32_t> count;
+  for (size_t v = 0; v < nv; ++v) {
+    const uint32_t r = find(uint32_t(v));
+    if (r == v) {
+      im.comp_of_vtx[v] = uint32_t(count.size());
+      count.push_back(0);
+    } else {
+      im.comp_of_vtx[v] = im.comp_of_vtx[r];  // r < v: numbered already
+    }
+    ++count[im.comp_of_vtx[v]];
+  }
+  im.comp_start.assign(count.size() + 1, 0);
+  for (size_t c = 0; c < count.size(); ++c) im.comp_start[c + 1] = im.comp_start[c] + count[c];
+  im.comp_vtx.resize(nv);
+  std::vector<uint32_t> at(im.comp_start.begin(), im.comp_start.end() - 1);
+  for (size_t v = 0; v < nv; ++v) im.comp_vtx[at[im.comp_of_vtx[v]]++] = uint32_t(v);
 }
 
 CollisionMesh::~CollisionMesh() = default;

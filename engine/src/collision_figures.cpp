@@ -5,7 +5,6 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
-#include <numeric>
 #include <string>
 
 #include "collision_internal.h"
@@ -16,7 +15,7 @@ namespace {
 
 constexpr double kMargin_mm = 1e-5;  // node box slack, as in the descent
 constexpr size_t kMaxColumns = size_t(1) << 34;  ///< 2^34 columns: far beyond any sane use
-constexpr size_t kBandColumns = size_t(1) << 19;  ///< columns integrated together (memory bound)
+constexpr size_t kBandColumns = size_t(1) << 15;  ///< columns integrated together (cache-sized; threads share the bands)
 
 /// One of the two meshes seen from A's frame: its hierarchy and its grid vertices there.
 struct Side {
@@ -68,10 +67,15 @@ int inside(const Side& s, const P3& p, std::vector<uint32_t>& stack) {
   s.box(0, rc, re);
   int votes_in = 0, votes = 0;
   for (int attempt = 0; attempt < 9 && votes < 3; ++attempt) {
-    const double* d = kDirs[attempt];
-    // Far enough to leave the mesh's box: its diagonal plus 1 mm from the point.
-    double reach = 1;
-    for (int k = 0; k < 3; ++k) reach += std::fabs(p[k] - rc[k]) + re[k];
+    // Each direction turned into the octant of the box's nearest corner (short rays: fewer nodes),
+    // and long enough to leave the box by 1 mm.
+    double d[3], reach = INFINITY;
+    for (int k = 0; k < 3; ++k) {
+      const bool up = p[k] >= rc[k];
+      d[k] = up ? std::fabs(kDirs[attempt][k]) : -std::fabs(kDirs[attempt][k]);
+      const double to_face = std::max(0.0, up ? rc[k] + re[k] - p[k] : p[k] - (rc[k] - re[k]));
+      reach = std::min(reach, (to_face + 1.0) / std::fabs(d[k]));  // 1 mm beyond that face
+    }
     const P3 q{round_to_grid(p.x + d[0] * reach), round_to_grid(p.y + d[1] * reach), round_to_grid(p.z + d[2] * reach)};
     bool degenerate = false;
     int crossings = 0;
@@ -161,55 +165,127 @@ double nearest2(const Side& s, const P3& p, double stop2, std::vector<std::pair<
   return best;
 }
 
-struct UnionFind {
-  std::vector<uint32_t> parent;
-  explicit UnionFind(size_t n) : parent(n) { std::iota(parent.begin(), parent.end(), 0u); }
-  uint32_t find(uint32_t x) {
-    while (parent[x] != x) x = parent[x] = parent[parent[x]];
-    return x;
-  }
-  void join(uint32_t a, uint32_t b) {
-    a = find(a), b = find(b);
-    if (a != b) parent[std::max(a, b)] = std::min(a, b);
-  }
-};
-
-/// Inside flags (1 inside, 0 not) of the vertices of `self` with respect to closed mesh `other`.
-/// The surface of `self` minus its triangles that meet `other` falls into patches, each wholly
-/// inside or outside; one ray decides a patch. Vertices outside the other's box are outside.
-std::vector<uint8_t> inside_flags(const Side& self, const Side& other, const std::vector<uint8_t>& tri_hit) {
+/// The vertices of `self` inside closed mesh `other`, in the order found (each patch from its curve
+/// inwards). The surface of `self` minus its triangles that meet `other` ("hit") falls into
+/// patches, each wholly inside or outside; a patch with a vertex outside the other's box is
+/// outside. A connected component of `self` without a hit triangle is one patch, decided by one
+/// ray. In a component with hit triangles every patch touches one: the vertices of the hit
+/// triangles and their neighbours across triangles that are not hit form groups, each within one
+/// patch; one ray decides a group, and a group found inside is flooded to its whole patch (an
+/// outside patch, most of the surface, is never walked).
+std::vector<uint32_t> inside_vertices(const Side& self, const Side& other, const std::vector<uint8_t>& tri_hit,
+                                      const std::vector<uint32_t>& hit_list) {
+  const CollisionMesh::Impl& im = *self.im;
   const size_t nv = self.vertex_count();
-  std::vector<uint8_t> flag(nv, 0);
   double oc[3], oe[3];
   other.box(0, oc, oe);
-  std::vector<uint8_t> cand(nv, 0);
-  for (size_t i = 0; i < nv; ++i) {
-    const P3& p = self.v(uint32_t(i));
-    cand[i] = std::fabs(p.x - oc[0]) <= oe[0] && std::fabs(p.y - oc[1]) <= oe[1] && std::fabs(p.z - oc[2]) <= oe[2];
-  }
-  const uint32_t outside = uint32_t(nv);
-  UnionFind uf(nv + 1);
-  const auto& start = self.im->vtx_tri_start;
-  const auto& around = self.im->vtx_tri;
-  for (size_t v = 0; v < nv; ++v) {
-    if (!cand[v]) continue;
-    for (uint32_t k = start[v]; k < start[v + 1]; ++k) {
-      const uint32_t t = around[k];
-      if (tri_hit[t]) continue;  // it may cross the other surface
-      for (uint32_t w : self.tri(t)) uf.join(uint32_t(v), cand[w] ? w : outside);
+  auto in_box = [&](uint32_t v) {
+    const P3& p = self.v(v);
+    return std::fabs(p.x - oc[0]) <= oe[0] && std::fabs(p.y - oc[1]) <= oe[1] && std::fabs(p.z - oc[2]) <= oe[2];
+  };
+  enum : uint8_t { kNew = 0, kSeed, kGrouped, kOutside, kInside };
+  std::vector<uint8_t> state(nv, kNew);
+  std::vector<uint8_t> comp_hit(im.comp_start.size() - 1, 0);
+  std::vector<uint32_t> seeds;
+  for (uint32_t t : hit_list)
+    for (uint32_t v : self.tri(t)) {
+      comp_hit[im.comp_of_vtx[v]] = 1;
+      if (state[v] == kNew) state[v] = kSeed, seeds.push_back(v);
     }
+  std::sort(seeds.begin(), seeds.end());
+  std::vector<uint32_t> out, group, flood, stack;
+  // Across the triangles around v that are not hit, to the other vertices: visit(w).
+  auto around = [&](uint32_t v, auto&& visit) {
+    for (uint32_t k = im.vtx_tri_start[v]; k < im.vtx_tri_start[v + 1]; ++k) {
+      const uint32_t t = im.vtx_tri[k];
+      if (tri_hit[t]) continue;
+      for (uint32_t w : self.tri(t))
+        if (w != v) visit(w);
+    }
+  };
+  // The first decided ray of up to three of the vertices (-1: undecided).
+  auto ray = [&](const std::vector<uint32_t>& from) {
+    int tries = 0;
+    for (uint32_t v : from) {
+      const int r = inside(other, self.v(v), stack);
+      if (r >= 0 || ++tries == 3) return r;
+    }
+    return -1;
+  };
+  for (uint32_t s : seeds) {
+    if (state[s] != kSeed) continue;  // grouped or decided already
+    // The group: seeds linked through their neighbours; neighbours that are not seeds end it.
+    group.assign(1, s);
+    state[s] = kGrouped;
+    bool outside = !in_box(s);
+    for (size_t g = 0; g < group.size(); ++g) {
+      const uint32_t u = group[g];
+      if (u != s && !std::binary_search(seeds.begin(), seeds.end(), u)) continue;
+      around(u, [&](uint32_t w) {
+        if (state[w] == kOutside) outside = true;
+        if (state[w] != kNew && state[w] != kSeed) return;
+        state[w] = kGrouped;
+        group.push_back(w);
+        outside |= !in_box(w);
+      });
+    }
+    if (outside || ray(group) != 1) {
+      for (uint32_t v : group) state[v] = kOutside;
+      continue;
+    }
+    // Inside: the whole patch, unless it reaches a vertex known to be outside.
+    flood = group;
+    for (size_t f = 0; f < flood.size() && !outside; ++f)
+      around(flood[f], [&](uint32_t w) {
+        if (state[w] == kOutside) outside = true;
+        if (state[w] != kNew && state[w] != kSeed) return;
+        state[w] = kGrouped;
+        flood.push_back(w);
+        outside |= !in_box(w);
+      });
+    for (uint32_t v : flood) state[v] = outside ? kOutside : kInside;
+    if (!outside) out.insert(out.end(), flood.begin(), flood.end());
   }
-  std::vector<int8_t> root_state(nv + 1, -2);  // -2 unknown
-  root_state[uf.find(outside)] = 0;
-  std::vector<uint32_t> stack;
-  for (size_t v = 0; v < nv; ++v) {
-    if (!cand[v]) continue;
-    const uint32_t r = uf.find(uint32_t(v));
-    if (root_state[r] == -2) root_state[r] = int8_t(inside(other, self.v(uint32_t(v)), stack));
-    flag[v] = root_state[r] == 1;
+  // Components without a hit triangle: wholly inside or outside.
+  for (size_t c = 0; c + 1 < im.comp_start.size(); ++c) {
+    if (comp_hit[c]) continue;
+    const uint32_t* first = im.comp_vtx.data() + im.comp_start[c];
+    const uint32_t* last = im.comp_vtx.data() + im.comp_start[c + 1];
+    if (!in_box(*first)) continue;
+    group.assign(first, std::min(last, first + 3));
+    if (ray(group) != 1 || !std::all_of(first, last, in_box)) continue;
+    out.insert(out.end(), first, last);
   }
-  return flag;
+  return out;
 }
+
+/// Column centres along one axis, ascending: c[i] = (base + i + 1/2) h rounded to the grid.
+struct Centres {
+  std::vector<double> c;
+  Centres(long base, size_t n, double h) : c(n), base_(base), h_(h) {
+    for (size_t i = 0; i < n; ++i) c[i] = round_to_grid((double(base + long(i)) + 0.5) * h);
+  }
+  /// The first i with c[i] >= a, c.size() when none.
+  size_t lower(double a) const {
+    return settle(a, [&](size_t i) { return c[i] >= a; });
+  }
+  /// The first i with c[i] > b, c.size() when none.
+  size_t upper(double b) const {
+    return settle(b, [&](size_t i) { return c[i] > b; });
+  }
+
+ private:
+  long base_;
+  double h_;
+  /// The first i where pred (false, then true along c) holds: estimated from x, then settled.
+  template <class Pred>
+  size_t settle(double x, Pred pred) const {
+    size_t i = size_t(std::clamp(std::ceil(x / h_ - 0.5 - double(base_)), 0.0, double(c.size())));
+    while (i > 0 && pred(i - 1)) --i;
+    while (i < c.size() && !pred(i)) ++i;
+    return i;
+  }
+};
 
 struct Crossing {
   uint32_t column;
@@ -239,10 +315,16 @@ void compute_figures(const Query& q, const CollisionOptions& options, CollisionR
   const size_t nta = q.a->mesh->triangles.size(), ntb = q.b->mesh->triangles.size();
   std::vector<uint8_t> hit_a(nta, 0), hit_b(ntb, 0);
   for (const auto& p : r.pairs) hit_a[p.a] = 1, hit_b[p.b] = 1;
-  std::vector<uint8_t> in_a, in_b;  // A's vertices inside B, B's inside A
+  std::vector<uint32_t> hit_list_a, hit_list_b;  // ascending
+  for (const auto& p : r.pairs)
+    if (hit_list_a.empty() || hit_list_a.back() != p.a) hit_list_a.push_back(p.a);  // pairs sorted by a
+  for (const auto& p : r.pairs) hit_list_b.push_back(p.b);
+  std::sort(hit_list_b.begin(), hit_list_b.end());
+  hit_list_b.erase(std::unique(hit_list_b.begin(), hit_list_b.end()), hit_list_b.end());
+  std::vector<uint32_t> in_a, in_b;  // A's vertices inside B, B's inside A
   run_workers(std::min(2, workers), [&](int w) {
-    if (w == 0 || workers == 1) in_a = inside_flags(sa, sb, hit_a);
-    if (w == 1 || workers == 1) in_b = inside_flags(sb, sa, hit_b);
+    if (w == 0 || workers == 1) in_a = inside_vertices(sa, sb, hit_a, hit_list_a);
+    if (w == 1 || workers == 1) in_b = inside_vertices(sb, sa, hit_b, hit_list_b);
   });
 
   // Penetration: the inside vertex farthest from the other surface. A vertex's search stops as
@@ -250,9 +332,10 @@ void compute_figures(const Query& q, const CollisionOptions& options, CollisionR
   {
     std::vector<std::pair<int, uint32_t>> todo;
     for (int side = 0; side < 2; ++side) {
-      const auto& flags = side == 0 ? in_a : in_b;
-      for (size_t v = 0; v < flags.size(); ++v)
-        if (flags[v]) todo.push_back({side, uint32_t(v)});
+      // Last found first: a flood ends at the vertices farthest from the curve, often the deepest,
+      // whose depth then stops the searches of the others early.
+      const auto& in = side == 0 ? in_a : in_b;
+      for (auto v = in.rbegin(); v != in.rend(); ++v) todo.push_back({side, *v});
     }
     std::vector<Deepest> best(static_cast<size_t>(workers));
     std::atomic<size_t> next{0};
@@ -307,9 +390,8 @@ void compute_figures(const Query& q, const CollisionOptions& options, CollisionR
     const auto& pairs = r.pairs;
     for (const auto& p : pairs) take(mi == 0 ? p.a : p.b);
     const auto& start = s.im->vtx_tri_start;
-    for (size_t v = 0; v < in.size(); ++v)
-      if (in[v])
-        for (uint32_t k = start[v]; k < start[v + 1]; ++k) take(s.im->vtx_tri[k]);
+    for (uint32_t v : in)
+      for (uint32_t k = start[v]; k < start[v + 1]; ++k) take(s.im->vtx_tri[k]);
     std::sort(key[mi].begin(), key[mi].end());
   }
   if (key[0].empty() && key[1].empty()) return;
@@ -322,12 +404,11 @@ void compute_figures(const Query& q, const CollisionOptions& options, CollisionR
                             .append(" mm; use a larger volume_cell_mm"));
   const double z0 = lo[2], z1 = hi[2];
   // Column centres on the grid; column (i, j) at ((i0 + i + 0.5) h, (j0 + j + 0.5) h).
-  std::vector<double> cx(ni), cy(nj);
-  for (size_t i = 0; i < ni; ++i) cx[i] = round_to_grid((double(i0 + long(i)) + 0.5) * h);
-  for (size_t j = 0; j < nj; ++j) cy[j] = round_to_grid((double(j0 + long(j)) + 0.5) * h);
-  auto col_range = [](const std::vector<double>& c, double a, double b, size_t& first, size_t& last) {
-    first = size_t(std::lower_bound(c.begin(), c.end(), a) - c.begin());
-    last = size_t(std::upper_bound(c.begin(), c.end(), b) - c.begin());  // exclusive
+  const Centres ccx(i0, ni, h), ccy(j0, nj, h);
+  const std::vector<double>&cx = ccx.c, &cy = ccy.c;
+  auto col_range = [](const Centres& c, double a, double b, size_t& first, size_t& last) {
+    first = c.lower(a);
+    last = c.upper(b);  // exclusive
   };
 
   // Triangles that can cross a column within [z0, z1] or below it ("below": the winding number
@@ -386,7 +467,7 @@ void compute_figures(const Query& q, const CollisionOptions& options, CollisionR
   std::vector<std::vector<Item>> band_key(bands), band_cross(bands);
   auto bucket = [&](const Side& s, const std::array<uint32_t, 3>& v, uint32_t t, uint8_t mi, std::vector<std::vector<Item>>& into) {
     size_t ja, jb;
-    col_range(cy, std::min({s.v(v[0]).y, s.v(v[1]).y, s.v(v[2]).y}), std::max({s.v(v[0]).y, s.v(v[1]).y, s.v(v[2]).y}), ja, jb);
+    col_range(ccy, std::min({s.v(v[0]).y, s.v(v[1]).y, s.v(v[2]).y}), std::max({s.v(v[0]).y, s.v(v[1]).y, s.v(v[2]).y}), ja, jb);
     if (ja >= jb) return;
     for (size_t b = ja / band_rows; b <= (jb - 1) / band_rows; ++b) into[b].push_back({t, mi});
   };
@@ -400,7 +481,7 @@ void compute_figures(const Query& q, const CollisionOptions& options, CollisionR
   run_workers(workers, [&](int) {
     std::vector<uint8_t> marked;
     std::vector<Crossing> crossings, sorted;
-    std::vector<uint32_t> start;
+    std::vector<uint32_t> start, sat;
     for (;;) {
       const size_t band = next_band.fetch_add(1, std::memory_order_relaxed);
       if (band >= bands) break;
@@ -411,42 +492,73 @@ void compute_figures(const Query& q, const CollisionOptions& options, CollisionR
         const auto& v = s.tri(it.tri);
         const P3 &a = s.v(v[0]), &b = s.v(v[1]), &c = s.v(v[2]);
         size_t ia, ib, ja, jb;
-        col_range(cx, std::min({a.x, b.x, c.x}), std::max({a.x, b.x, c.x}), ia, ib);
-        col_range(cy, std::min({a.y, b.y, c.y}), std::max({a.y, b.y, c.y}), ja, jb);
+        col_range(ccx, std::min({a.x, b.x, c.x}), std::max({a.x, b.x, c.x}), ia, ib);
+        col_range(ccy, std::min({a.y, b.y, c.y}), std::max({a.y, b.y, c.y}), ja, jb);
         for (size_t j = std::max(ja, r0); j < std::min(jb, r1); ++j)
           for (size_t i = ia; i < ib; ++i) marked[(j - r0) * ni + i] = 1;
       }
       crossings.clear();
+      // Marked columns counted over each rectangle from the band's corner: a triangle over none
+      // is skipped at once.
+      sat.assign((ni + 1) * (nr + 1), 0);
+      for (size_t j = 0; j < nr; ++j) {
+        uint32_t row = 0;
+        for (size_t i = 0; i < ni; ++i) {
+          row += marked[j * ni + i];
+          sat[(j + 1) * (ni + 1) + i + 1] = sat[j * (ni + 1) + i + 1] + row;
+        }
+      }
       for (const Item& it : band_cross[band]) {
         const Side& s = it.mesh == 0 ? sa : sb;
         const auto& v = s.im->leaf_vtx[it.tri];
         const P3* p[3] = {&s.v(v[0]), &s.v(v[1]), &s.v(v[2])};
+        size_t ia, ib, ja, jb;
+        col_range(ccx, std::min({p[0]->x, p[1]->x, p[2]->x}), std::max({p[0]->x, p[1]->x, p[2]->x}), ia, ib);
+        col_range(ccy, std::min({p[0]->y, p[1]->y, p[2]->y}), std::max({p[0]->y, p[1]->y, p[2]->y}), ja, jb);
+        ja = std::max(ja, r0), jb = std::min(jb, r1);
+        if (ia >= ib || ja >= jb) continue;
+        if (sat[(jb - r0) * (ni + 1) + ib] + sat[(ja - r0) * (ni + 1) + ia] ==
+            sat[(ja - r0) * (ni + 1) + ib] + sat[(jb - r0) * (ni + 1) + ia])
+          continue;  // no marked column under it
         const int orient = orient2d(p[0]->x, p[0]->y, p[1]->x, p[1]->y, p[2]->x, p[2]->y);
         if (orient == 0) continue;  // vertical: a perturbed column never crosses it
         const double ux = p[1]->x - p[0]->x, uy = p[1]->y - p[0]->y, uz = p[1]->z - p[0]->z;
         const double wx = p[2]->x - p[0]->x, wy = p[2]->y - p[0]->y, wz = p[2]->z - p[0]->z;
         const double nx = uy * wz - uz * wy, ny = uz * wx - ux * wz, nz = ux * wy - uy * wx;
         const double zmin = std::min({p[0]->z, p[1]->z, p[2]->z}), zmax = std::max({p[0]->z, p[1]->z, p[2]->z});
-        size_t ia, ib, ja, jb;
-        col_range(cx, std::min({p[0]->x, p[1]->x, p[2]->x}), std::max({p[0]->x, p[1]->x, p[2]->x}), ia, ib);
-        col_range(cy, std::min({p[0]->y, p[1]->y, p[2]->y}), std::max({p[0]->y, p[1]->y, p[2]->y}), ja, jb);
-        for (size_t j = std::max(ja, r0); j < std::min(jb, r1); ++j)
-          for (size_t i = ia; i < ib; ++i) {
-            if (!marked[(j - r0) * ni + i]) continue;
-            // Inside the projected triangle, ties broken as if the column moved by (e, e^2): every
-            // column then crosses a closed surface an even number of times.
-            bool in = true;
-            for (int k = 0; k < 3 && in; ++k) {
-              const P3& s0 = *p[k];
-              const P3& s1 = *p[(k + 1) % 3];
-              int o = orient2d(s0.x, s0.y, s1.x, s1.y, cx[i], cy[j]);
-              if (o == 0) o = s1.y != s0.y ? (s0.y > s1.y ? 1 : -1) : (s1.x > s0.x ? 1 : -1);
-              in = o == orient;
+        for (size_t j = ja; j < jb; ++j) {
+          // The columns of row j inside the projected triangle, ties broken as if the column moved
+          // by (e, e^2): every column then crosses a closed surface an even number of times. Along
+          // the row an edge's orientation is linear in x, so its side is a step: the triangle
+          // covers one run of columns, and each step is placed by exact tests near its estimate.
+          size_t first = ia, end = ib;
+          for (int k = 0; k < 3 && first < end; ++k) {
+            const P3& s0 = *p[k];
+            const P3& s1 = *p[(k + 1) % 3];
+            auto side = [&](size_t i) {
+              const int o = orient2d(s0.x, s0.y, s1.x, s1.y, cx[i], cy[j]);
+              return o != 0 ? o : s1.y != s0.y ? (s0.y > s1.y ? 1 : -1) : (s1.x > s0.x ? 1 : -1);
+            };
+            if (s0.y == s1.y) {  // along the row: one side for the whole row
+              if (side(first) != orient) end = first;
+              continue;
             }
-            if (!in) continue;
+            const int right = s0.y > s1.y ? 1 : -1;  // the side at and right of the step
+            const double x_edge = s0.x + (s1.x - s0.x) * ((cy[j] - s0.y) / (s1.y - s0.y));
+            size_t g = size_t(std::clamp(std::ceil(x_edge / h - 0.5) - double(i0), double(first), double(end)));
+            while (g > first && side(g - 1) == right) --g;
+            while (g < end && side(g) != right) ++g;
+            if (right == orient)
+              first = g;
+            else
+              end = g;
+          }
+          for (size_t i = first; i < end; ++i) {
+            if (!marked[(j - r0) * ni + i]) continue;
             const double z = std::clamp(p[0]->z - (nx * (cx[i] - p[0]->x) + ny * (cy[j] - p[0]->y)) / nz, zmin, zmax);
             crossings.push_back({uint32_t((j - r0) * ni + i), z, int8_t(orient > 0 ? -1 : 1), it.mesh});
           }
+        }
       }
       // Group by column (counting sort), then sweep each column upwards.
       const size_t ncol = ni * nr;

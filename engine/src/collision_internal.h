@@ -134,6 +134,8 @@ struct CollisionMesh::Impl {
   std::vector<std::array<uint32_t, 3>> leaf_vtx;   ///< leaf order -> its vertex ids
   std::vector<col::P3> grid_mm;                    ///< vertices rounded to the grid in the mesh's own frame
   std::vector<uint32_t> vtx_tri_start, vtx_tri;    ///< vertex -> triangles (CSR), for the figures
+  std::vector<uint32_t> comp_of_vtx;               ///< vertex -> connected component (figures)
+  std::vector<uint32_t> comp_start, comp_vtx;      ///< component -> its vertices, ascending (CSR)
 };
 
 namespace col {

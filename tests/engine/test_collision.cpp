@@ -499,6 +499,108 @@ TEST(Collide, SmallSphereInsideABigOneHasNoPairsButItsVolumeAndDepth) {
   }
 }
 
+/// A closed convex mesh as half-spaces (outward planes n . x <= d), in A's frame: inside tests and
+/// the interval of a vertical line inside it, independent of the library's ray parity and columns.
+struct ConvexRef {
+  std::vector<Vector3d> n;
+  std::vector<double> d;
+  std::vector<Tri> tris;
+  ConvexRef(const og::Mesh& m, size_t first_tri, size_t end_tri, const Eigen::Isometry3d& T) {
+    for (size_t t = first_tri; t < end_tri; ++t) {
+      const Tri x = tri_of(m, t, T);
+      const Vector3d nn = (x[1] - x[0]).cross(x[2] - x[0]).normalized();
+      n.push_back(nn), d.push_back(nn.dot(x[0])), tris.push_back(x);
+    }
+  }
+  bool inside(const Vector3d& p) const {
+    for (size_t i = 0; i < n.size(); ++i)
+      if (n[i].dot(p) > d[i]) return false;
+    return true;
+  }
+  double distance(const Vector3d& p) const {
+    double best = INFINITY;
+    for (const Tri& t : tris) best = std::min(best, point_triangle_distance(p, t));
+    return best;
+  }
+  /// The interval [lo, hi] of the vertical line (x, y) inside; false when it misses.
+  bool interval(double x, double y, double& lo, double& hi) const {
+    lo = -INFINITY, hi = INFINITY;
+    for (size_t i = 0; i < n.size(); ++i) {
+      const double rest = d[i] - n[i].x() * x - n[i].y() * y;
+      if (n[i].z() > 1e-12) hi = std::min(hi, rest / n[i].z());
+      else if (n[i].z() < -1e-12) lo = std::max(lo, rest / n[i].z());
+      else if (rest < 0) return false;
+    }
+    return lo < hi;
+  }
+};
+
+TEST(Collide, FiguresOfABoxAndTwoSpheresMatchTheConvexReferenceInRandomPoses) {
+  // B is two disjoint convex pieces in one mesh, so a query meets a piece that crosses A, a piece
+  // wholly inside A (no pairs: decided as a whole) and a piece outside, in both roles.
+  const og::Mesh box = og::make_box(Vector3f(-0.8f, -0.6f, -0.5f), Vector3f(0.7f, 0.5f, 0.9f));
+  og::Mesh two = og::make_icosphere(2, 0.35f, Vector3f(-0.4f, 0.0f, 0.1f));
+  const size_t first_end = two.triangle_count();
+  {
+    const og::Mesh second = og::make_icosphere(2, 0.3f, Vector3f(0.5f, 0.2f, -0.1f));
+    const uint32_t offset = uint32_t(two.vertex_count());
+    for (const auto& p : second.positions_mm) two.positions_mm.push_back(p);
+    for (const auto& nn : second.normals) two.normals.push_back(nn);
+    for (auto t : second.triangles) two.triangles.push_back({t[0] + offset, t[1] + offset, t[2] + offset});
+  }
+  const og::CollisionMesh cbox(shared(box)), ctwo(shared(two));
+  std::mt19937 rng(11);
+  og::CollisionOptions opt;
+  opt.figures = true;
+  opt.volume_cell_mm = 0.02;
+  int overlapping = 0, enclosed = 0;
+  for (int n = 0; n < 24; ++n) {
+    const bool box_first = n % 2 == 0;
+    const Eigen::Isometry3d T = random_pose(rng, 0.5);
+    const og::Mesh& ma = box_first ? box : two;
+    const og::Mesh& mb = box_first ? two : box;
+    const og::CollisionResult r = og::collide(box_first ? cbox : ctwo, box_first ? ctwo : cbox, T, opt);
+    // The convex pieces in A's frame.
+    const Eigen::Isometry3d I = Eigen::Isometry3d::Identity();
+    const ConvexRef rbox(box, 0, box.triangle_count(), box_first ? I : T);
+    const ConvexRef s1(two, 0, first_end, box_first ? T : I), s2(two, first_end, two.triangle_count(), box_first ? T : I);
+    auto in_two = [&](const Vector3d& p) { return s1.inside(p) || s2.inside(p); };
+    auto two_distance = [&](const Vector3d& p) { return std::min(s1.distance(p), s2.distance(p)); };
+    double depth = 0;
+    for (int side = 0; side < 2; ++side) {
+      const og::Mesh& m = side == 0 ? ma : mb;
+      for (const auto& p : m.positions_mm) {
+        const Vector3d q = side == 0 ? p.cast<double>() : map(T, p);
+        const bool q_on_box = (side == 0) == box_first;
+        if (q_on_box ? in_two(q) : rbox.inside(q)) depth = std::max(depth, q_on_box ? two_distance(q) : rbox.distance(q));
+      }
+    }
+    EXPECT_NEAR(r.max_penetration_mm, depth, 1e-5) << "pose " << n;
+    // Volume over the same columns, ((i + 1/2) h, (j + 1/2) h).
+    const double h = opt.volume_cell_mm;
+    double volume = 0;
+    for (long i = long(std::floor(-3 / h)); i < long(3 / h); ++i)
+      for (long j = long(std::floor(-3 / h)); j < long(3 / h); ++j) {
+        const double x = (double(i) + 0.5) * h, y = (double(j) + 0.5) * h;
+        double lo, hi, lo2, hi2;
+        if (!rbox.interval(x, y, lo, hi)) continue;
+        for (const ConvexRef* sphere : {&s1, &s2})  // disjoint: the two parts add
+          if (sphere->interval(x, y, lo2, hi2)) volume += std::max(0.0, std::min(hi, hi2) - std::max(lo, lo2)) * h * h;
+      }
+    EXPECT_NEAR(r.overlap_volume_mm3, volume, 1e-6 + 1e-5 * volume) << "pose " << n;
+    overlapping += !r.pairs.empty();
+    // A sphere wholly inside the box (its patch has no pair to decide it).
+    for (size_t first : {size_t(0), first_end}) {
+      bool all_in = true;
+      for (size_t t = first; t < (first == 0 ? first_end : two.triangle_count()); ++t)
+        for (uint32_t v : two.triangles[t]) all_in &= rbox.inside(box_first ? map(T, two.positions_mm[v]) : two.positions_mm[v].cast<double>());
+      enclosed += all_in;
+    }
+  }
+  EXPECT_GT(overlapping, 8);
+  EXPECT_GT(enclosed, 2);
+}
+
 TEST(Collide, ResultsDoNotDependOnTheThreadCount) {
   const og::Mesh sphere = og::make_icosphere(4, 5.0f);
   const og::Mesh other = og::make_icosphere(3, 4.0f, Vector3f(3.0f, 1.0f, 0.5f));
