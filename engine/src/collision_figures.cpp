@@ -124,9 +124,19 @@ int inside(const Side& s, const P3& p, std::vector<uint32_t>& stack) {
   return 2 * votes_in > votes ? 1 : 0;
 }
 
+constexpr uint32_t kNoHint = UINT32_MAX;
+
+/// An inside vertex and a triangle of the other mesh near it (kNoHint: none known), whose distance
+/// bounds the vertex's depth at once.
+struct Found {
+  uint32_t v;
+  uint32_t hint;
+};
+
 /// Squared distance from p to the surface of `s` (A's frame), stopping early once it is certainly
-/// below `stop2` (then any value < stop2 is returned).
-double nearest2(const Side& s, const P3& p, double stop2, std::vector<std::pair<double, uint32_t>>& heap) {
+/// below `stop2` (then any value < stop2 is returned). `hint`: a triangle of `s` near p, tried
+/// first (kNoHint: none).
+double nearest2(const Side& s, const P3& p, double stop2, uint32_t hint, std::vector<std::pair<double, uint32_t>>& heap) {
   auto box_d2 = [&](uint32_t n) {
     double c[3], e[3];
     s.box(n, c, e);
@@ -137,7 +147,15 @@ double nearest2(const Side& s, const P3& p, double stop2, std::vector<std::pair<
     }
     return d2;
   };
+  auto tri_d2 = [&](const std::array<uint32_t, 3>& t) {
+    const P3 x = closest_point_on_triangle(p, s.v(t[0]), s.v(t[1]), s.v(t[2]));
+    return (x.x - p.x) * (x.x - p.x) + (x.y - p.y) * (x.y - p.y) + (x.z - p.z) * (x.z - p.z);
+  };
   double best = INFINITY;
+  if (hint != kNoHint) {
+    best = tri_d2(s.tri(hint));
+    if (best < stop2) return best;
+  }
   heap.clear();
   heap.push_back({box_d2(0), 0});
   auto cmp = [](const std::pair<double, uint32_t>& x, const std::pair<double, uint32_t>& y) { return x.first > y.first; };
@@ -155,10 +173,7 @@ double nearest2(const Side& s, const P3& p, double stop2, std::vector<std::pair<
       continue;
     }
     for (uint32_t i = 0; i < nd.count; ++i) {
-      const auto& t = s.im->leaf_vtx[nd.index + i];
-      const P3 x = closest_point_on_triangle(p, s.v(t[0]), s.v(t[1]), s.v(t[2]));
-      const double dd = (x.x - p.x) * (x.x - p.x) + (x.y - p.y) * (x.y - p.y) + (x.z - p.z) * (x.z - p.z);
-      best = std::min(best, dd);
+      best = std::min(best, tri_d2(s.im->leaf_vtx[nd.index + i]));
     }
     if (best < stop2) return best;
   }
@@ -173,8 +188,8 @@ double nearest2(const Side& s, const P3& p, double stop2, std::vector<std::pair<
 /// triangles and their neighbours across triangles that are not hit form groups, each within one
 /// patch; one ray decides a group, and a group found inside is flooded to its whole patch (an
 /// outside patch, most of the surface, is never walked).
-std::vector<uint32_t> inside_vertices(const Side& self, const Side& other, const std::vector<uint8_t>& tri_hit,
-                                      const std::vector<uint32_t>& hit_list) {
+std::vector<Found> inside_vertices(const Side& self, const Side& other, const std::vector<uint8_t>& tri_hit,
+                                   const std::vector<std::pair<uint32_t, uint32_t>>& hit_partner) {
   const CollisionMesh::Impl& im = *self.im;
   const size_t nv = self.vertex_count();
   double oc[3], oe[3];
@@ -186,14 +201,19 @@ std::vector<uint32_t> inside_vertices(const Side& self, const Side& other, const
   enum : uint8_t { kNew = 0, kSeed, kGrouped, kOutside, kInside };
   std::vector<uint8_t> state(nv, kNew);
   std::vector<uint8_t> comp_hit(im.comp_start.size() - 1, 0);
-  std::vector<uint32_t> seeds;
-  for (uint32_t t : hit_list)
+  std::vector<Found> seeds;  // with a triangle of the other that their hit triangle meets
+  for (const auto& [t, partner] : hit_partner)
     for (uint32_t v : self.tri(t)) {
       comp_hit[im.comp_of_vtx[v]] = 1;
-      if (state[v] == kNew) state[v] = kSeed, seeds.push_back(v);
+      if (state[v] == kNew) state[v] = kSeed, seeds.push_back({v, partner});
     }
-  std::sort(seeds.begin(), seeds.end());
-  std::vector<uint32_t> out, group, flood, stack;
+  std::sort(seeds.begin(), seeds.end(), [](const Found& x, const Found& y) { return x.v < y.v; });
+  auto is_seed = [&](uint32_t v) {
+    const auto it = std::lower_bound(seeds.begin(), seeds.end(), v, [](const Found& x, uint32_t y) { return x.v < y; });
+    return it != seeds.end() && it->v == v;
+  };
+  std::vector<Found> out, group, flood;
+  std::vector<uint32_t> stack;
   // Across the triangles around v that are not hit, to the other vertices: visit(w).
   auto around = [&](uint32_t v, auto&& visit) {
     for (uint32_t k = im.vtx_tri_start[v]; k < im.vtx_tri_start[v + 1]; ++k) {
@@ -204,46 +224,49 @@ std::vector<uint32_t> inside_vertices(const Side& self, const Side& other, const
     }
   };
   // The first decided ray of up to three of the vertices (-1: undecided).
-  auto ray = [&](const std::vector<uint32_t>& from) {
+  auto ray = [&](const std::vector<Found>& from) {
     int tries = 0;
-    for (uint32_t v : from) {
-      const int r = inside(other, self.v(v), stack);
+    for (const Found& f : from) {
+      const int r = inside(other, self.v(f.v), stack);
       if (r >= 0 || ++tries == 3) return r;
     }
     return -1;
   };
-  for (uint32_t s : seeds) {
-    if (state[s] != kSeed) continue;  // grouped or decided already
-    // The group: seeds linked through their neighbours; neighbours that are not seeds end it.
+  for (const Found& s : seeds) {
+    if (state[s.v] != kSeed) continue;  // grouped or decided already
+    // The group: seeds linked through their neighbours; neighbours that are not seeds end it. A
+    // vertex found from another takes its hint.
     group.assign(1, s);
-    state[s] = kGrouped;
-    bool outside = !in_box(s);
+    state[s.v] = kGrouped;
+    bool outside = !in_box(s.v);
     for (size_t g = 0; g < group.size(); ++g) {
-      const uint32_t u = group[g];
-      if (u != s && !std::binary_search(seeds.begin(), seeds.end(), u)) continue;
-      around(u, [&](uint32_t w) {
+      const Found u = group[g];
+      if (g > 0 && !is_seed(u.v)) continue;
+      around(u.v, [&](uint32_t w) {
         if (state[w] == kOutside) outside = true;
         if (state[w] != kNew && state[w] != kSeed) return;
         state[w] = kGrouped;
-        group.push_back(w);
+        group.push_back({w, u.hint});
         outside |= !in_box(w);
       });
     }
     if (outside || ray(group) != 1) {
-      for (uint32_t v : group) state[v] = kOutside;
+      for (const Found& f : group) state[f.v] = kOutside;
       continue;
     }
     // Inside: the whole patch, unless it reaches a vertex known to be outside.
     flood = group;
-    for (size_t f = 0; f < flood.size() && !outside; ++f)
-      around(flood[f], [&](uint32_t w) {
+    for (size_t f = 0; f < flood.size() && !outside; ++f) {
+      const Found u = flood[f];
+      around(u.v, [&](uint32_t w) {
         if (state[w] == kOutside) outside = true;
         if (state[w] != kNew && state[w] != kSeed) return;
         state[w] = kGrouped;
-        flood.push_back(w);
+        flood.push_back({w, u.hint});
         outside |= !in_box(w);
       });
-    for (uint32_t v : flood) state[v] = outside ? kOutside : kInside;
+    }
+    for (const Found& f : flood) state[f.v] = outside ? kOutside : kInside;
     if (!outside) out.insert(out.end(), flood.begin(), flood.end());
   }
   // Components without a hit triangle: wholly inside or outside.
@@ -252,9 +275,10 @@ std::vector<uint32_t> inside_vertices(const Side& self, const Side& other, const
     const uint32_t* first = im.comp_vtx.data() + im.comp_start[c];
     const uint32_t* last = im.comp_vtx.data() + im.comp_start[c + 1];
     if (!in_box(*first)) continue;
-    group.assign(first, std::min(last, first + 3));
+    group.clear();
+    for (const uint32_t* v = first; v != std::min(last, first + 3); ++v) group.push_back({*v, kNoHint});
     if (ray(group) != 1 || !std::all_of(first, last, in_box)) continue;
-    out.insert(out.end(), first, last);
+    for (const uint32_t* v = first; v != last; ++v) out.push_back({*v, kNoHint});
   }
   return out;
 }
@@ -287,9 +311,15 @@ struct Centres {
   }
 };
 
+/// A triangle that may cross a column (leaf order), with its extent in y.
+struct Crosser {
+  uint32_t tri;
+  double y_lo, y_hi;
+};
+
 struct Crossing {
-  uint32_t column;
   double z;
+  uint32_t column;  ///< rank of its column among the band's marked ones
   int8_t delta;  ///< change of the winding number going up
   uint8_t mesh;
 };
@@ -315,27 +345,30 @@ void compute_figures(const Query& q, const CollisionOptions& options, CollisionR
   const size_t nta = q.a->mesh->triangles.size(), ntb = q.b->mesh->triangles.size();
   std::vector<uint8_t> hit_a(nta, 0), hit_b(ntb, 0);
   for (const auto& p : r.pairs) hit_a[p.a] = 1, hit_b[p.b] = 1;
-  std::vector<uint32_t> hit_list_a, hit_list_b;  // ascending
-  for (const auto& p : r.pairs)
-    if (hit_list_a.empty() || hit_list_a.back() != p.a) hit_list_a.push_back(p.a);  // pairs sorted by a
-  for (const auto& p : r.pairs) hit_list_b.push_back(p.b);
-  std::sort(hit_list_b.begin(), hit_list_b.end());
-  hit_list_b.erase(std::unique(hit_list_b.begin(), hit_list_b.end()), hit_list_b.end());
-  std::vector<uint32_t> in_a, in_b;  // A's vertices inside B, B's inside A
+  // Each hit triangle with the first triangle of the other that it meets, ascending.
+  std::vector<std::pair<uint32_t, uint32_t>> partner_a, partner_b;
+  for (const auto& p : r.pairs) {
+    if (partner_a.empty() || partner_a.back().first != p.a) partner_a.push_back({p.a, p.b});  // sorted by a
+    partner_b.push_back({p.b, p.a});
+  }
+  std::sort(partner_b.begin(), partner_b.end());
+  partner_b.erase(std::unique(partner_b.begin(), partner_b.end(), [](const auto& x, const auto& y) { return x.first == y.first; }),
+                  partner_b.end());
+  std::vector<Found> in_a, in_b;  // A's vertices inside B, B's inside A
   run_workers(std::min(2, workers), [&](int w) {
-    if (w == 0 || workers == 1) in_a = inside_vertices(sa, sb, hit_a, hit_list_a);
-    if (w == 1 || workers == 1) in_b = inside_vertices(sb, sa, hit_b, hit_list_b);
+    if (w == 0 || workers == 1) in_a = inside_vertices(sa, sb, hit_a, partner_a);
+    if (w == 1 || workers == 1) in_b = inside_vertices(sb, sa, hit_b, partner_b);
   });
 
   // Penetration: the inside vertex farthest from the other surface. A vertex's search stops as
   // soon as it is certainly closer than the deepest so far (then it cannot be the deepest).
   {
-    std::vector<std::pair<int, uint32_t>> todo;
+    std::vector<std::pair<int, Found>> todo;
     for (int side = 0; side < 2; ++side) {
       // Last found first: a flood ends at the vertices farthest from the curve, often the deepest,
       // whose depth then stops the searches of the others early.
       const auto& in = side == 0 ? in_a : in_b;
-      for (auto v = in.rbegin(); v != in.rend(); ++v) todo.push_back({side, *v});
+      for (auto f = in.rbegin(); f != in.rend(); ++f) todo.push_back({side, *f});
     }
     std::vector<Deepest> best(static_cast<size_t>(workers));
     std::atomic<size_t> next{0};
@@ -346,10 +379,10 @@ void compute_figures(const Query& q, const CollisionOptions& options, CollisionR
         const size_t c = next.fetch_add(64, std::memory_order_relaxed);
         if (c >= todo.size()) break;
         for (size_t k = c; k < std::min(todo.size(), c + 64); ++k) {
-          const auto [side, v] = todo[k];
+          const auto [side, f] = todo[k];
           const Side& self = side == 0 ? sa : sb;
           const Side& other = side == 0 ? sb : sa;
-          const Deepest d{nearest2(other, self.v(v), std::max(b.d2, 0.0), heap), side, v};
+          const Deepest d{nearest2(other, self.v(f.v), std::max(b.d2, 0.0), f.hint, heap), side, f.v};
           if (d.better_than(b)) b = d;
         }
       }
@@ -390,8 +423,8 @@ void compute_figures(const Query& q, const CollisionOptions& options, CollisionR
     const auto& pairs = r.pairs;
     for (const auto& p : pairs) take(mi == 0 ? p.a : p.b);
     const auto& start = s.im->vtx_tri_start;
-    for (uint32_t v : in)
-      for (uint32_t k = start[v]; k < start[v + 1]; ++k) take(s.im->vtx_tri[k]);
+    for (const Found& f : in)
+      for (uint32_t k = start[f.v]; k < start[f.v + 1]; ++k) take(s.im->vtx_tri[k]);
     std::sort(key[mi].begin(), key[mi].end());
   }
   if (key[0].empty() && key[1].empty()) return;
@@ -414,7 +447,7 @@ void compute_figures(const Query& q, const CollisionOptions& options, CollisionR
   // Triangles that can cross a column within [z0, z1] or below it ("below": the winding number
   // counts up from -inf) or within or above it ("above": counts down from +inf): whichever set is
   // smaller.
-  std::vector<uint32_t> crossers[2];  // leaf-order triangle ids
+  std::vector<Crosser> crossers[2];
   bool above[2] = {false, false};
   run_workers(std::min(2, workers), [&](int w) {
     for (int mi = 0; mi < 2; ++mi) {
@@ -422,7 +455,8 @@ void compute_figures(const Query& q, const CollisionOptions& options, CollisionR
       const Side& s = mi == 0 ? sa : sb;
       // The two descents run in lockstep and the first to finish (the smaller set, nearly
       // always) is taken.
-      std::vector<uint32_t> set[2], stack[2] = {{0}, {0}};
+      std::vector<Crosser> set[2];
+      std::vector<uint32_t> stack[2] = {{0}, {0}};
       int done = -1;
       while (done < 0) {
         for (int d = 0; d < 2 && done < 0; ++d) {  // d = 0: below, 1: above
@@ -448,7 +482,8 @@ void compute_figures(const Query& q, const CollisionOptions& options, CollisionR
             if (std::max({a.x, b.x, cc.x}) < lo[0] || std::min({a.x, b.x, cc.x}) > hi[0] ||
                 std::max({a.y, b.y, cc.y}) < lo[1] || std::min({a.y, b.y, cc.y}) > hi[1])
               continue;
-            if (d == 0 ? std::min({a.z, b.z, cc.z}) <= z1 : std::max({a.z, b.z, cc.z}) >= z0) set[d].push_back(nd.index + k);
+            if (d == 0 ? std::min({a.z, b.z, cc.z}) <= z1 : std::max({a.z, b.z, cc.z}) >= z0)
+              set[d].push_back({nd.index + k, std::min({a.y, b.y, cc.y}), std::max({a.y, b.y, cc.y})});
           }
         }
       }
@@ -457,6 +492,7 @@ void compute_figures(const Query& q, const CollisionOptions& options, CollisionR
     }
   });
 
+  const double inv_h = 1.0 / h;
   // Bands of rows, each integrated on its own (bounded memory; the bands run in parallel).
   const size_t band_rows = std::max<size_t>(1, std::min(nj, kBandColumns / ni));
   const size_t bands = (nj + band_rows - 1) / band_rows;
@@ -465,21 +501,24 @@ void compute_figures(const Query& q, const CollisionOptions& options, CollisionR
     uint8_t mesh;
   };
   std::vector<std::vector<Item>> band_key(bands), band_cross(bands);
-  auto bucket = [&](const Side& s, const std::array<uint32_t, 3>& v, uint32_t t, uint8_t mi, std::vector<std::vector<Item>>& into) {
+  auto bucket = [&](double y_lo, double y_hi, uint32_t t, uint8_t mi, std::vector<std::vector<Item>>& into) {
     size_t ja, jb;
-    col_range(ccy, std::min({s.v(v[0]).y, s.v(v[1]).y, s.v(v[2]).y}), std::max({s.v(v[0]).y, s.v(v[1]).y, s.v(v[2]).y}), ja, jb);
+    col_range(ccy, y_lo, y_hi, ja, jb);
     if (ja >= jb) return;
     for (size_t b = ja / band_rows; b <= (jb - 1) / band_rows; ++b) into[b].push_back({t, mi});
   };
   for (uint8_t mi = 0; mi < 2; ++mi) {
     const Side& s = mi == 0 ? sa : sb;
-    for (uint32_t t : key[mi]) bucket(s, s.tri(t), t, mi, band_key);
-    for (uint32_t t : crossers[mi]) bucket(s, s.im->leaf_vtx[t], t, mi, band_cross);
+    for (uint32_t t : key[mi]) {
+      const auto& v = s.tri(t);
+      bucket(std::min({s.v(v[0]).y, s.v(v[1]).y, s.v(v[2]).y}), std::max({s.v(v[0]).y, s.v(v[1]).y, s.v(v[2]).y}), t, mi, band_key);
+    }
+    for (const Crosser& c : crossers[mi]) bucket(c.y_lo, c.y_hi, c.tri, mi, band_cross);
   }
   std::vector<double> band_length(bands, 0.0);
   std::atomic<size_t> next_band{0};
   run_workers(workers, [&](int) {
-    std::vector<uint8_t> marked;
+    std::vector<uint32_t> marked;
     std::vector<Crossing> crossings, sorted;
     std::vector<uint32_t> start, sat;
     for (;;) {
@@ -500,11 +539,15 @@ void compute_figures(const Query& q, const CollisionOptions& options, CollisionR
       crossings.clear();
       // Marked columns counted over each rectangle from the band's corner: a triangle over none
       // is skipped at once.
+      // Each marked column gets its rank in the band (slot = rank + 1; 0: not marked).
       sat.assign((ni + 1) * (nr + 1), 0);
+      uint32_t marked_count = 0;
       for (size_t j = 0; j < nr; ++j) {
         uint32_t row = 0;
         for (size_t i = 0; i < ni; ++i) {
-          row += marked[j * ni + i];
+          uint32_t& m = marked[j * ni + i];
+          row += m;
+          if (m) m = ++marked_count;
           sat[(j + 1) * (ni + 1) + i + 1] = sat[j * (ni + 1) + i + 1] + row;
         }
       }
@@ -526,6 +569,11 @@ void compute_figures(const Query& q, const CollisionOptions& options, CollisionR
         const double wx = p[2]->x - p[0]->x, wy = p[2]->y - p[0]->y, wz = p[2]->z - p[0]->z;
         const double nx = uy * wz - uz * wy, ny = uz * wx - ux * wz, nz = ux * wy - uy * wx;
         const double zmin = std::min({p[0]->z, p[1]->z, p[2]->z}), zmax = std::max({p[0]->z, p[1]->z, p[2]->z});
+        double dx_dy[3];  // of each edge, for the estimates
+        for (int k = 0; k < 3; ++k) {
+          const P3 &s0 = *p[k], &s1 = *p[(k + 1) % 3];
+          dx_dy[k] = s0.y != s1.y ? (s1.x - s0.x) / (s1.y - s0.y) : 0.0;
+        }
         for (size_t j = ja; j < jb; ++j) {
           // The columns of row j inside the projected triangle, ties broken as if the column moved
           // by (e, e^2): every column then crosses a closed surface an even number of times. Along
@@ -544,8 +592,8 @@ void compute_figures(const Query& q, const CollisionOptions& options, CollisionR
               continue;
             }
             const int right = s0.y > s1.y ? 1 : -1;  // the side at and right of the step
-            const double x_edge = s0.x + (s1.x - s0.x) * ((cy[j] - s0.y) / (s1.y - s0.y));
-            size_t g = size_t(std::clamp(std::ceil(x_edge / h - 0.5) - double(i0), double(first), double(end)));
+            const double x_edge = s0.x + dx_dy[k] * (cy[j] - s0.y);
+            size_t g = size_t(std::clamp(std::ceil(x_edge * inv_h - 0.5) - double(i0), double(first), double(end)));
             while (g > first && side(g - 1) == right) --g;
             while (g < end && side(g) != right) ++g;
             if (right == orient)
@@ -554,14 +602,15 @@ void compute_figures(const Query& q, const CollisionOptions& options, CollisionR
               end = g;
           }
           for (size_t i = first; i < end; ++i) {
-            if (!marked[(j - r0) * ni + i]) continue;
+            const uint32_t slot = marked[(j - r0) * ni + i];
+            if (!slot) continue;
             const double z = std::clamp(p[0]->z - (nx * (cx[i] - p[0]->x) + ny * (cy[j] - p[0]->y)) / nz, zmin, zmax);
-            crossings.push_back({uint32_t((j - r0) * ni + i), z, int8_t(orient > 0 ? -1 : 1), it.mesh});
+            crossings.push_back({z, slot - 1, int8_t(orient > 0 ? -1 : 1), it.mesh});
           }
         }
       }
-      // Group by column (counting sort), then sweep each column upwards.
-      const size_t ncol = ni * nr;
+      // Group by marked column (counting sort), then sweep each column upwards.
+      const size_t ncol = marked_count;
       start.assign(ncol + 1, 0);
       for (const auto& c : crossings) ++start[c.column + 1];
       for (size_t k = 0; k < ncol; ++k) start[k + 1] += start[k];
@@ -572,8 +621,14 @@ void compute_figures(const Query& q, const CollisionOptions& options, CollisionR
       for (size_t col = 0; col < ncol; ++col) {
         const uint32_t e = start[col];
         if (e - b > 1) {
-          std::sort(sorted.begin() + b, sorted.begin() + e,
-                    [](const Crossing& x, const Crossing& y) { return x.z != y.z ? x.z < y.z : x.mesh < y.mesh; });
+          // By height, then mesh (a column holds a few crossings: insertion sort).
+          for (uint32_t k = b + 1; k < e; ++k) {
+            const Crossing c = sorted[k];
+            uint32_t m = k;
+            for (; m > b && (sorted[m - 1].z > c.z || (sorted[m - 1].z == c.z && sorted[m - 1].mesh > c.mesh)); --m)
+              sorted[m] = sorted[m - 1];
+            sorted[m] = c;
+          }
           int w[2] = {0, 0};
           for (uint32_t k = b; k < e; ++k)
             if (above[sorted[k].mesh]) w[sorted[k].mesh] -= sorted[k].delta;
