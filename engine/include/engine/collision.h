@@ -101,8 +101,9 @@ struct CollisionResult {
   // options.figures only:
   /// Largest distance from a point of one mesh lying inside the other to the other's surface (mm),
   /// over A's vertices inside B and B's vertices inside A; 0 when none. Inside: exact ray parity
-  /// on the rounded coordinates, one ray (three, majority) per patch of the surface between the
-  /// intersection curves; a vertex on the other surface counts as outside (its depth is 0).
+  /// on the rounded coordinates (three rays, majority) at one vertex of each patch of the surface
+  /// between the intersection curves, or of each group of vertices along a patch's curve; a
+  /// vertex on the other surface counts as outside (its depth is 0).
   double max_penetration_mm = 0;
   /// The vertex where it is reached (A's frame; ties: A before B, then the lower vertex index).
   Eigen::Vector3d deepest_point_mm{0, 0, 0};
