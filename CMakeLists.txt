@@ -95,3 +95,12 @@ endif()
 if(OG_FUZZ)
   add_subdirectory(tests/fuzz)
 endif()
+
+# og::read_dicom runs GDCM in orthoguide-reader (engine/isolated.h): every executable that can
+# read DICOM is built after it.
+foreach(og_reads_dicom orthoguide og_engine_tests og_app_tests og_planning_tests og_nhp_tests og_navigation_tests
+        og_bench_dicom)
+  if(TARGET ${og_reads_dicom})
+    add_dependencies(${og_reads_dicom} orthoguide-reader)
+  endif()
+endforeach()

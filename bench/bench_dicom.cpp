@@ -1,6 +1,7 @@
-// What reading DICOM in a child process costs (engine/isolated.h, docs/bad-input.md): read_dicom
-// (GDCM in a forked child, the voxels back through a pipe) against read_dicom_in_process on the
-// same series, and run_isolated alone (fork + an empty result).
+// What reading DICOM in the reader process costs (engine/isolated.h, docs/bad-input.md): read_dicom
+// (GDCM in orthoguide-reader, started by posix_spawn; the voxels back through a memory file)
+// against read_dicom_in_process on the same series, and the reader alone: posix_spawn, exec and
+// GDCM's libraries loaded, listing an empty folder.
 //
 //   build/bench/og_bench_dicom [FOLDER] [--benchmark_repetitions=5 ...]
 //   FOLDER: a DICOM series; default build/test-data/sample_dicom (the sample case written as 74
@@ -11,7 +12,6 @@
 #include <filesystem>
 #include <string>
 
-#include "engine/isolated.h"
 #include "engine/volume_io.h"
 
 namespace {
@@ -28,16 +28,13 @@ void BM_ReadDicomIsolated(benchmark::State& state) {
 }
 BENCHMARK(BM_ReadDicomIsolated)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
 
-void BM_RunIsolatedEmpty(benchmark::State& state) {
-  for (auto _ : state) benchmark::DoNotOptimize(og::run_isolated("x", [] { return std::string(); }));
+void BM_ReaderProcessAlone(benchmark::State& state) {
+  const std::filesystem::path empty = std::filesystem::temp_directory_path() / "og_bench_dicom_empty";
+  std::filesystem::create_directories(empty);
+  for (auto _ : state) benchmark::DoNotOptimize(og::list_dicom_series(empty.string()).size());
+  std::filesystem::remove(empty);
 }
-BENCHMARK(BM_RunIsolatedEmpty)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(1.0);
-
-void BM_RunIsolatedTenMegabytes(benchmark::State& state) {
-  for (auto _ : state)
-    benchmark::DoNotOptimize(og::run_isolated("x", [] { return std::string(std::size_t(10) << 20, 'v'); }).size());
-}
-BENCHMARK(BM_RunIsolatedTenMegabytes)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(1.0);
+BENCHMARK(BM_ReaderProcessAlone)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(1.0);
 
 }  // namespace
 

@@ -16,6 +16,11 @@ target_compile_definitions(og_engine_tests PRIVATE
   OG_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 gtest_discover_tests(og_engine_tests DISCOVERY_TIMEOUT 60
   PROPERTIES FIXTURES_REQUIRED og_test_data)
+# A reader executable for the isolation tests (engine/isolated.h): jobs that crash, hang or eat memory.
+add_executable(og_isolated_test_helper helpers/isolated_helper.cpp)
+target_link_libraries(og_isolated_test_helper PRIVATE og_engine og_warnings)
+target_compile_definitions(og_engine_tests PRIVATE OG_ISOLATED_TEST_HELPER="$<TARGET_FILE:og_isolated_test_helper>")
+add_dependencies(og_engine_tests og_isolated_test_helper)
 
 # The command line, run as a subprocess, and the UI, headless.
 file(GLOB OG_APP_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/app/*.cpp)

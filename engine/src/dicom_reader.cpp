@@ -3,6 +3,7 @@
 // regular grid and converts the pixels (any transfer syntax GDCM decodes) to int16 after the
 // modality rescale. The pieces: dicom_internal.h.
 #include "dicom_internal.h"
+#include "engine/reader_jobs.h"
 
 namespace og {
 namespace {
@@ -365,7 +366,8 @@ Volume read_dicom_in_process(const std::string& path, const std::string& series_
 }
 
 // --------------------------------------------------------------------------------------------
-// Isolation: GDCM runs in a child process (engine/isolated.h), its result comes back as bytes.
+// Isolation: GDCM runs in the reader process (engine/isolated.h, engine/reader_jobs.h), its result
+// comes back as bytes.
 
 namespace {
 
@@ -376,21 +378,31 @@ IsolationLimits dicom_limits() {
   return limits;
 }
 
+std::string list_job(const std::vector<std::string>& args) {
+  if (args.size() != 1) throw ArgumentError("dicom-list: one folder expected");
+  ResultWriter p;
+  const auto series = list_dicom_series_in_process(args[0]);
+  p.number(series.size());
+  for (const DicomSeriesInfo& s : series) {
+    p.text(s.series_uid);
+    p.text(s.description);
+    p.text(s.modality);
+    p.number(std::uint64_t(s.image_count));
+  }
+  return p.take();
+}
+
+std::string read_job(const std::vector<std::string>& args) {
+  if (args.size() != 2) throw ArgumentError("dicom-read: a path and a series UID expected");
+  return volume_to_bytes(read_dicom_in_process(args[0], args[1]));
+}
+
 }  // namespace
 
+std::map<std::string, IsolatedJob> reader_jobs() { return {{"dicom-list", list_job}, {"dicom-read", read_job}}; }
+
 std::vector<DicomSeriesInfo> list_dicom_series(const std::string& folder) {
-  const std::string bytes = run_isolated(folder, [&] {
-    ResultWriter p;
-    const auto series = list_dicom_series_in_process(folder);
-    p.number(series.size());
-    for (const DicomSeriesInfo& s : series) {
-      p.text(s.series_uid);
-      p.text(s.description);
-      p.text(s.modality);
-      p.number(std::uint64_t(s.image_count));
-    }
-    return p.take();
-  }, dicom_limits());
+  const std::string bytes = run_isolated(folder, {"dicom-list", folder}, dicom_limits());
   ResultReader u(bytes);
   std::vector<DicomSeriesInfo> series(std::size_t(u.number()));
   for (DicomSeriesInfo& s : series) {
@@ -404,7 +416,7 @@ std::vector<DicomSeriesInfo> list_dicom_series(const std::string& folder) {
 }
 
 Volume read_dicom(const std::string& path, const std::string& series_uid) {
-  const std::string bytes = run_isolated(path, [&] { return volume_to_bytes(read_dicom_in_process(path, series_uid)); }, dicom_limits());
+  const std::string bytes = run_isolated(path, {"dicom-read", path, series_uid}, dicom_limits());
   return volume_from_bytes(bytes, path);
 }
 

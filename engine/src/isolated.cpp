@@ -1,7 +1,9 @@
-// run_isolated: fork, run the work in the child, send its bytes (or its error) back through an
-// anonymous memory file, and turn a child killed by a signal into an og::IoError.
+// run_isolated: start the reader executable (posix_spawn), let it run the named job and write its
+// bytes (or its error) into an anonymous memory file, and turn a reader killed by a signal, past
+// its deadline or past its memory cap into an og::IoError. serve_isolated: the reader's side.
 #include "engine/isolated.h"
 
+#include <spawn.h>
 #include <sys/mman.h>
 #include <sys/resource.h>
 #include <sys/stat.h>
@@ -12,6 +14,11 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <stdexcept>
 #include <csignal>
 #include <cstdio>
 #include <cstdint>
@@ -21,6 +28,9 @@
 #include <string>
 
 #include "engine/error.h"
+#include "engine/process.h"
+
+extern char** environ;
 
 #if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
 #define OG_ISOLATED_SANITIZED 1
@@ -34,7 +44,10 @@ namespace og {
 
 namespace {
 
-// The child's message: one tag byte, then length-prefixed fields.
+constexpr int kResultFd = 3;                    ///< the reader's result file (a memfd of the parent)
+constexpr const char* kJobFlag = "--og-isolated-job";  ///< argv[1] of a reader started by run_isolated
+
+// The reader's message: one tag byte, then length-prefixed fields.
 enum Tag : char { kResult = 'R', kIoError = 'I', kArgumentError = 'A', kOutOfMemory = 'M', kOther = 'X' };
 
 // The tag byte, then the texts.
@@ -62,30 +75,29 @@ std::string signal_name(int sig) {
       .append(text ? std::string(": ").append(text) : "");
 }
 
-[[noreturn]] void child_main(int fd, const std::function<std::string()>& work, const IsolationLimits& limits) {
-  // A crash in the child ends the child, and only that: the handlers it inherited (a host's crash
-  // reporter, libFuzzer's, a sanitizer's) would report it, or write their artifacts, as this
-  // process's own. The parent names the signal.
+/// The reader's side: caps its address space, runs the job, writes the tagged message to fd 3.
+[[noreturn]] void reader_main(std::size_t memory_bytes, const IsolatedJob& job, const std::vector<std::string>& args) {
+  // A crash ends the reader with its signal, which run_isolated names: a sanitizer's or a
+  // crash reporter's handler would turn it into an exit status instead.
   for (const int sig : {SIGSEGV, SIGBUS, SIGABRT, SIGFPE, SIGILL}) std::signal(sig, SIG_DFL);
 #ifndef OG_ISOLATED_SANITIZED
-  if (limits.memory_bytes > 0) {
-    // On top of what the process maps already (a GUI with Mesa and a loaded case maps gigabytes
-    // of address space it does not use), so that the cap bounds what `work` adds.
+  if (memory_bytes > 0) {
+    // On top of what the reader maps at start (its libraries), so that the cap bounds the job.
     std::size_t mapped = 0;
     if (std::FILE* f = std::fopen("/proc/self/statm", "r")) {
       unsigned long pages = 0;
       if (std::fscanf(f, "%lu", &pages) == 1) mapped = std::size_t(pages) * std::size_t(::sysconf(_SC_PAGESIZE));
       std::fclose(f);
     }
-    const rlimit cap{rlim_t(mapped + limits.memory_bytes), rlim_t(mapped + limits.memory_bytes)};
+    const rlimit cap{rlim_t(mapped + memory_bytes), rlim_t(mapped + memory_bytes)};
     ::setrlimit(RLIMIT_AS, &cap);
   }
 #else
-  (void)limits;  // no cap under sanitizers (isolated.h)
+  (void)memory_bytes;  // no address-space cap under sanitizers (isolated.h); the parent watches
 #endif
   std::string message;
   try {
-    std::string result = work();
+    std::string result = job(args);
     message.reserve(result.size() + 16);
     message.push_back(kResult);
     ResultWriter w;
@@ -102,9 +114,76 @@ std::string signal_name(int sig) {
   } catch (...) {
     message = tagged(kOther, {"unknown exception"});
   }
-  const bool sent = write_all(fd, message.data(), message.size());
+  const bool sent = write_all(kResultFd, message.data(), message.size());
+  ::close(kResultFd);
+  std::fflush(nullptr);
+  ::_exit(sent ? 0 : 3);  // no static destructors of the libraries the job used
+}
+
+/// Everything in an open file, from its start (up to `limit` bytes from its end when limit > 0).
+std::string read_file_fd(int fd, std::size_t limit = 0) {
+  std::string in;
+  struct stat st {};
+  if (::fstat(fd, &st) != 0 || st.st_size <= 0) return in;
+  std::size_t size = std::size_t(st.st_size), from = 0;
+  if (limit > 0 && size > limit) from = size - limit, size = limit;
+  in.resize(size);
+  std::size_t got = 0;
+  while (got < in.size()) {
+    const ssize_t n = ::pread(fd, in.data() + got, in.size() - got, off_t(from + got));
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) break;
+    got += std::size_t(n);
+  }
+  in.resize(got);
+  return in;
+}
+
+/// "; it printed: ..." with the last lines of the reader's output (one line, at most ~400
+/// characters), or "" when it printed nothing.
+std::string printed_tail(const std::string& out) {
+  std::string lines;
+  std::size_t end = out.size();
+  for (int taken = 0; taken < 4 && end > 0;) {
+    while (end > 0 && (out[end - 1] == '\n' || out[end - 1] == '\r' || out[end - 1] == ' ')) --end;
+    if (end == 0) break;
+    const std::size_t nl = out.rfind('\n', end - 1);
+    const std::size_t begin = nl == std::string::npos ? 0 : nl + 1;
+    std::string line = out.substr(begin, end - begin);
+    lines = lines.empty() ? line : line + " | " + lines;
+    ++taken;
+    end = begin;
+    if (lines.size() > 400) break;
+  }
+  if (lines.empty()) return "";
+  if (lines.size() > 400) lines = "..." + lines.substr(lines.size() - 400);
+  for (char& c : lines)
+    if (static_cast<unsigned char>(c) < 32) c = ' ';
+  return "; it printed: " + lines;
+}
+
+/// Resident memory of process `pid`, bytes (0 when it cannot be read).
+std::size_t resident_bytes(pid_t pid) {
+  char path[64];
+  std::snprintf(path, sizeof path, "/proc/%d/statm", int(pid));
+  const int fd = ::open(path, O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return 0;
+  char buf[128];
+  const ssize_t n = ::read(fd, buf, sizeof buf - 1);
   ::close(fd);
-  ::_exit(sent ? 0 : 3);
+  if (n <= 0) return 0;
+  buf[n] = '\0';
+  unsigned long size = 0, resident = 0;
+  if (std::sscanf(buf, "%lu %lu", &size, &resident) != 2) return 0;
+  return std::size_t(resident) * std::size_t(::sysconf(_SC_PAGESIZE));
+}
+
+std::string mib(std::size_t bytes) { return std::to_string(bytes >> 20) + " MiB"; }
+
+std::string seconds_text(double s) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, s >= 10 ? "%.0f s" : "%.1f s", s);
+  return buf;
 }
 
 }  // namespace
@@ -163,43 +242,136 @@ std::size_t default_isolation_memory_bytes() {
   return std::max(gib, physical / 4 * 3);
 }
 
-std::string run_isolated(const std::string& subject, const std::function<std::string()>& work, const IsolationLimits& limits) {
-  // The child writes its message into an anonymous memory file, read here once it has ended: one
-  // write and one read of the whole result, no reader racing the child, nothing on disk.
-  const int fd = ::memfd_create("orthoguide-isolated", MFD_CLOEXEC);
-  if (fd < 0) throw IoError(subject, std::string("cannot create the reader's result file: ").append(std::strerror(errno)));
-  const pid_t child = ::fork();
-  if (child < 0) {
+int serve_isolated(int argc, char** argv, const std::map<std::string, IsolatedJob>& jobs) {
+  if (argc < 4 || std::strcmp(argv[1], kJobFlag) != 0 || ::fcntl(kResultFd, F_GETFD) < 0) {
+    std::fprintf(stderr, "%s: a reader process of OrthoGuide, started by the application (engine/isolated.h), not by hand\n",
+                 argc > 0 ? argv[0] : "orthoguide-reader");
+    return 2;
+  }
+  char* end = nullptr;
+  const unsigned long long memory = std::strtoull(argv[2], &end, 10);
+  const std::string name = argv[3];
+  const std::vector<std::string> args(argv + 4, argv + argc);
+  const auto it = jobs.find(name);
+  static const IsolatedJob unknown = [](const std::vector<std::string>&) -> std::string {
+    throw std::runtime_error("the reader process does not know this job");
+  };
+  reader_main(end && *end == '\0' ? std::size_t(memory) : 0, it != jobs.end() ? it->second : unknown, args);
+}
+
+std::string reader_helper_path() {
+  if (const char* env = std::getenv("OG_READER_HELPER"); env && *env) return env;
+  const std::string self = self_executable();
+  if (!self.empty()) {
+    const std::string beside = (std::filesystem::path(self).parent_path() / "orthoguide-reader").string();
+    if (::access(beside.c_str(), X_OK) == 0) return beside;
+  }
+#ifdef OG_READER_BUILD_PATH
+  return OG_READER_BUILD_PATH;
+#else
+  return "orthoguide-reader";
+#endif
+}
+
+double default_reader_deadline_s() {
+  if (const char* env = std::getenv("OG_READER_DEADLINE_S"); env && *env) {
+    char* end = nullptr;
+    const double s = std::strtod(env, &end);
+    if (end && *end == '\0' && std::isfinite(s) && s > 0) return s;
+  }
+  return 60.0;
+}
+
+std::string run_isolated(const std::string& subject, const std::vector<std::string>& job, const IsolationLimits& limits) {
+  if (job.empty() || job[0].empty()) throw ArgumentError("run_isolated: no job given");
+  const std::string helper = limits.helper.empty() ? reader_helper_path() : limits.helper;
+  const double deadline_s = limits.deadline_s > 0 ? limits.deadline_s : default_reader_deadline_s();
+  if (::access(helper.c_str(), X_OK) != 0)
+    throw IoError(subject, "cannot start the reader process: " + helper + ": " + std::strerror(errno) +
+                               " (it is built beside the application: target orthoguide-reader; $OG_READER_HELPER names another)");
+  // The reader writes its message into an anonymous memory file and its output into another, both
+  // read here once it has ended: no pipe to drain while waiting, nothing on disk.
+  const int result_fd = ::memfd_create("orthoguide-reader-result", MFD_CLOEXEC);
+  const int output_fd = ::memfd_create("orthoguide-reader-output", MFD_CLOEXEC);
+  if (result_fd < 0 || output_fd < 0) {
     const int err = errno;
-    ::close(fd);
-    throw IoError(subject, std::string("cannot start the reader process: ").append(std::strerror(err)));
+    if (result_fd >= 0) ::close(result_fd);
+    if (output_fd >= 0) ::close(output_fd);
+    throw IoError(subject, std::string("cannot create the reader's result file: ").append(std::strerror(err)));
   }
-  if (child == 0) child_main(fd, work, limits);
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
+  posix_spawn_file_actions_adddup2(&actions, output_fd, STDOUT_FILENO);
+  posix_spawn_file_actions_adddup2(&actions, output_fd, STDERR_FILENO);
+  posix_spawn_file_actions_adddup2(&actions, result_fd, kResultFd);
+  std::vector<std::string> argv_s{helper, kJobFlag, std::to_string(limits.memory_bytes)};
+  argv_s.insert(argv_s.end(), job.begin(), job.end());
+  std::vector<char*> argv;
+  for (std::string& a : argv_s) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  pid_t pid = 0;
+  const int rc = ::posix_spawn(&pid, helper.c_str(), &actions, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  if (rc != 0) {
+    ::close(result_fd);
+    ::close(output_fd);
+    throw IoError(subject, "cannot start the reader process " + helper + ": " + std::strerror(rc));
+  }
+
+  // Wait: until it ends, the deadline passes or its resident memory passes the cap. Polled, the
+  // interval growing from 0.1 ms (a quick read returns at once) to 5 ms.
+  const auto start = std::chrono::steady_clock::now();
+  const auto deadline = start + std::chrono::duration<double>(deadline_s);
   int status = 0;
-  while (::waitpid(child, &status, 0) < 0 && errno == EINTR) {
-  }
-  std::string in;
-  struct stat st {};
-  if (::fstat(fd, &st) == 0 && st.st_size > 0) {
-    in.resize(std::size_t(st.st_size));
-    std::size_t got = 0;
-    while (got < in.size()) {
-      const ssize_t n = ::pread(fd, in.data() + got, in.size() - got, off_t(got));
-      if (n < 0 && errno == EINTR) continue;
-      if (n <= 0) break;
-      got += std::size_t(n);
+  bool timed_out = false, over_memory = false, reaped = false;
+  auto kill_and_reap = [&] {
+    ::kill(pid, SIGKILL);
+    while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
     }
-    in.resize(got);
+    reaped = true;
+  };
+  for (long pause_us = 100; !reaped;) {
+    const pid_t w = ::waitpid(pid, &status, WNOHANG);
+    if (w == pid) break;
+    if (w < 0 && errno != EINTR) {
+      status = -1;  // not ours to wait for (SIGCHLD ignored?): no status
+      break;
+    }
+    const auto now = std::chrono::steady_clock::now();
+    if (now >= deadline) {
+      timed_out = true;
+      kill_and_reap();
+      break;
+    }
+    if (limits.memory_bytes > 0 && resident_bytes(pid) > limits.memory_bytes) {
+      over_memory = true;
+      kill_and_reap();
+      break;
+    }
+    const long left_us = long(std::chrono::duration_cast<std::chrono::microseconds>(deadline - now).count()) + 1;
+    ::usleep(useconds_t(std::min(pause_us, left_us)));
+    pause_us = std::min(pause_us * 2, 5000L);
   }
-  ::close(fd);
-  if (WIFSIGNALED(status))
-    throw IoError(subject, std::string(limits.crash_message).append(" (").append(signal_name(WTERMSIG(status))).append(")"));
+  const std::string in = read_file_fd(result_fd);
+  const std::string said = printed_tail(read_file_fd(output_fd, 4096));
+  ::close(result_fd);
+  ::close(output_fd);
+  if (timed_out)
+    throw IoError(subject, "the reader process did not finish within " + seconds_text(deadline_s) +
+                               " and was stopped (a corrupt file that makes the decoder loop? $OG_READER_DEADLINE_S sets the "
+                               "deadline)" + said);
+  if (over_memory)
+    throw IoError(subject, "out of memory while reading (the reader process passed its cap of " + mib(limits.memory_bytes) +
+                               " and was stopped; a corrupt file claiming huge sizes?)" + said);
+  if (status != -1 && WIFSIGNALED(status))
+    throw IoError(subject, std::string(limits.crash_message).append(" (").append(signal_name(WTERMSIG(status))).append(")").append(said));
 
   ResultReader r(in, 1);
   switch (in.empty() ? '\0' : in[0]) {
     case kResult: {
       std::string result = r.text();
-      if (r.ok() && WIFEXITED(status) && WEXITSTATUS(status) == 0) return result;
+      if (r.ok() && (status == -1 || (WIFEXITED(status) && WEXITSTATUS(status) == 0))) return result;
       break;
     }
     case kIoError: {
@@ -214,8 +386,8 @@ std::string run_isolated(const std::string& subject, const std::function<std::st
       break;
     }
     case kOutOfMemory:
-      throw IoError(subject, "out of memory while reading (the reader process may take " + std::to_string(limits.memory_bytes >> 20) +
-                                 " MiB more than this one; a corrupt file claiming huge sizes?)");
+      throw IoError(subject, "out of memory while reading (the reader process may take " + mib(limits.memory_bytes) +
+                                 "; a corrupt file claiming huge sizes?)");
     case kOther: {
       const std::string what = r.text();
       if (r.ok()) throw IoError(subject, what);
@@ -226,8 +398,9 @@ std::string run_isolated(const std::string& subject, const std::function<std::st
   }
   throw IoError(subject, std::string(limits.crash_message)
                              .append(" (the reader process ended with exit status ")
-                             .append(std::to_string(WIFEXITED(status) ? WEXITSTATUS(status) : -1))
-                             .append(" and no result)"));
+                             .append(std::to_string(status != -1 && WIFEXITED(status) ? WEXITSTATUS(status) : -1))
+                             .append(" and no result)")
+                             .append(said));
 }
 
 }  // namespace og

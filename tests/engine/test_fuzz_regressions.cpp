@@ -222,9 +222,14 @@ TEST(FuzzRegressions, DicomGdcmAbortIsContainedByTheReaderProcess_crash_abb19c79
               return std::string("accepted");
             }),
             "child failed");
-  // ...through every public entry it is an IoError naming the file, and this process goes on.
+  // ...through every public entry it is an IoError naming the file, and this process goes on. The
+  // reader's last words (GDCM's assertion) follow.
   const std::string expected = path + ": the DICOM decoder (GDCM) crashed on this data: a corrupt or unsupported file "
-                                      "(signal 6, SIGABRT: Aborted)";
+                                      "(signal 6, SIGABRT: Aborted); it printed: orthoguide-reader: "
+                                      "./Source/DataStructureAndEncodingDefinition/gdcmFileMetaInformation.cxx:425: bool "
+                                      "gdcm::ReadExplicitDataElement(std::istream&, ExplicitDataElement&) [with TSwap = "
+                                      "SwapperNoOp; std::istream = std::basic_istream<char>]: Assertion `0 && \"Should not "
+                                      "happen\"' failed.";
   for (int entry = 0; entry < 3; ++entry) {
     try {
       if (entry == 0) og::read_dicom(path);

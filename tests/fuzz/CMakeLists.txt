@@ -9,6 +9,7 @@ foreach(og_fuzz_src ${OG_FUZZ_SOURCES})
   target_compile_options(${og_fuzz_name} PRIVATE -Werror)
   target_link_libraries(${og_fuzz_name} PRIVATE og_engine og_planning
     $<TARGET_NAME_IF_EXISTS:og_navigation> $<TARGET_NAME_IF_EXISTS:og_nhp> og_warnings nlohmann_json::nlohmann_json)
+  add_dependencies(${og_fuzz_name} orthoguide-reader)  # og::read_dicom runs it (engine/isolated.h)
   list(APPEND OG_FUZZ_TARGETS ${og_fuzz_name})
 endforeach()
 add_custom_target(og_fuzz DEPENDS ${OG_FUZZ_TARGETS})

@@ -1,44 +1,73 @@
 #pragma once
-// Running third-party parsing that may crash in a child process. GDCM, built by Debian with its
-// assertions on, aborts, segfaults or allocates gigabytes on some corrupt files (docs/bad-input.md);
-// in a forked child such a file costs the child, and the caller gets an og::IoError naming the
-// file instead of losing the process and the plan in memory.
+// Running third-party parsing that may crash, hang or eat memory in a separate reader process.
+// GDCM, built by Debian with its assertions on, aborts, segfaults, loops or allocates gigabytes on
+// some corrupt files (docs/bad-input.md); in a reader process such a file costs that process, and
+// the caller gets an og::IoError naming the file instead of losing this process and the plan in
+// memory.
+//
+// The reader is a separate executable started by posix_spawn (fork + exec: it shares no lock,
+// thread or allocator state with this process) that runs one named job and writes its result into
+// an anonymous memory file this process reads once it has ended. This process waits at most the
+// deadline, watches the reader's resident memory against the cap, and kills it (SIGKILL) past
+// either. A crash, an abort, the deadline or the cap is an IoError; this process never blocks
+// for ever.
 #include <cstddef>
 #include <cstdint>
 #include <functional>
+#include <map>
 #include <string>
+#include <vector>
 
 namespace og {
 
-/// What run_isolated does when the child does not return normally.
+/// What run_isolated allows the reader process.
 struct IsolationLimits {
-  /// Address space the child may add to what the process maps already (RLIMIT_AS = mapped + this),
-  /// bytes; 0 = no cap. Not applied in sanitizer builds, whose shadow memory reserves terabytes.
+  /// Memory the reader may use, bytes; 0 = no cap. Enforced twice: the reader's address space
+  /// (RLIMIT_AS = what it maps at start + this; not in sanitizer builds, whose shadow memory
+  /// reserves terabytes), so that an allocation past it fails as std::bad_alloc there, and its
+  /// resident memory, watched from here every few milliseconds (also under sanitizers): past the
+  /// cap it is killed.
   std::size_t memory_bytes = 0;
-  /// Put before the signal in the error, e.g. "the DICOM reader crashed on this data".
+  /// Wall-clock seconds before the reader is killed; <= 0: default_reader_deadline_s().
+  double deadline_s = 0;
+  /// Put before what went wrong in the error, e.g. "the DICOM reader crashed on this data".
   std::string crash_message = "crashed";
+  /// The reader executable; "" = reader_helper_path().
+  std::string helper;
 };
 
-/// Runs `work` in a child process (fork; the child ends with _exit, running no destructors or
-/// atexit handlers) and returns the bytes `work` returned. Thrown in the child and rethrown here
-/// with the same text: og::IoError (same path), og::ArgumentError; std::bad_alloc (the memory cap)
-/// becomes IoError(subject, "out of memory ..."), any other exception IoError(subject, what()).
-/// A child that dies by a signal or exits without a result: IoError(subject, crash_message + " (" +
-/// signal name + ")"). Throws IoError(subject, ...) too when fork or the result file fails.
-/// The caller must not hold locks another thread needs in the child (the child is single-threaded
-/// until `work` starts threads of its own). Known hazard of fork without exec: a lock another
-/// thread holds at the moment of fork stays held in the child. glibc's malloc is fork-safe; GCC
-/// 12's ASan allocator is not: under ASan a child that allocates while another thread was starting
-/// up can deadlock, and the parent then waits for ever (seen once, in Isolated.ACrash..., under
-/// ASan). Fork plus exec of a helper would have no such hazard. Thread-safe: each call has its own child and result
-/// file (an anonymous memory file, memfd).
-std::string run_isolated(const std::string& subject, const std::function<std::string()>& work,
-                         const IsolationLimits& limits = {});
+/// Runs job `job[0]` with arguments job[1..] in a reader process and returns the bytes the job
+/// returned. Thrown in the reader and rethrown here with the same text: og::IoError (same path),
+/// og::ArgumentError; std::bad_alloc (the memory cap) becomes IoError(subject, "out of memory ..."),
+/// any other exception IoError(subject, what()). IoError(subject, ...) as well, with
+/// crash_message first, when the reader dies by a signal (named), exits without a result, passes
+/// the deadline or the memory cap (both said with their figure), or cannot be started (the helper
+/// is missing: its path is named). The tail of what the reader printed (a sanitizer report, a
+/// library's assertion) follows in the error. Thread-safe: each call has its own process and
+/// result file (memfd). Throws og::ArgumentError for an empty job.
+std::string run_isolated(const std::string& subject, const std::vector<std::string>& job, const IsolationLimits& limits = {});
 
-/// Whether IsolationLimits::memory_bytes is applied in this build (it is not under sanitizers).
+/// A job of a reader executable: its arguments in, its result bytes out (throw to fail).
+using IsolatedJob = std::function<std::string(const std::vector<std::string>& args)>;
+
+/// The main of a reader executable: runs the job that run_isolated named in argv, with the jobs
+/// it knows, and reports to run_isolated. Returns the exit status for main (2 when argv is not
+/// run_isolated's: run by hand, it says so on stderr).
+int serve_isolated(int argc, char** argv, const std::map<std::string, IsolatedJob>& jobs);
+
+/// The reader executable run_isolated starts by default: $OG_READER_HELPER when set, else
+/// orthoguide-reader next to this process's executable when it is there, else the one this build
+/// made (its path in the build tree).
+std::string reader_helper_path();
+
+/// The reader's default deadline: $OG_READER_DEADLINE_S when it is a number of seconds > 0, else 60.
+double default_reader_deadline_s();
+
+/// Whether the reader's address space is capped in this build (it is not under sanitizers; the
+/// resident-memory watch applies in every build).
 bool isolation_caps_memory();
 
-/// The bytes a `work` returns, built field by field: length-prefixed texts, 64-bit numbers,
+/// The bytes a job returns, built field by field: length-prefixed texts, 64-bit numbers,
 /// doubles, raw blocks; ResultReader reads them back in the same order (run_isolated's own message
 /// to the parent is built the same way).
 class ResultWriter {
@@ -70,8 +99,8 @@ class ResultReader {
   bool ok_ = true;
 };
 
-/// The largest address space a child should take on this machine: 3/4 of physical memory (so that
-/// a hostile file cannot push the machine into the OOM killer), at least 1 GiB.
+/// The largest memory a reader should take on this machine: 3/4 of physical memory (so that a
+/// hostile file cannot push the machine into the OOM killer), at least 1 GiB.
 std::size_t default_isolation_memory_bytes();
 
 }  // namespace og
