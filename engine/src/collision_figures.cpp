@@ -223,6 +223,17 @@ std::vector<Found> inside_vertices(const Side& self, const Side& other, const st
         if (w != v) visit(w);
     }
   };
+  // Appends the vertices across u's triangles that are not hit, not taken yet, to `into` with u's
+  // hint; `outside` becomes true when one is known to be outside or lies outside the other's box.
+  auto reach = [&](const Found& u, std::vector<Found>& into, bool& outside) {
+    around(u.v, [&](uint32_t w) {
+      if (state[w] == kOutside) outside = true;
+      if (state[w] != kNew && state[w] != kSeed) return;
+      state[w] = kGrouped;
+      into.push_back({w, u.hint});
+      outside |= !in_box(w);
+    });
+  };
   // The first decided ray of up to three of the vertices (-1: undecided).
   auto ray = [&](const std::vector<Found>& from) {
     int tries = 0;
@@ -242,13 +253,7 @@ std::vector<Found> inside_vertices(const Side& self, const Side& other, const st
     for (size_t g = 0; g < group.size(); ++g) {
       const Found u = group[g];
       if (g > 0 && !is_seed(u.v)) continue;
-      around(u.v, [&](uint32_t w) {
-        if (state[w] == kOutside) outside = true;
-        if (state[w] != kNew && state[w] != kSeed) return;
-        state[w] = kGrouped;
-        group.push_back({w, u.hint});
-        outside |= !in_box(w);
-      });
+      reach(u, group, outside);
     }
     if (outside || ray(group) != 1) {
       for (const Found& f : group) state[f.v] = kOutside;
@@ -258,13 +263,7 @@ std::vector<Found> inside_vertices(const Side& self, const Side& other, const st
     flood = group;
     for (size_t f = 0; f < flood.size() && !outside; ++f) {
       const Found u = flood[f];
-      around(u.v, [&](uint32_t w) {
-        if (state[w] == kOutside) outside = true;
-        if (state[w] != kNew && state[w] != kSeed) return;
-        state[w] = kGrouped;
-        flood.push_back({w, u.hint});
-        outside |= !in_box(w);
-      });
+      reach(u, flood, outside);
     }
     for (const Found& f : flood) state[f.v] = outside ? kOutside : kInside;
     if (!outside) out.insert(out.end(), flood.begin(), flood.end());
