@@ -5,6 +5,8 @@
 // jobs misbehave on demand, served by the same og::serve_isolated as orthoguide-reader.
 #include <gtest/gtest.h>
 
+#include <fcntl.h>
+#include <signal.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -70,6 +72,22 @@ TEST(Isolated, TheReaderIsAnotherProgramNotACopyOfThisProcess) {
   std::thread busy([] { std::this_thread::sleep_for(std::chrono::milliseconds(200)); });
   EXPECT_EQ(run({"threads"}), "threads ok");
   busy.join();
+}
+
+TEST(Isolated, TheReaderGetsNoneOfThisProcesssFilesOrBlockedSignals) {
+  // A descriptor left open here (a tracker's socket, say) and signals blocked in this thread.
+  const int fd = ::open("/proc/self/exe", O_RDONLY);  // no O_CLOEXEC
+  ASSERT_GE(fd, 0);
+  sigset_t block, old;
+  sigemptyset(&block);
+  sigaddset(&block, SIGTERM);
+  sigaddset(&block, SIGSEGV);
+  ::pthread_sigmask(SIG_BLOCK, &block, &old);
+  const std::string fds = run({"fds"}), blocked = run({"blocked"});
+  ::pthread_sigmask(SIG_SETMASK, &old, nullptr);
+  ::close(fd);
+  EXPECT_EQ(fds, "0 1 2 3 ");  // stdin (/dev/null), its output (twice), the result file
+  EXPECT_EQ(blocked, "0");
 }
 
 TEST(Isolated, ErrorsComeBackWithTheirTypeAndText) {

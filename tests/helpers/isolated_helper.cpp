@@ -1,8 +1,11 @@
 // og_isolated_test_helper: a reader executable for tests/engine/test_isolated.cpp, built only for
 // those tests: jobs that return, throw, crash, hang, print or eat memory on demand, served by the
 // same og::serve_isolated as orthoguide-reader.
+#include <dirent.h>
+#include <signal.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <csignal>
 #include <cstdio>
@@ -78,6 +81,25 @@ int main(int argc, char** argv) {
        std::thread t([] {});
        t.join();
        return std::string("threads ok");
+     }},
+    {"fds", [](const Args&) {  // the descriptors it holds, but the one listing them
+       std::string s;
+       DIR* d = ::opendir("/proc/self/fd");
+       if (!d) return std::string("no /proc/self/fd");
+       std::vector<int> fds;
+       while (const dirent* e = ::readdir(d))
+         if (e->d_name[0] != '.' && std::atoi(e->d_name) != ::dirfd(d)) fds.push_back(std::atoi(e->d_name));
+       ::closedir(d);
+       std::sort(fds.begin(), fds.end());
+       for (int fd : fds) s += std::to_string(fd) + " ";
+       return s;
+     }},
+    {"blocked", [](const Args&) {  // how many signals it has blocked
+       sigset_t now;
+       ::pthread_sigmask(SIG_BLOCK, nullptr, &now);
+       int n = 0;
+       for (int sig = 1; sig < NSIG; ++sig) n += sigismember(&now, sig) == 1;
+       return std::to_string(n);
      }},
     {"args", [](const Args& a) {
        std::string s;
