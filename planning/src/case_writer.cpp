@@ -8,6 +8,7 @@
 #include "engine/mesh_io.h"
 #include "engine/mesh_ops.h"
 #include "engine/transform_json.h"
+#include "planning/cephalometry.h"
 #include "planning/plan_export.h"
 #include "planning/plan_replay.h"
 #include "text_fields.h"
@@ -91,6 +92,9 @@ void write_case(const CaseResult& r, const std::string& out_dir) {
                                  {"planned_mm", vec(d.planned_mm)}, {"deviation_mm", vec(d.deviation_mm)},
                                  {"deviation_3d_mm", d.deviation_3d_mm}, {"over_tolerance", d.over_tolerance}});
   }
+  // The cephalometric table, initial and planned (planning/cephalometry.h), in the case's frame.
+  const std::vector<CephRow> ceph = cephalometry_before_after(r.initial_landmarks, r.landmarks, r.frame);
+  j["cephalometry"] = cephalometry_json(ceph, r.frame);
   j["collisions"] = nlohmann::json::array();
   for (const auto& c : r.collisions)
     j["collisions"].push_back({{"a", c.a}, {"b", c.b}, {"triangle_pairs", c.result.pairs.size()},
@@ -163,6 +167,7 @@ void write_case(const CaseResult& r, const std::string& out_dir) {
       rep += b;
     }
   }
+  if (!r.landmarks.empty()) rep.append("\n").append(format_cephalometry(ceph, r.frame));
   if (!r.collisions.empty()) {
     rep += "\nCollisions in the planned positions:\n";
     for (const auto& c : r.collisions) {

@@ -2,7 +2,9 @@
 
 #include <Eigen/Geometry>
 #include <cmath>
+#include <cstdio>
 #include <map>
+#include <nlohmann/json.hpp>
 
 #include "engine/frames.h"
 
@@ -196,6 +198,57 @@ std::vector<CephRow> cephalometry_before_after(const LandmarkSet& initial, const
 
 std::string ceph_frame_text(const AnatomicalFrame& frame) {
   return frame.source == "nhp" ? "the natural head position (NHP)" : "the CT's axes";
+}
+
+std::string format_cephalometry(const std::vector<CephRow>& rows, const AnatomicalFrame& frame) {
+  std::string out("Cephalometry (angles to the horizontal and the midsagittal plane in ");
+  out.append(ceph_frame_text(frame)).append("; initial, planned, change):\n");
+  auto cell = [](const CephValue& v) {
+    char b[32];
+    if (!v.value) return std::string("-");
+    std::snprintf(b, sizeof b, "%.2f", *v.value);
+    return std::string(b);
+  };
+  for (const CephRow& r : rows) {
+    char b[256];
+    if (!r.initial.value && !r.planned.value) {
+      std::snprintf(b, sizeof b, "  %-9s %s\n", std::string(r.definition->id).c_str(), r.initial.missing.c_str());
+    } else {
+      std::string change("-");
+      if (r.change) {
+        change = *r.change >= 0 ? "+" : "";
+        change.append(cell({r.change, ""}));
+      }
+      std::snprintf(b, sizeof b, "  %-9s %9s %9s %9s %-3s  %s\n", std::string(r.definition->id).c_str(), cell(r.initial).c_str(),
+                    cell(r.planned).c_str(), change.c_str(), std::string(ceph_unit_text(r.definition->unit)).c_str(),
+                    std::string(r.definition->name).c_str());
+    }
+    out += b;
+  }
+  return out;
+}
+
+nlohmann::json cephalometry_json(const std::vector<CephRow>& rows, const AnatomicalFrame& frame) {
+  nlohmann::json j;
+  j["frame"] = frame.source;
+  j["measurements"] = nlohmann::json::array();
+  auto num = [](const std::optional<double>& v) { return v ? nlohmann::json(*v) : nlohmann::json(nullptr); };
+  for (const CephRow& r : rows) {
+    const CephDefinition& d = *r.definition;
+    nlohmann::json needs = nlohmann::json::array();
+    for (std::string_view n : d.needs) needs.push_back(std::string(n));
+    j["measurements"].push_back({{"id", std::string(d.id)},
+                                 {"name", std::string(d.name)},
+                                 {"unit", std::string(ceph_unit_text(d.unit))},
+                                 {"definition", std::string(d.definition)},
+                                 {"needs", needs},
+                                 {"frame_referenced", d.frame_referenced},
+                                 {"initial", num(r.initial.value)},
+                                 {"planned", num(r.planned.value)},
+                                 {"change", num(r.change)},
+                                 {"missing", {r.initial.missing, r.planned.missing}}});
+  }
+  return j;
 }
 
 }  // namespace og::plan

@@ -229,6 +229,22 @@ TEST(CliPlan, TheLeFortIExamplePlanSeparatesTheMaxillaAndReplaysIdentically) {
   EXPECT_EQ(on["U6-L"], "maxilla");
   EXPECT_EQ(on["U6-R"], "maxilla");
   EXPECT_EQ(on["N"], "skull");
+  // The cephalometric table, in the CT's axes (no NHP in this plan): the cant from level to the
+  // plan's roll; what needs landmarks the plan does not place says so.
+  ASSERT_TRUE(j.contains("cephalometry"));
+  EXPECT_EQ(j["cephalometry"]["frame"], "ct");
+  std::map<std::string, nlohmann::json> ceph;
+  for (const auto& m : j["cephalometry"]["measurements"]) ceph[m["id"]] = m;
+  ASSERT_EQ(ceph.count("OccCant"), 1u);
+  EXPECT_NEAR(ceph["OccCant"]["initial"].get<double>(), 0.0, 1e-9);
+  EXPECT_NEAR(ceph["OccCant"]["change"].get<double>(), -2.33, 0.005);
+  EXPECT_EQ(ceph["OccCant"]["unit"], "deg");
+  EXPECT_TRUE(ceph["ANS-Me"]["initial"].is_null());
+  EXPECT_EQ(ceph["ANS-Me"]["missing"][0], "needs ANS, Me");
+  std::ifstream report(a + "/report.txt");
+  const std::string rep((std::istreambuf_iterator<char>(report)), {});
+  EXPECT_NE(rep.find("Cephalometry (angles to the horizontal and the midsagittal plane in the CT's axes"), std::string::npos);
+  EXPECT_NE(rep.find("  OccCant        0.00     -2.33     -2.33 deg  Maxillary occlusal-plane cant"), std::string::npos) << rep;
   bool maxilla = false, skull = false, ramus_l = false, ramus_r = false;
   std::map<std::string, int> label_of;
   for (const auto& s : j["segments"]) {

@@ -7,6 +7,7 @@
 #include "../engine/test_support.h"
 #include "engine/paths.h"
 #include "engine/volume.h"
+#include "planning/cephalometry.h"
 #include "planning/plan_replay.h"
 #include "planning/plan_script.h"
 #include "plan_test_support.h"
@@ -320,6 +321,33 @@ TEST(PlanMoves, SampleLeFortMovesMatchTheRequestedMovementsAndCollideWithTheSkul
     near_cut += (z > 24.0 && z < 33.0) ? 1 : 0;
   }
   EXPECT_GT(double(near_cut), 0.95 * double(skull->result.segments.size()));
+}
+
+TEST(PlanMoves, TheSamplePlansCantChangeIsTheRollItApplied) {
+  OG_REQUIRE_SAMPLE(sample);
+  const std::string plan = std::string(OG_SOURCE_DIR) + "/assets/plans/lefort1_sample.ogplan";
+  std::ifstream in(plan);
+  ASSERT_TRUE(in) << plan;
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  ReplayOptions opt;
+  opt.base_dir = std::string(OG_SOURCE_DIR) + "/assets/plans";
+  opt.surfaces = false;
+  const CaseResult r = replay(parse_script(text), opt);
+  double roll_deg = 0;
+  int rolls = 0;
+  for (const auto& st : r.steps)
+    if (st.rotation) roll_deg += st.rotation->angle_deg, ++rolls;
+  ASSERT_EQ(rolls, 1);
+  const auto rows = og::plan::cephalometry_before_after(r.initial_landmarks, r.landmarks, r.frame);
+  const og::plan::CephRow* cant = nullptr;
+  for (const auto& row : rows)
+    if (row.definition->id == "OccCant") cant = &row;
+  ASSERT_NE(cant, nullptr);
+  ASSERT_TRUE(cant->change.has_value()) << cant->initial.missing;
+  // The molars were level in the CT (both at z = 3.0): the cant goes from 0 to the roll.
+  EXPECT_NEAR(*cant->initial.value, 0.0, 1e-9);
+  EXPECT_NEAR(*cant->change, roll_deg, 0.01);
+  EXPECT_NEAR(*cant->planned.value, roll_deg, 0.01);
 }
 
 TEST(PlanMoves, AnNhpFrameTurnsTheAxesMovesAreGivenIn) {

@@ -19,6 +19,7 @@
 //
 // The midsagittal plane: through N and S, perpendicular to the frame's horizontal (it contains the
 // frame's vertical).
+#include <nlohmann/json_fwd.hpp>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -73,5 +74,14 @@ std::vector<CephRow> cephalometry_before_after(const LandmarkSet& initial, const
 
 /// "the natural head position (NHP)" or "the CT's axes": what frame_referenced rows used.
 std::string ceph_frame_text(const AnatomicalFrame& frame);
+
+/// The table as text (report.txt): a heading naming the frame, then one line per measurement:
+/// id, initial, planned, change and unit, or what it needs.
+std::string format_cephalometry(const std::vector<CephRow>& rows, const AnatomicalFrame& frame);
+
+/// The table as JSON (case.json, `plan run --json`): {"frame": "nhp"|"ct", "measurements": [{"id",
+/// "name", "unit", "definition", "needs", "frame_referenced", "initial", "planned", "change"
+/// (numbers or null), "missing" (initial's, planned's: "" when measured)}]}.
+nlohmann::json cephalometry_json(const std::vector<CephRow>& rows, const AnatomicalFrame& frame);
 
 }  // namespace og::plan
