@@ -9,6 +9,7 @@
 #include <string>
 
 #include "engine/frames.h"
+#include "planning/cephalometry.h"
 #include "ui_plan.h"
 #include "ui_widgets.h"
 
@@ -139,6 +140,54 @@ void draw_move_section(const PlanState& p, PlanFields& f, const PlanPanelView& v
   }
 }
 
+namespace {
+
+// The cephalometric table (planning/cephalometry.h), initial, planned and the change, live as the
+// segments move; what cannot be measured says what it needs, below.
+void draw_cephalometry(const plan::CaseResult& r) {
+  section("Cephalometry");
+  const auto rows = plan::cephalometry_before_after(r.initial_landmarks, r.landmarks, r.frame);
+  ImGui::PushTextWrapPos(0.0f);
+  ImGui::TextDisabled("Angles to the horizontal in %s", plan::ceph_frame_text(r.frame).c_str());
+  ImGui::PopTextWrapPos();
+  std::string unmeasured;
+  if (ImGui::BeginTable("##ceph", 4, ImGuiTableFlags_RowBg | ImGuiTableFlags_SizingStretchProp)) {
+    ImGui::TableSetupColumn("");
+    ImGui::TableSetupColumn("initial");
+    ImGui::TableSetupColumn("planned");
+    ImGui::TableSetupColumn("change");
+    ImGui::TableHeadersRow();
+    for (const auto& row : rows) {
+      if (!row.initial.value && !row.planned.value) {
+        unmeasured.append(unmeasured.empty() ? "" : "; ").append(row.definition->id).append(" ").append(row.initial.missing);
+        continue;
+      }
+      ImGui::TableNextRow();
+      ImGui::TableNextColumn();
+      const bool deg = row.definition->unit == plan::CephUnit::kDegrees;
+      ImGui::Text("%s %s", std::string(row.definition->id).c_str(), deg ? "\xc2\xb0" : "mm");
+      if (ImGui::IsItemHovered()) ImGui::SetTooltip("%s: %s", std::string(row.definition->name).c_str(),
+                                                    std::string(row.definition->definition).c_str());
+      for (const auto* v : {&row.initial.value, &row.planned.value}) {
+        ImGui::TableNextColumn();
+        if (*v) ImGui::Text("%.2f", **v);
+        else ImGui::TextDisabled("-");
+      }
+      ImGui::TableNextColumn();
+      if (row.change) ImGui::Text("%+.2f", *row.change);
+      else ImGui::TextDisabled("-");
+    }
+    ImGui::EndTable();
+  }
+  if (!unmeasured.empty()) {
+    ImGui::PushTextWrapPos(0.0f);
+    ImGui::TextDisabled("Not measured: %s", unmeasured.c_str());
+    ImGui::PopTextWrapPos();
+  }
+}
+
+}  // namespace
+
 void draw_movement_table(const PlanState& p, PlanFields& f, const PlanPanelView& v, std::vector<PlanAction>& out) {
   if (!p.result || p.result->initial_landmarks.empty()) return;
   const float s = v.scale, bh = 52 * s;
@@ -190,6 +239,7 @@ void draw_movement_table(const PlanState& p, PlanFields& f, const PlanPanelView&
       if (!d.present) ImGui::TextColored(kOver, "%s is in the plan table but not placed", d.name.c_str());
     ImGui::PopTextWrapPos();
   }
+  draw_cephalometry(r);
   const bool can_edit = v.can_edit;
   if (!can_edit) ImGui::BeginDisabled();
   const float w2 = button_width(2);
