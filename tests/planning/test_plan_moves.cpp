@@ -7,6 +7,7 @@
 #include "../engine/test_support.h"
 #include "engine/paths.h"
 #include "engine/volume.h"
+#include "engine/file_io.h"
 #include "planning/cephalometry.h"
 #include "planning/plan_replay.h"
 #include "planning/plan_script.h"
@@ -282,15 +283,20 @@ TEST(PlanMoves, AReplayThatOnlyAddsMovesReusesTheCutsAndSurfaces) {
 
 // The issue's sample case: Le Fort I, maxilla advanced 5 mm, impacted 3 mm, cant corrected by 2 mm
 // at U6 (assets/plans/lefort1_sample.ogplan with its plan table).
-TEST(PlanMoves, SampleLeFortMovesMatchTheRequestedMovementsAndCollideWithTheSkullAtTheCut) {
-  OG_REQUIRE_SAMPLE(sample);
+namespace {
+/// assets/plans/lefort1_sample.ogplan replayed on the sample (segment surfaces when `surfaces`).
+CaseResult replay_sample_plan(bool surfaces) {
   const std::string plan = std::string(OG_SOURCE_DIR) + "/assets/plans/lefort1_sample.ogplan";
-  std::ifstream in(plan);
-  ASSERT_TRUE(in) << plan;
-  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   ReplayOptions opt;
   opt.base_dir = std::string(OG_SOURCE_DIR) + "/assets/plans";
-  const CaseResult r = replay(parse_script(text), opt);
+  opt.surfaces = surfaces;
+  return replay(parse_script(og::read_whole_file(plan)), opt);
+}
+}  // namespace
+
+TEST(PlanMoves, SampleLeFortMovesMatchTheRequestedMovementsAndCollideWithTheSkullAtTheCut) {
+  OG_REQUIRE_SAMPLE(sample);
+  const CaseResult r = replay_sample_plan(true);
   const auto m = r.movements();
   // U6-R: translated (0, 5, 3), then raised exactly 2 mm by the roll, its x kept by the compensation.
   EXPECT_NEAR(movement(m, "U6-R").delta_anat_mm.x(), 0.0, 1e-9);
@@ -325,14 +331,7 @@ TEST(PlanMoves, SampleLeFortMovesMatchTheRequestedMovementsAndCollideWithTheSkul
 
 TEST(PlanMoves, TheSamplePlansCantChangeIsTheRollItApplied) {
   OG_REQUIRE_SAMPLE(sample);
-  const std::string plan = std::string(OG_SOURCE_DIR) + "/assets/plans/lefort1_sample.ogplan";
-  std::ifstream in(plan);
-  ASSERT_TRUE(in) << plan;
-  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  ReplayOptions opt;
-  opt.base_dir = std::string(OG_SOURCE_DIR) + "/assets/plans";
-  opt.surfaces = false;
-  const CaseResult r = replay(parse_script(text), opt);
+  const CaseResult r = replay_sample_plan(false);
   double roll_deg = 0;
   int rolls = 0;
   for (const auto& st : r.steps)
